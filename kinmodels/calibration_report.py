@@ -1,19 +1,20 @@
 """The calibration report, Markdown or HTML, of a
 :class:`~kinmodels.calibration.CalibrationResult`.
 
-Sections: a summary (convergence, time, rank, condition number, residual scale, diagnoses,
-outliers); errors before and after (RMS and maximum, training and held-out); the parameter
-table (nominal, calibrated, change, standard deviation, status; lengths in mm, angles in deg);
-the identifiability summary (what is held, at what value, and the combination identified
-instead, strongly correlated pairs); figures: error histograms before and after, error against
-reading, and the correlation matrix. An HTML report embeds its figures (base64 PNG) and stands
-alone; a Markdown report writes them beside it, in ``<stem>_files/``.
+Sections: a summary (convergence, time, rank, condition number, residual scale); the levels
+fitted to the same readings (frames only, joint offsets, the model: unknowns, fit and held-out
+errors, chi-square); the diagnoses; outliers; errors before (the frames-only baseline: the
+nominal robot with its instrument frame and markers fitted) and after (RMS and maximum,
+training and held-out); the parameter table (nominal, calibrated, change, standard deviation,
+status; lengths in mm, angles in deg); the identifiability summary (what is held, at what
+value, and the combination identified instead, strongly correlated pairs); figures: error
+histograms before and after, error against reading and against each joint, and the
+correlation matrix. An HTML report embeds its figures (base64 PNG) and stands alone; a
+Markdown report writes them beside it, in ``<stem>_files/``.
 
-Per-reading errors (histograms, error against reading) need the readings and the model:
-``write_report(result, path, model=..., measurements=..., validation=...)``. They are
-recomputed here from the result's parameters, measurement frame and marker offsets, as
-``frame @ T(q) @ trans(marker)``, measured minus predicted, exactly as the summary statistics
-of the result; without them the report has the statistics only and says so.
+The per-reading errors are the result's own (``CalibrationResult.reading_errors``, computed by
+the calibration from the same residuals as its statistics); the figure against the joints
+needs the readings (``measurements``).
 """
 
 from __future__ import annotations
@@ -29,7 +30,6 @@ import numpy as np
 from .calibration.diagnosis import change
 from .chain_io import write_atomic
 from .errors import KinmodelsError
-from .screw import pose_error, pose_from_vector
 
 #: Resolution of the figures: legible tick labels at a page's width.
 _PNG_DPI = 110
@@ -39,42 +39,11 @@ class ReportError(KinmodelsError, ValueError):
     """A report cannot be written: an unknown suffix, readings that do not match the result."""
 
 
-# --------------------------------------------------------------------------- per-reading errors
-def _vector(result, kind: str, which: str) -> np.ndarray:
-    return np.array([getattr(e, which) for e in result.estimates if e.kind == kind], dtype=float)
-
-
-def reading_errors(model, result, measurements, *, calibrated: bool = True):
-    """Per reading: the position error norm (m) ``(N,)`` and, for poses, the rotation error
-    angle (rad) ``(N,)`` (else None), of ``measurements`` against the calibrated
-    (``calibrated=True``) or nominal robot of ``result``."""
-    which = "value" if calibrated else "nominal"
-    params = result.params if calibrated else result.nominal_params
-    frame_vec = _vector(result, "frame", which)
-    frame = pose_from_vector(frame_vec) if frame_vec.size == 6 else np.asarray(result.frame)
-    names = [e.name for e in result.estimates if e.kind == "marker"]
-    values = _vector(result, "marker", which).reshape(-1, 3)
-    ids = list(result.markers)
-    if values.shape[0] != len(ids):
-        raise ReportError(f"result has {len(ids)} markers but {len(names)} marker unknowns")
-    unknown = sorted(set(measurements.markers.tolist()) - set(ids))
-    if unknown:
-        raise ReportError(f"{measurements.source}: marker(s) {unknown} the result has no "
-                          f"offset for (it knows {ids})")
-    offsets = values[[ids.index(m) for m in measurements.markers.tolist()]]
-    poses = model.forward(params, measurements.q, result.structure,
-                          inputs=measurements.inputs or None)
-    local = poses[:, :3, 3] + np.einsum("nij,nj->ni", poses[:, :3, :3], offsets)
-    pos = local @ frame[:3, :3].T + frame[:3, 3]
-    dpos = np.linalg.norm(measurements.positions - pos, axis=1)
-    if measurements.kind != "pose":
-        return dpos, None
-    predicted = np.einsum("ij,njk->nik", frame[:3, :3], poses[:, :3, :3])
-    measured = np.tile(np.eye(4), (measurements.count, 1, 1))
-    measured[:, :3, :3] = measurements.rotations()
-    pred = np.tile(np.eye(4), (measurements.count, 1, 1))
-    pred[:, :3, :3] = predicted
-    return dpos, pose_error(pred, measured)[1]
+def _finite(values: np.ndarray) -> np.ndarray:
+    """The finite entries (readings without a position row are NaN; a diverged one may be
+    infinite, which no histogram can bin)."""
+    values = np.asarray(values, float)
+    return values[np.isfinite(values)]
 
 
 # --------------------------------------------------------------------------- figures
@@ -95,11 +64,13 @@ def _histogram_png(sets: dict) -> bytes:
     fig = Figure(figsize=(8.4, 2.8 * len(sets)), layout="constrained")
     for i, (label, pair) in enumerate(sets.items()):
         for j, (when, errors) in enumerate(zip(("before", "after"), pair)):
+            errors = _finite(errors)
             ax = fig.add_subplot(len(sets), 2, 2 * i + j + 1)
             ax.hist(errors * 1e3, bins=30, color="C1" if j else "C0")
             ax.set_xlabel("position error (mm)")
             ax.set_ylabel("readings")
-            ax.set_title(f"{label}, {when} (RMS {np.sqrt(np.mean(errors**2)) * 1e3:.3g} mm)")
+            rms = np.sqrt(np.mean(errors ** 2)) if errors.size else np.nan
+            ax.set_title(f"{label}, {when} (RMS {rms * 1e3:.3g} mm)")
     return _png(fig)
 
 
@@ -111,8 +82,10 @@ def _against_reading_png(sets: dict) -> bytes:
     start = 0
     for label, (before, after) in sets.items():
         idx = np.arange(start, start + before.size)
-        ax.semilogy(idx, np.maximum(before * 1e3, 1e-6), ".", label=f"{label}, before")
-        ax.semilogy(idx, np.maximum(after * 1e3, 1e-6), ".", label=f"{label}, after")
+        for when, errors in (("before", before), ("after", after)):
+            ok = np.isfinite(errors)
+            ax.semilogy(idx[ok], np.maximum(errors[ok] * 1e3, 1e-6), ".",
+                        label=f"{label}, {when}")
         start += before.size
     ax.set_xlabel("reading")
     ax.set_ylabel("position error (mm)")
@@ -131,7 +104,8 @@ def _against_joints_png(q: np.ndarray, after: np.ndarray) -> bytes:
     fig = Figure(figsize=(2.3 * cols, 2.1 * rows), layout="constrained")
     for i in range(n):
         ax = fig.add_subplot(rows, cols, i + 1)
-        ax.plot(q[:, i], after * 1e3, ".", markersize=3)
+        ok = np.isfinite(after)
+        ax.plot(q[ok, i], after[ok] * 1e3, ".", markersize=3)
         ax.set_xlabel(f"q{i + 1}")
         if i % cols == 0:
             ax.set_ylabel("error after (mm)")
@@ -181,10 +155,27 @@ def _stats_row(label, before, after, pose: bool):
     return row
 
 
+def _level_rows(result) -> list[list[str]]:
+    def mm(stats):
+        return "-" if stats is None else f"{stats.position_rms * 1e3:.4g}"
+
+    rows = []
+    for lv in result.levels:
+        scale = "-" if lv.held_out is None or lv.held_out.scale is None else \
+            f"{lv.held_out.scale:.3g}"
+        rows.append([lv.label, lv.level, str(lv.unknowns), mm(lv.train), mm(lv.held_out),
+                     scale, f"{lv.chi2:.5g} / {lv.dof}"])
+    return rows
+
+
 def report_blocks(result, *, model=None, measurements=None, validation=None) -> list[tuple]:
     """The report as blocks: ``("h", level, text)``, ``("p", text)``, ``("list", items)``,
-    ``("table", header, rows)``, ``("figure", name, png_bytes, caption)``."""
-    pose = result.kind == "pose"
+    ``("table", header, rows)``, ``("figure", name, png_bytes, caption)``. ``measurements``
+    (the training readings, with any ``test`` rows) adds the figure against the joints;
+    ``model`` and ``validation`` are accepted for callers of earlier versions, unused."""
+    pose = result.validation_after is not None and \
+        result.validation_after.orientation_rms is not None or \
+        result.train_after.orientation_rms is not None
     blocks: list[tuple] = [("h", 1, f"Calibration of {result.model_name} ({result.structure})")]
     state = "converged" if result.converged else "did NOT converge"
     blocks.append(("p", f"{result.kind} measurements; Levenberg-Marquardt ({result.loss} loss) "
@@ -196,12 +187,24 @@ def report_blocks(result, *, model=None, measurements=None, validation=None) -> 
                         f"{result.residual_scale:.4g} (1 when the stated noise "
                         f"{result.sigma_position * 1e3:g} mm / "
                         f"{np.degrees(result.sigma_orientation):.3g} deg is right)."))
+    if result.levels:
+        blocks += [("h", 2, "Levels on the same readings"),
+                   ("p", "Each level fitted to the same training readings: frames only is the "
+                         "nominal robot with the instrument frame and markers fitted (the "
+                         "baseline), joint offsets adds the readings' zeros, the last is this "
+                         "calibration. Held-out errors are on readings no fit used "
+                         f"({result.levels[-1].source or 'none held out'})."),
+                   ("table", ["level", "kind", "unknowns", "fit RMS (mm)",
+                              "held-out RMS (mm)", "held-out / noise", "chi-square / dof"],
+                    _level_rows(result))]
     if result.diagnoses:
         blocks += [("h", 2, "Diagnoses"), ("list", list(result.diagnoses))]
     if result.outliers:
         blocks += [("h", 2, "Outliers"),
                    ("list", [f"line {o.line} (reading {o.index}, marker {o.marker}): "
-                             f"{o.sigmas:.3g} sigma" for o in result.outliers])]
+                             f"{o.sigmas:.3g} sigma" + (", left out of the fit" if o.excluded
+                                                         else "")
+                             for o in result.outliers])]
 
     header = ["readings", "count", "RMS before (mm)", "RMS after (mm)", "max before (mm)",
               "max after (mm)"] + (["RMS before (deg)", "RMS after (deg)"] if pose else [])
@@ -209,14 +212,18 @@ def report_blocks(result, *, model=None, measurements=None, validation=None) -> 
     if result.validation_before is not None:
         rows.append(_stats_row(f"held out ({result.validation_source})",
                                result.validation_before, result.validation_after, pose))
-    blocks += [("h", 2, "Errors before and after"), ("table", header, rows)]
+    blocks += [("h", 2, "Errors before and after"),
+               ("p", "Before: the frames-only baseline (the nominal robot with the instrument "
+                     "frame and markers fitted to the same readings)."),
+               ("table", header, rows)]
 
     blocks.append(("h", 2, "Parameters"))
     prow = []
     for e in result.estimates:
-        unit = _UNIT_SHOWN.get(e.unit, e.unit)
-        prow.append([e.name, unit, _value_text(e.nominal, e.unit), _value_text(e.value, e.unit),
-                     _value_text(change(e), e.unit), _value_text(e.std, e.unit),
+        unit = e.label or _UNIT_SHOWN.get(e.unit, e.unit)
+        shown = "1" if e.label else e.unit
+        prow.append([e.name, unit, _value_text(e.nominal, shown), _value_text(e.value, shown),
+                     _value_text(change(e), shown), _value_text(e.std, shown),
                      e.status, e.note])
     blocks.append(("table", ["unknown", "unit", "nominal", "calibrated", "change", "std",
                              "status", "note"], prow))
@@ -233,38 +240,32 @@ def report_blocks(result, *, model=None, measurements=None, validation=None) -> 
               for a, b, c in result.strong_correlations]
     blocks.append(("list", items))
 
-    if model is not None and measurements is not None:
-        sets = {"identification": _errors_pair(model, result, measurements.subset(
-            measurements.sets == "train"))}
-        held_out = [m for m in (measurements.subset(measurements.sets == "test"), validation)
-                    if m is not None and m.count]
-        if held_out:
-            sets["held out"] = tuple(np.concatenate(parts) for parts in zip(
-                *(_errors_pair(model, result, m) for m in held_out)))
-        train = measurements.subset(measurements.sets == "train")
-        blocks += [("h", 2, "Figures"),
-                   ("figure", "errors_histogram.png", _histogram_png(sets),
-                    "Position error per reading, before and after calibration"),
+    sets = {k: v for k, v in result.reading_errors.items() if len(v[0])}
+    blocks.append(("h", 2, "Figures"))
+    if sets:
+        blocks += [("figure", "errors_histogram.png", _histogram_png(sets),
+                    "Position error per reading, before (frames only) and after calibration"),
                    ("figure", "errors_by_reading.png", _against_reading_png(sets),
-                    "Position error against reading (identification readings first)"),
-                   ("figure", "errors_by_joint.png",
-                    _against_joints_png(train.q, sets["identification"][1]),
-                    "Calibrated position error of the identification readings against each "
-                    "joint reading")]
+                    "Position error against reading (identification readings first)")]
+        if measurements is not None:
+            train = measurements.subset(measurements.sets == "train")
+            after = sets["identification"][1]
+            if train.count != len(after):
+                raise ReportError(f"{measurements.source}: {train.count} training readings, "
+                                  f"the result has {len(after)}")
+            blocks.append(("figure", "errors_by_joint.png", _against_joints_png(train.q, after),
+                           "Calibrated position error of the identification readings against "
+                           "each joint reading"))
+        else:
+            blocks.append(("p", "The errors against each joint reading need the readings "
+                                "(the report was written without them)."))
     else:
-        blocks += [("h", 2, "Figures"),
-                   ("p", "Per-reading errors were not computed (the report was written "
-                         "without the readings and the model).")]
+        blocks.append(("p", "Per-reading errors were not recorded in this result."))
     if len(result.identified) > 1:
         blocks.append(("figure", "correlation.png",
                        _correlation_png(list(result.identified), result.correlation),
                        "Correlation matrix of the identified unknowns"))
     return blocks
-
-
-def _errors_pair(model, result, meas):
-    return (reading_errors(model, result, meas, calibrated=False)[0],
-            reading_errors(model, result, meas, calibrated=True)[0])
 
 
 # --------------------------------------------------------------------------- rendering

@@ -18,6 +18,7 @@ from .cli import KinmodelsCLIError, _console, _guard, _registry
 from .cli_inputs import (angle_of, checked_outputs, length_of, nominal_chain, parse_markers,
                          parse_payload, parse_quantity, parsed_structure, stated_joint_limits,
                          structure_from_names, torque_function, write_all)
+from .numbers import ascii_float
 
 __all__ = ["calibrate_cmd", "parse_quantity"]
 
@@ -56,7 +57,7 @@ def _parse_priors(entries) -> dict:
     for entry in entries:
         m = re.match(r"^([^=]+)=([^,]+),(.+)$", entry.strip())
         try:
-            mean, std = float(m.group(2)), float(m.group(3))
+            mean, std = ascii_float(m.group(2)), ascii_float(m.group(3))
             if not (np.isfinite(mean) and np.isfinite(std) and std > 0):
                 raise ValueError
         except (AttributeError, ValueError):

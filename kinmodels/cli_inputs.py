@@ -17,6 +17,7 @@ import numpy as np
 from .cli import KinmodelsCLIError, _registry
 from .errors import KinmodelsError
 from .measurements import ANGLE_UNITS, LENGTH_UNITS
+from .numbers import ascii_float
 
 _QUANTITY = re.compile(r"^\s*([-+0-9.eE]+)\s*([a-z]*)\s*$")
 
@@ -59,7 +60,7 @@ def parse_markers(entries) -> dict:
     for entry in entries:
         m = re.match(r"^([^=]+)=([^\[]+)(?:\[(\w+)\])?$", entry.strip())
         try:
-            values = [float(v) for v in m.group(2).split(",")] if m else []
+            values = [ascii_float(v) for v in m.group(2).split(",")] if m else []
         except ValueError:
             values = []
         unit = m.group(3) if m else None
@@ -78,7 +79,7 @@ def parse_payload(text, what: str):
         return None
     m = re.match(r"^([^,]+),(.+)$", text.strip())
     try:
-        mass = float(m.group(1)) if m else np.nan
+        mass = ascii_float(m.group(1)) if m else np.nan
     except ValueError:
         mass = np.nan
     if not (np.isfinite(mass) and mass >= 0):
@@ -232,7 +233,7 @@ def read_configurations(path, n: int) -> np.ndarray:
                                        file=str(path), line=line)
         for j, c in enumerate(cols):
             try:
-                out[r, j] = float(cells[c])
+                out[r, j] = ascii_float(cells[c])
             except ValueError:
                 out[r, j] = np.nan
             if not np.isfinite(out[r, j]):

@@ -15,6 +15,7 @@ from .chain import SAME_ROBOT_TOLERANCE
 from .cli import (CheckFailed, KinmodelsCLIError, _chain_of, _console, _guard, _plugin_call,
                   _registry)
 from .errors import ModelContractError, quoted
+from .numbers import ascii_float
 
 #: ``fk`` fails (exit 1) when the model's pose differs from the reference by more than this,
 #: in position relative to the chain's characteristic length L (and in radians): every
@@ -48,7 +49,7 @@ def _parse_q(text: str | None, n: int) -> np.ndarray:
                                 f"{quoted(bad, 20)} in {shown}")
     if len(tokens) != n:
         raise KinmodelsCLIError(f"--q: the chain has {n} joints, got {len(tokens)} values")
-    values = np.array([float(t) for t in tokens])
+    values = np.array([ascii_float(t) for t in tokens])
     if not np.all(np.abs(values) <= MAX_JOINT_READING):
         raise KinmodelsCLIError(f"--q: joint readings must be at most {MAX_JOINT_READING:g} "
                                 f"(rad or m) in magnitude, got {shown}")

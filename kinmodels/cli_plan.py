@@ -14,6 +14,7 @@ from rich.table import Table
 from .cli import KinmodelsCLIError, _chain_of, _console, _guard, _plugin_call, _registry
 from .cli_inputs import angle_of, checked_outputs, joint_limits_for, length_of
 from .observability import INDEX_NAMES
+from .numbers import ascii_float
 
 def configurations_csv(q: np.ndarray) -> str:
     """``q`` ``(k, n)`` as CSV with the header ``q1 ... qn`` and round-trip numbers."""
@@ -26,7 +27,7 @@ def configurations_csv(q: np.ndarray) -> str:
 
 def _marker(text: str) -> np.ndarray:
     try:
-        values = np.array([float(v) for v in text.split(",")])
+        values = np.array([ascii_float(v) for v in text.split(",")])
     except ValueError:
         values = np.array([])
     if values.shape != (3,) or not np.all(np.isfinite(values)):

@@ -143,6 +143,18 @@ class MeasurementFileError(KinmodelsError, ValueError):
         self.column_name = column_name
 
 
+class ImplausibleReadingsError(MeasurementFileError):
+    """Readings implausible for the robot in their stated units (or duplicated, constant, far
+    from any robot like the nominal one; :mod:`kinmodels.calibration.sanity`); ``check`` is the
+    name of the check (``kinmodels.calibration.sanity.CHECKS``) that an explicit ``accept``
+    would skip."""
+
+    def __init__(self, message: str, *, file: str, check: str, line=None, column_name=None):
+        super().__init__(f"{message} (if the readings are right, accept this check: "
+                         f"--accept {check})", file=file, line=line, column_name=column_name)
+        self.check = check
+
+
 class CalibrationError(KinmodelsError, ValueError):
     """A calibration cannot be set up: an unknown parameter name to fix or free, a robot and
     measurements that do not match (joint count), an invalid option."""

@@ -24,6 +24,7 @@ import re
 import numpy as np
 
 from .errors import MeasurementFileError
+from .numbers import number_or_none
 
 LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "in": 0.0254}
 TORQUE_UNITS = {"N*m": 1.0, "Nm": 1.0, "N": 1.0, "kN*m": 1e3}
@@ -117,11 +118,8 @@ def parse_input_columns(keys, units, rows, n: int, source: str, header_line: int
         out = np.empty(count)
         for r, (line, cells) in enumerate(rows):
             cell = cells[i]
-            try:
-                value = float(cell) if not isinstance(cell, bool) else math.nan
-            except (TypeError, ValueError):
-                value = math.nan
-            if not math.isfinite(value):
+            value = number_or_none(cell)
+            if value is None or not math.isfinite(value):
                 raise MeasurementFileError(f"expected a finite number, got {cell!r}",
                                            file=source, line=line, column=i + 1,
                                            column_name=key)

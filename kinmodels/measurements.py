@@ -1,23 +1,28 @@
-"""Measurement files: joint readings with measured tool points or poses, one row per reading.
+"""Measurement files: joint readings with what was measured there, one row per reading.
 
 CSV: a header naming the columns, then one row per reading::
 
     q1,q2,q3[deg],...,qn,x[mm],y[mm],z[mm],qw,qx,qy,qz,marker,weight,set
 
 * ``q1 ... qn``: joint readings (radians, or metres for a prismatic joint), all of 1..n.
-* ``x, y, z``: a measured point (a marker on the tool), or with ``qw, qx, qy, qz`` (a unit
-  quaternion, scalar first) a measured pose.
+* ``x, y, z``: a measured point (a marker on the tool), any subset of the three, an empty
+  cell for a coordinate not measured in that row; with an orientation (``qw, qx, qy, qz``, a
+  unit quaternion, scalar first; ``roll, pitch, yaw``; or ``euler1..3`` with ``# euler:
+  ORDER``) a measured pose.
+* ``plane``: instead of a point, the id of a plane the tool touched (plane contacts).
 * ``marker``: the marker's id, for several markers (default: one marker, ``"1"``).
 * ``weight``: a positive weight of the row (default 1); ``set``: ``train`` or ``test``
   (default ``train``).
 * A unit in brackets converts a column to metres/radians: lengths ``m, cm, mm, um, in``;
-  angles ``rad, deg``. Quaternion components take no unit.
+  angles ``rad, mrad, urad, deg``. Quaternion components take no unit. Numbers are ASCII.
 * Per-reading inputs of models of non-geometric errors (joint torques ``tau1..taun``, a
   payload ``payload_mass, payload_x..z``, directions ``dir1..dirn``, ``temperature``,
   ``sequence``; also as ``# NAME: VALUE`` lines before the header): see
   :mod:`kinmodels.measurement_inputs`.
 
-Blank lines and lines starting with ``#`` are skipped. JSON carries the same table::
+The columns and cells in detail: :mod:`kinmodels.measurement_table`. Blank lines and lines
+starting with ``#`` are skipped. JSON carries the same table (``"metadata"`` for the ``#``
+lines)::
 
     {"schema": "kinmodels.measurements", "schema_version": 1,
      "columns": ["q1", ..., "x[mm]", ...], "rows": [[...], ...]}
@@ -31,7 +36,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 import os
 import re
 from dataclasses import dataclass, field, replace
@@ -39,40 +43,39 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MeasurementFileError
 from . import measurement_inputs as _inputs
+from .errors import MeasurementFileError
+from .measurement_table import (ANGLE_UNITS, LENGTH_UNITS,  # noqa: F401 - the file format's
+                                POSITION_COLUMNS, QUATERNION_COLUMNS,
+                                QUATERNION_NORM_TOLERANCE, SETS, measurements_from_table)
 from .quaternions import quaternion_from_rotation, rotation_from_quaternion  # noqa: F401
 
 SCHEMA = "kinmodels.measurements"
 SCHEMA_VERSION = 1
 
-#: Factors to metres and radians of the units a column may name.
-LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "in": 0.0254}
-ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180}
-#: A measured quaternion may deviate this much from unit norm (files written with 6 digits
-#: deviate by ~1e-6); it is then normalised. Larger deviations are a wrong column, not round-off.
-QUATERNION_NORM_TOLERANCE = 1e-3
-
-POSITION_COLUMNS = ("x", "y", "z")
-QUATERNION_COLUMNS = ("qw", "qx", "qy", "qz")
-SETS = ("train", "test")
-_HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\[\s*([^\]]*?)\s*\])?\s*$")
-_JOINT = re.compile(r"^q([1-9][0-9]*)$")
 
 
 @dataclass(frozen=True, eq=False)
 class Measurements:
     """Parsed readings, in metres and radians.
 
-    ``q`` ``(N, n)``; ``kind`` ``"point"`` or ``"pose"``; ``positions`` ``(N, 3)``;
-    ``quaternions`` ``(N, 4)`` unit, scalar first (``None`` for points); ``markers`` ``(N,)``
-    marker ids (str); ``weights`` ``(N,)`` positive; ``sets`` ``(N,)`` ``"train"``/``"test"``;
-    ``lines`` ``(N,)`` the line of each reading in ``source`` (0 when not from a file).
-    ``inputs``: per-reading inputs read from the file (``torque`` ``(N, n)``, ``direction``
-    ``(N, n)``, ``payload_mass`` ``(N,)``, ``payload_com`` ``(N, 3)``, ``temperature``
-    ``(N,)``, ``sequence`` ``(N,)`` the order taken; see :mod:`kinmodels.measurement_inputs`)
-    and those completed for a model (:func:`kinmodels.reading_inputs.complete_inputs`).
-    ``header_line``: the header's line in ``source`` (0 when not from a file).
+    ``q`` ``(N, n)``; ``kind`` ``"point"`` or ``"pose"`` (a measured marker), ``"plane"``
+    (plane contacts) or a third-party reading kind's name; ``positions`` ``(N, 3)``;
+    ``quaternions`` ``(N, 4)`` unit, scalar first (``None`` but for poses); ``markers``
+    ``(N,)`` marker ids (str); ``weights`` ``(N,)`` positive; ``sets`` ``(N,)``
+    ``"train"``/``"test"``; ``lines`` ``(N,)`` the line of each reading in ``source`` (0 when
+    not from a file). ``inputs``: per-reading inputs read from the file (``torque`` ``(N, n)``,
+    ``direction`` ``(N, n)``, ``payload_mass`` ``(N,)``, ``payload_com`` ``(N, 3)``,
+    ``temperature`` ``(N,)``, ``sequence`` ``(N,)`` the order taken; see
+    :mod:`kinmodels.measurement_inputs`) and those completed for a model
+    (:func:`kinmodels.reading_inputs.complete_inputs`). ``header_line``: the header's line in
+    ``source`` (0 when not from a file).
+
+    Partial readings: ``position_mask`` ``(N, 3)`` bool, the coordinates measured (``None``:
+    all), and ``orientation_mask`` ``(N,)`` bool, the poses whose orientation was measured
+    (``None``: all). ``extra``: the columns of another reading kind, ``{name: (N,)}`` (numbers
+    in SI, or ids as ``str`` objects: ``"plane"``). ``column_units``: each column's unit as
+    the file wrote it (``None`` for none), for the checks that know the robot.
     """
 
     q: np.ndarray
@@ -86,22 +89,33 @@ class Measurements:
     source: str = "<measurements>"
     inputs: dict = field(default_factory=dict)
     header_line: int = 0
+    position_mask: np.ndarray | None = None
+    orientation_mask: np.ndarray | None = None
+    extra: dict = field(default_factory=dict)
+    column_units: dict = field(default_factory=dict)
 
     def __post_init__(self):
         n = len(self.q)
         rows = {name: len(getattr(self, name)) for name in ("positions", "markers", "weights",
                                                              "sets", "lines")}
         rows.update({f"input {k}": len(v) for k, v in self.inputs.items()})
+        rows.update({f"column {k}": len(v) for k, v in self.extra.items()})
+        for name in ("position_mask", "orientation_mask"):
+            if getattr(self, name) is not None:
+                rows[name] = len(getattr(self, name))
         for name, count in rows.items():
             if count != n:
                 raise MeasurementFileError(f"{name} has {count} rows, q has {n}",
                                            file=self.source)
-        if self.kind not in ("point", "pose"):
-            raise MeasurementFileError(f"kind is 'point' or 'pose', not {self.kind!r}",
-                                       file=self.source)
+        if not isinstance(self.kind, str) or not self.kind:
+            raise MeasurementFileError(f"kind is a reading kind's name ('point', 'pose', "
+                                       f"'plane', ...), not {self.kind!r}", file=self.source)
         if (self.kind == "pose") != (self.quaternions is not None):
-            raise MeasurementFileError("a pose measurement needs quaternions, a point none",
+            raise MeasurementFileError("a pose measurement needs quaternions, other kinds none",
                                        file=self.source)
+        if self.kind == "plane" and "plane" not in self.extra:
+            raise MeasurementFileError("plane contacts need the id of each plane touched "
+                                       "(extra['plane'])", file=self.source)
 
     @property
     def count(self) -> int:
@@ -119,159 +133,67 @@ class Measurements:
 
     @property
     def rows_per_reading(self) -> int:
-        """Scalar equations per reading: 3 for a point, 6 for a pose."""
+        """Scalar equations of a complete reading: 3 for a point, 6 for a pose (partial
+        readings and other kinds: :mod:`kinmodels.calibration.kinds`)."""
         return 6 if self.kind == "pose" else 3
 
+    def position_measured(self) -> np.ndarray:
+        """The coordinates measured ``(N, 3)`` bool (none for kinds other than point and
+        pose)."""
+        if self.kind not in ("point", "pose"):
+            return np.zeros((self.count, 3), bool)
+        if self.position_mask is None:
+            return np.ones((self.count, 3), bool)
+        return np.asarray(self.position_mask, bool)
+
+    def orientation_measured(self) -> np.ndarray:
+        """The readings whose orientation was measured ``(N,)`` bool (none but for poses)."""
+        if self.kind != "pose":
+            return np.zeros(self.count, bool)
+        if self.orientation_mask is None:
+            return np.ones(self.count, bool)
+        return np.asarray(self.orientation_mask, bool)
+
     def rotations(self) -> np.ndarray:
-        """Measured rotations ``(N, 3, 3)`` (poses only)."""
+        """Measured rotations ``(N, 3, 3)`` (poses only; identity where none was measured)."""
         if self.quaternions is None:
-            raise MeasurementFileError("point measurements carry no orientation",
+            raise MeasurementFileError("these readings carry no orientation",
                                        file=self.source)
         return rotation_from_quaternion(self.quaternions)
 
     def subset(self, mask) -> "Measurements":
         """The readings selected by a boolean mask or index array."""
         sel = np.asarray(mask)
+
+        def cut(a):
+            return None if a is None else np.asarray(a)[sel]
+
         return replace(self, q=self.q[sel], positions=self.positions[sel],
-                       quaternions=None if self.quaternions is None else self.quaternions[sel],
-                       markers=self.markers[sel], weights=self.weights[sel],
-                       sets=self.sets[sel], lines=self.lines[sel],
-                       inputs={k: np.asarray(v)[sel] for k, v in self.inputs.items()})
+                       quaternions=cut(self.quaternions), markers=self.markers[sel],
+                       weights=self.weights[sel], sets=self.sets[sel], lines=self.lines[sel],
+                       inputs={k: np.asarray(v)[sel] for k, v in self.inputs.items()},
+                       position_mask=cut(self.position_mask),
+                       orientation_mask=cut(self.orientation_mask),
+                       extra={k: np.asarray(v)[sel] for k, v in self.extra.items()})
 
 
 # ------------------------------------------------------------------------- reading
-def _parse_header(names: list, source: str, line: int):
-    """Column keys, their factors to SI and units; validates names, units and duplicates."""
-    keys, factors, units, seen = [], [], [], {}
-    for col, raw in enumerate(names, start=1):
-        m = _HEADER.match(str(raw)) if isinstance(raw, str) else None
-        if m is None:
-            raise MeasurementFileError(f"cannot read column name {raw!r} (expected a name "
-                                       "such as q1, x or x[mm])", file=source, line=line,
-                                       column=col)
-        key, unit = m.group(1).lower(), m.group(2)
-        if key in seen:
-            raise MeasurementFileError(f"duplicate column {key!r} (also column {seen[key]})",
-                                       file=source, line=line, column=col, column_name=key)
-        seen[key] = col
-        joint = _JOINT.match(key)
-        units.append(unit)
-        if _inputs.is_input_column(key):
-            _inputs.check_unit(key, unit, source, line, col)
-            keys.append(key)
-            factors.append(1.0)  # converted by measurement_inputs
-            continue
-        if joint is None and key not in POSITION_COLUMNS + QUATERNION_COLUMNS + (
-                "marker", "weight", "set"):
-            raise MeasurementFileError(
-                f"unknown column {key!r} (expected q1..qn, x, y, z, qw, qx, qy, qz, marker, "
-                "weight, set, or the inputs tau1..taun, dir1..dirn, payload_mass, payload_x, "
-                "payload_y, payload_z, temperature, sequence)", file=source, line=line,
-                column=col, column_name=key)
-        if unit is None or unit == "":
-            factor = 1.0
-        elif key in POSITION_COLUMNS and unit in LENGTH_UNITS:
-            factor = LENGTH_UNITS[unit]
-        elif joint is not None and unit in LENGTH_UNITS | ANGLE_UNITS:
-            factor = (LENGTH_UNITS | ANGLE_UNITS)[unit]
-        else:
-            allowed = ("lengths " + ", ".join(LENGTH_UNITS) if key in POSITION_COLUMNS else
-                       "lengths " + ", ".join(LENGTH_UNITS) + "; angles " + ", ".join(ANGLE_UNITS)
-                       if joint is not None else "none")
-            raise MeasurementFileError(f"unknown unit {unit!r} for column {key!r} "
-                                       f"(allowed: {allowed})", file=source, line=line,
-                                       column=col, column_name=key)
-        keys.append(key)
-        factors.append(factor)
-    joints = sorted(int(_JOINT.match(k).group(1)) for k in keys if _JOINT.match(k))
-    required = [f"q{i}" for i in range(1, (joints[-1] if joints else 1) + 1)] + list(
-        POSITION_COLUMNS)
-    if any(k in keys for k in QUATERNION_COLUMNS):
-        required += list(QUATERNION_COLUMNS)
-    missing = [k for k in required if k not in keys]
-    if missing:
-        raise MeasurementFileError(f"missing column(s) {missing} (have {keys})", file=source,
-                                   line=line, column=len(keys) + 1)
-    return keys, factors, units
+_EULER = re.compile(r"^#\s*euler\s*[:=]\s*(\S+)\s*$", re.IGNORECASE)
 
 
-def _number(cell, source, line, col, key) -> float:
-    if isinstance(cell, bool) or not isinstance(cell, (int, float, str)):
-        raise MeasurementFileError(f"expected a number, got {cell!r}", file=source, line=line,
-                                   column=col, column_name=key)
-    try:
-        value = float(cell)
-    except (ValueError, OverflowError):
-        raise MeasurementFileError(f"expected a number, got {cell!r}", file=source, line=line,
-                                   column=col, column_name=key) from None
-    if not math.isfinite(value):
-        raise MeasurementFileError(f"value {cell!r} is not finite", file=source, line=line,
-                                   column=col, column_name=key)
-    return value
+def _euler_order(comments) -> str | None:
+    """The order of a ``# euler: ORDER`` line among the comment lines ``(line, text)``."""
+    for _, text in comments:
+        m = _EULER.match(text.strip())
+        if m:
+            return m.group(1)
+    return None
 
 
-def measurements_from_table(names: list, rows: list[tuple[int, list]], *, source: str,
-                            header_line: int = 1) -> Measurements:
-    """Validate a table (header ``names``; ``rows`` as ``(line, cells)``) into
-    :class:`Measurements`. Raises :class:`MeasurementFileError` on the first bad cell."""
-    keys, factors, units = _parse_header(names, source, header_line)
-    if not rows:
-        raise MeasurementFileError("no readings after the header", file=source,
-                                   line=header_line)
-    col_of = {k: i for i, k in enumerate(keys)}
-    n = max(int(_JOINT.match(k).group(1)) for k in keys if _JOINT.match(k))
-    pose = "qw" in col_of
-    numeric = [f"q{i}" for i in range(1, n + 1)] + list(POSITION_COLUMNS) + (
-        list(QUATERNION_COLUMNS) if pose else []) + (["weight"] if "weight" in col_of else [])
-    table = np.empty((len(rows), len(numeric)))
-    markers, sets, lines = [], [], []
-    for r, (line, cells) in enumerate(rows):
-        if len(cells) != len(keys):
-            raise MeasurementFileError(f"row has {len(cells)} values, the header {len(keys)}",
-                                       file=source, line=line,
-                                       column=min(len(cells), len(keys)) + 1)
-        for c, key in enumerate(numeric):
-            i = col_of[key]
-            table[r, c] = _number(cells[i], source, line, i + 1, key) * factors[i]
-        if "weight" in col_of and not table[r, -1] > 0:
-            i = col_of["weight"]
-            raise MeasurementFileError(f"weight must be positive, got {cells[i]!r}",
-                                       file=source, line=line, column=i + 1, column_name="weight")
-        marker = str(cells[col_of["marker"]]).strip() if "marker" in col_of else "1"
-        if "marker" in col_of and not marker:
-            raise MeasurementFileError("empty marker id", file=source, line=line,
-                                       column=col_of["marker"] + 1, column_name="marker")
-        kind = str(cells[col_of["set"]]).strip().lower() if "set" in col_of else "train"
-        if kind not in SETS:
-            raise MeasurementFileError(f"set must be 'train' or 'test', got {kind!r}",
-                                       file=source, line=line, column=col_of["set"] + 1,
-                                       column_name="set")
-        markers.append(marker)
-        sets.append(kind)
-        lines.append(line)
-    quats = None
-    if pose:
-        quats = table[:, n + 3:n + 7]
-        norms = np.linalg.norm(quats, axis=1)
-        bad = np.flatnonzero(np.abs(norms - 1) > QUATERNION_NORM_TOLERANCE)
-        if bad.size:
-            r = int(bad[0])
-            raise MeasurementFileError(
-                f"quaternion (qw, qx, qy, qz) has norm {norms[r]:.6g}, not 1 (tolerance "
-                f"{QUATERNION_NORM_TOLERANCE:g})", file=source, line=rows[r][0],
-                column=col_of["qw"] + 1, column_name="qw")
-        quats = quats / norms[:, None]
-    weights = table[:, -1].copy() if "weight" in col_of else np.ones(len(rows))
-    inputs = _inputs.parse_input_columns(keys, units, rows, n, source, header_line)
-    return Measurements(q=table[:, :n].copy(), kind="pose" if pose else "point",
-                        positions=table[:, n:n + 3].copy(), quaternions=quats,
-                        markers=np.array(markers, dtype=object), weights=weights,
-                        sets=np.array(sets, dtype=object), lines=np.array(lines),
-                        source=source, inputs=inputs, header_line=header_line)
-
-
-def measurements_from_csv(text: str, source: str = "<csv>") -> Measurements:
-    """Parse CSV text (see the module docstring)."""
+def measurements_from_csv(text: str, source: str = "<csv>", *,
+                          kind_columns: dict | None = None) -> Measurements:
+    """Parse CSV text (see the module docstring; ``kind_columns`` as
+    :func:`~kinmodels.measurement_table.measurements_from_table` takes them)."""
     entries, comments = [], []
     for number, raw in enumerate(io.StringIO(text), start=1):
         stripped = raw.strip()
@@ -285,7 +207,8 @@ def measurements_from_csv(text: str, source: str = "<csv>") -> Measurements:
     names, rows = _inputs.with_metadata([c.strip() for c in names],
                                  [(ln, [c.strip() for c in cells]) for ln, cells in rows],
                                  _inputs.metadata_columns(comments), source)
-    return measurements_from_table(names, rows, source=source, header_line=header_line)
+    return measurements_from_table(names, rows, source=source, header_line=header_line,
+                                   euler_order=_euler_order(comments), kind_columns=kind_columns)
 
 
 def _row_lines(text: str, count: int) -> list[int]:
@@ -294,10 +217,13 @@ def _row_lines(text: str, count: int) -> list[int]:
     if m is None:
         return [0] * count
     decoder, pos, out = json.JSONDecoder(), m.end(), []
+    line, counted = text.count("\n", 0, pos) + 1, pos  # counted up to ``counted``: linear
     for _ in range(count):
         while pos < len(text) and text[pos] in " \t\r\n,":
             pos += 1
-        out.append(text.count("\n", 0, pos) + 1)
+        line += text.count("\n", counted, pos)
+        counted = pos
+        out.append(line)
         try:
             _, pos = decoder.raw_decode(text, pos)
         except json.JSONDecodeError:
@@ -305,7 +231,8 @@ def _row_lines(text: str, count: int) -> list[int]:
     return out
 
 
-def measurements_from_json(text: str, source: str = "<json>") -> Measurements:
+def measurements_from_json(text: str, source: str = "<json>", *,
+                           kind_columns: dict | None = None) -> Measurements:
     """Parse a JSON measurement document (see the module docstring)."""
     try:
         data = json.loads(text)
@@ -337,12 +264,15 @@ def measurements_from_json(text: str, source: str = "<json>") -> Measurements:
         raise MeasurementFileError("\"metadata\" is an object {name: value}", file=source)
     entries = [(0, f"# {k}: {v}") for k, v in metadata.items()]
     names, table = _inputs.with_metadata(names, table, _inputs.metadata_columns(entries), source)
-    return measurements_from_table(names, table, source=source, header_line=header_line)
+    return measurements_from_table(names, table, source=source, header_line=header_line,
+                                   euler_order=_euler_order(entries), kind_columns=kind_columns)
 
 
-def load_measurements(path: str | os.PathLike) -> Measurements:
+def load_measurements(path: str | os.PathLike, *,
+                      kind_columns: dict | None = None) -> Measurements:
     """Read a ``.csv`` or ``.json`` measurement file (UTF-8, a byte-order mark allowed, as
-    spreadsheet programs write one)."""
+    spreadsheet programs write one). ``kind_columns``: the columns of third-party reading kinds
+    (:meth:`kinmodels.registry.Registry.kind_columns`)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8-sig")
@@ -350,26 +280,37 @@ def load_measurements(path: str | os.PathLike) -> Measurements:
         raise MeasurementFileError(f"cannot read: {getattr(exc, 'strerror', None) or exc}",
                                    file=str(path)) from None
     if path.suffix.lower() == ".json":
-        return measurements_from_json(text, str(path))
-    return measurements_from_csv(text, str(path))
+        return measurements_from_json(text, str(path), kind_columns=kind_columns)
+    return measurements_from_csv(text, str(path), kind_columns=kind_columns)
 
 
 # ------------------------------------------------------------------------- writing
 def measurement_table(meas: Measurements) -> tuple[list[str], list[list]]:
-    """Header and rows (metres, radians) of ``meas``; floats kept at full precision."""
+    """Header and rows (metres, radians) of ``meas``; floats kept at full precision, a
+    coordinate or orientation not measured as an empty cell (``None``)."""
     n = meas.joint_count
-    names = [f"q{i}" for i in range(1, n + 1)] + list(POSITION_COLUMNS)
+    names = [f"q{i}" for i in range(1, n + 1)]
+    pos_mask, rot_mask = meas.position_measured(), meas.orientation_measured()
+    axes = [a for a in range(3) if pos_mask[:, a].any()] if meas.kind in ("point", "pose") \
+        else []
+    names += [POSITION_COLUMNS[a] for a in axes]
     if meas.kind == "pose":
         names += list(QUATERNION_COLUMNS)
+    labels = [k for k, v in meas.extra.items() if np.asarray(v).dtype == object]
+    numbers = [k for k in meas.extra if k not in labels]
+    names += numbers + labels
     written = {k: v for k, v in meas.inputs.items() if k != "torque" or
                "payload_mass" not in meas.inputs}  # torques of a payload: the payload is written
     extra, columns = _inputs.input_table(written, n, meas.count)
     names += extra + ["marker", "weight", "set"]
     rows = []
     for i in range(meas.count):
-        values = meas.q[i].tolist() + meas.positions[i].tolist()
+        values = meas.q[i].tolist() + [float(meas.positions[i, a]) if pos_mask[i, a] else None
+                                       for a in axes]
         if meas.kind == "pose":
-            values += meas.quaternions[i].tolist()
+            values += meas.quaternions[i].tolist() if rot_mask[i] else [None] * 4
+        values += [float(meas.extra[k][i]) for k in numbers]
+        values += [str(meas.extra[k][i]) for k in labels]
         values += [int(v) if name.startswith(("dir", "sequence")) else float(v)
                    for name, v in zip(extra, columns[i])]
         rows.append(values + [str(meas.markers[i]), float(meas.weights[i]), str(meas.sets[i])])
@@ -381,7 +322,8 @@ def measurements_to_csv(meas: Measurements) -> str:
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(names)
-    writer.writerows([[repr(v) if isinstance(v, float) else v for v in row] for row in rows])
+    writer.writerows([["" if v is None else repr(v) if isinstance(v, float) else v for v in row]
+                      for row in rows])
     return out.getvalue()
 
 

@@ -56,6 +56,10 @@ class Parameter:
     (``"base"``, ``"tool"``, ``"offset"``, ``"link"``). Three ``"rad"`` parameters sharing a
     ``rotation`` group name are the components of one rotation vector: the harness compares
     them as a rotation (a rotation vector flips at a half turn; the rotation does not).
+    ``label`` is the unit shown to people for a parameter in a scaled unit of its own (a
+    compliance in ``"urad/(N*m)"`` whose ``unit`` is ``"1"``); ``None`` when ``unit`` says it.
+    Calibration judges how far a parameter moved ("far beyond any plausible error") only for
+    lengths and angles without such a label.
     """
 
     name: str
@@ -63,6 +67,7 @@ class Parameter:
     joint: int | None = None
     role: str = "link"
     rotation: str | None = None
+    label: str | None = None
 
 
 class Model(abc.ABC):

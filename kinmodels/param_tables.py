@@ -30,6 +30,7 @@ import numpy as np
 
 from .chain_io import write_atomic
 from .errors import KinmodelsError
+from .numbers import ascii_float
 
 FORMATS = ("json", "csv")
 
@@ -170,7 +171,7 @@ def _number(value, text: bool, name: str, source: str, line, column) -> float:
     """A finite float from a CSV cell (``text``) or a JSON value (a JSON string is no number)."""
     if text:
         try:
-            x = float(value)
+            x = ascii_float(value)
         except ValueError:
             raise ParameterTableError(f"expected a number, got {value!r}", file=source,
                                       line=line, column=column, parameter=name) from None

@@ -150,9 +150,11 @@ class NonGeometricModel(BaseExtension, Model):
                 out += [Parameter(f"backlash{i}", "rad" if k == "R" else "m", i, "backlash")
                         for i, k in joints]
             elif effect == "compliance":
-                out += [Parameter(f"compliance{i}", "1", i, "compliance") for i, k in joints]
+                out += [Parameter(f"compliance{i}", "1", i, "compliance",
+                                  label="urad/(N*m)" if k == "R" else "um/N")
+                        for i, k in joints]
             else:
-                out.append(Parameter("expansion", "1", None, "thermal"))
+                out.append(Parameter("expansion", "1", None, "thermal", label="ppm/K"))
         return tuple(out)
 
     def _slices(self, structure) -> dict:

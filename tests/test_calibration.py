@@ -86,8 +86,9 @@ def test_exact_jacobian_matches_central_differences(registry, puma):
     structure = model.structure_for(puma)
     prob = Problem(model, structure, sim.measurements, ("a", "b"), 1e-4, 1e-4)
     rng = np.random.default_rng(0)
+    # per marker an offset and a rotation: poses see the marker's orientation
     x = np.concatenate([model.from_screw(puma), [0.1, -0.2, 0.3, 0.2, -0.1, 0.3],
-                        rng.normal(scale=0.1, size=6)])
+                        rng.normal(scale=0.1, size=12)])
     jac, method = prob.jacobian(x)
     h = 1e-7
     num = np.stack([(prob.residuals(x + h * e) - prob.residuals(x - h * e)) / (2 * h)
@@ -112,15 +113,17 @@ def test_parallel_axes_report_the_sum_and_free_swaps_the_held_one(registry, puma
 
 
 def test_too_few_readings_says_how_many_are_needed(registry, puma):
-    # from points, 30 less the tool's 3 rotations, less d3 (axes 2 and 3 of the nominal PUMA
-    # are exactly parallel): 26 identifiable at the nominal geometry, so 9 readings
-    sim = _job(puma, count=8, test_count=0, kind="point")
-    with pytest.raises(MeasurementFileError, match=r"has 26 identifiable .* need at least 9 "
+    # from points, 30 less the tool's 3 rotations: 27 identifiable for a robot near the
+    # nominal (the seed's count for position readings), so 10 readings; at the nominal
+    # geometry itself (axes 2 and 3 exactly parallel) d3 adds nothing, and the fit of 10
+    # readings starts from 26
+    sim = _job(puma, count=9, test_count=0, kind="point")
+    with pytest.raises(MeasurementFileError, match=r"has 27 identifiable .* need at least 10 "
                                                    r"readings \(3 equations each"):
         _fit(registry, "dh", puma, sim.measurements)
-    enough = _fit(registry, "dh", puma, _job(puma, count=9, test_count=0,
+    enough = _fit(registry, "dh", puma, _job(puma, count=10, test_count=0,
                                              kind="point").measurements)
-    assert enough.converged and len(enough.identified) == 26
+    assert enough.converged and len(enough.identified) >= 26
 
 
 def test_robust_loss_lists_the_outliers(registry, puma):
@@ -148,7 +151,7 @@ def _errors_at(result, registry, chain, meas):
     prob = Problem(model, result.structure, meas, tuple(result.markers), SIGMA_P, SIGMA_R)
     x = np.concatenate([result.params, [e.value for e in result.estimates
                                         if e.kind != "model"]])
-    return prob.errors(x)[0]
+    return prob.errors(x)[:, :3]  # the position rows
 
 
 def test_three_markers_kfold_and_correlations(registry, puma):
@@ -249,8 +252,11 @@ def test_the_docs_worked_example_runs_and_shows_its_figures():
     scope: dict = {}
     exec(compile(code, "docs/calibration.md", "exec"), scope)  # noqa: S102 - our own page
     result = scope["result"]
-    # the page states 4.6 mm before and 0.0905 mm after on held-out readings
-    assert round(result.validation_before.position_rms * 1e3, 1) == 4.6
+    # the page states 4.0 mm for frames only, 3.1 mm with joint offsets and 0.0905 mm after
+    # on held-out readings
+    assert round(result.validation_before.position_rms * 1e3, 1) == 4.0
+    assert [lv.label for lv in result.levels] == ["frames only", "joint offsets", "mdh"]
+    assert round(result.levels[1].held_out.position_rms * 1e3, 1) == 3.1
     assert round(result.validation_after.position_rms * 1e3, 4) == 0.0905
     assert "base_rz + theta1 only as a sum" in result.held["theta1"]
 

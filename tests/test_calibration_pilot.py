@@ -1,7 +1,7 @@
 """kinmodels/calibration/pilot.py and the restart it gives calibrate: a fit from the
 nominal that stalls (DH and MDH across nearly parallel axes) restarts from the proportional
-pilot's robot; a pilot no better than the first fit, or one where the user holds an unknown,
-changes nothing."""
+pilot's robot, also where the user holds an unknown (it stays held); a pilot no better than the
+first fit changes nothing."""
 
 from __future__ import annotations
 
@@ -59,14 +59,19 @@ def test_a_stalled_dh_family_fit_restarts_from_the_pilot(registry):
                - fits["cpc"].validation_after.position_rms) < 1e-3 * SIGMA_P
     held = [e for e in fits["mdh"].estimates if e.status == "held" and e.kind == "model"]
     assert held and all("held at the value of the pilot fit" in e.note for e in held)
-    # a parameter the user holds stays at nominal: no pilot then
-    model = registry.model("mdh")
-    nominal = model.from_screw(chain)
-    fixed = calibrate(model, nominal, model.structure_for(chain), sim.measurements,
-                      sigma_position=SIGMA_P, sigma_orientation=SIGMA_P, fix=["a5"])
+    # a parameter the user holds stays at its value, and the restart still runs: the pilot's
+    # robot converted by from_screw, the held parameter put back (DH's theta1 only adds to
+    # the base's turn: holding it costs nothing)
+    model = registry.model("dh")
+    fixed = calibrate(model, model.from_screw(chain), model.structure_for(chain),
+                      sim.measurements, sigma_position=SIGMA_P, sigma_orientation=SIGMA_P,
+                      fix=["theta1"])
     est = {e.name: e for e in fixed.estimates}
-    assert est["a5"].status == "fixed" and est["a5"].value == est["a5"].nominal
-    assert all(e.value == e.nominal for e in fixed.estimates if e.status == "held")
+    assert est["theta1"].status == "fixed" and est["theta1"].value == est["theta1"].nominal
+    assert fixed.residual_scale < 1.2
+    assert any("restarted from a proportional pilot" in d for d in fixed.diagnoses)
+    assert abs(fixed.validation_after.position_rms
+               - fits["cpc"].validation_after.position_rms) < 1e-3 * SIGMA_P
 
 
 def test_pilot_model_is_the_nominal_at_zero_and_its_chain_is_its_forward(registry, reference):
@@ -94,33 +99,36 @@ def test_pilot_model_is_the_nominal_at_zero_and_its_chain_is_its_forward(registr
 def test_a_pilot_fit_no_better_than_the_first_is_not_kept(registry):
     puma = registry.robot("puma560").chain()
     # the default orientation noise (sigma_position / L) understates the drawn 5e-5 rad, so
-    # the chi-square passes its quantile and the pilot runs; its fit equals the first to
-    # round-off, on other branches of DH's angles: the first (near the nominal) stays
-    import kinmodels.calibration.fit as fit_module
+    # the chi-square passes its quantile: held theta1 (not certifiable: the stall test
+    # decides) the pilot runs; its fit equals the first to round-off, on other branches of
+    # DH's angles: the first (near the nominal) stays. Without a held parameter the pilot's
+    # stationarity test finds DH's fit at its minimum, and no pilot runs at all.
+    import kinmodels.calibration.restart as restart_module
 
     sim = simulate(puma, count=100, test_count=50, position_noise=SIGMA_P,
                    orientation_noise=SIGMA_P, kind="pose", seed=1)
     model = registry.model("dh")
     args = (model, model.from_screw(puma), model.structure_for(puma), sim.measurements)
-    calls = []
-    real = fit_module.pilot_start
+    real = restart_module.pilot_start
+    for fix, runs in ((["theta1"], True), ([], False)):
+        calls = []
 
-    def counting(*a, **k):
-        calls.append(1)
-        return real(*a, **k)
+        def counting(*a, **k):
+            calls.append(1)
+            return real(*a, **k)
 
-    fit_module.pilot_start = counting
-    try:
-        result = calibrate(*args, sigma_position=SIGMA_P)
-    finally:
-        fit_module.pilot_start = real
-    assert calls, "the pilot should have run on this job"
-    assert not any("pilot" in e.note for e in result.estimates)
-    near = {e.name: e for e in result.estimates}
-    assert abs(near["alpha1"].value - near["alpha1"].nominal) < 0.01  # not -pi/2 for +pi/2
+        restart_module.pilot_start = counting
+        try:
+            result = calibrate(*args, sigma_position=SIGMA_P, fix=fix)
+        finally:
+            restart_module.pilot_start = real
+        assert bool(calls) == runs
+        assert not any("pilot" in e.note for e in result.estimates)
+        near = {e.name: e for e in result.estimates}
+        assert abs(near["alpha1"].value - near["alpha1"].nominal) < 0.01  # not -pi/2 for +pi/2
 
 
-def test_no_pilot_where_the_user_fixes_a_marker(registry):
+def test_a_marker_the_user_fixes_stays_where_stated(registry):
     robot = registry.robot("ur10")
     chain = robot.chain()
     markers = {"1": [0.05, 0.0, 0.1], "2": [0.03, -0.069, 0.12]}

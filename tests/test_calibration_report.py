@@ -5,13 +5,12 @@ from __future__ import annotations
 
 import base64
 import re
-from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from kinmodels.calibration import calibrate
-from kinmodels.calibration_report import ReportError, reading_errors, write_report
+from kinmodels.calibration_report import ReportError, write_report
 from kinmodels.simulate import simulate
 
 #: The report's per-reading errors and the result's statistics are the same arithmetic on the
@@ -37,19 +36,17 @@ def job():
 
 
 def test_per_reading_errors_reproduce_the_result_statistics(job):
-    model, meas, result = job
-    train = meas.subset(meas.sets == "train")
-    test = meas.subset(meas.sets == "test")
-    for calibrated, stats in ((False, result.train_before), (True, result.train_after)):
-        pos, rot = reading_errors(model, result, train, calibrated=calibrated)
-        assert np.sqrt(np.mean(pos**2)) == pytest.approx(stats.position_rms,
-                                                         rel=SAME_ARITHMETIC_RTOL)
-        assert np.max(pos) == pytest.approx(stats.position_max, rel=SAME_ARITHMETIC_RTOL)
-        assert np.sqrt(np.mean(rot**2)) == pytest.approx(stats.orientation_rms,
-                                                         rel=SAME_ARITHMETIC_RTOL)
-    pos, _ = reading_errors(model, result, test)
-    assert np.sqrt(np.mean(pos**2)) == pytest.approx(result.validation_after.position_rms,
-                                                     rel=SAME_ARITHMETIC_RTOL)
+    _, _, result = job
+    pairs = ((result.reading_errors["identification"], result.train_before, result.train_after),
+             (result.reading_errors["held out"], result.validation_before,
+              result.validation_after))
+    for (before, after), stats_before, stats_after in pairs:
+        for errors, stats in ((before, stats_before), (after, stats_after)):
+            assert np.sqrt(np.mean(errors ** 2)) == pytest.approx(stats.position_rms,
+                                                                  rel=SAME_ARITHMETIC_RTOL)
+            assert np.max(errors) == pytest.approx(stats.position_max, rel=SAME_ARITHMETIC_RTOL)
+    # "before" is the frames-only baseline, the first level
+    assert result.train_before == result.levels[0].train
 
 
 def test_markdown_report_has_the_tables_and_figures_beside_it(job, tmp_path):
@@ -82,7 +79,8 @@ def test_html_report_stands_alone(job, tmp_path):
     assert len(images) == 4
     assert all(base64.b64decode(img).startswith(PNG_SIGNATURE) for img in images)
     assert text.startswith("<!DOCTYPE html>") and text.rstrip().endswith("</html>")
-    assert text.count("<tr>") == 1 + 2 + 1 + len(result.estimates)  # errors, parameters
+    # levels, errors, parameters: a header row and a row each
+    assert text.count("<tr>") == (1 + len(result.levels)) + (1 + 2) + (1 + len(result.estimates))
     assert [p.name for p in tmp_path.iterdir()] == ["puma.html"]
 
 
@@ -91,15 +89,15 @@ def test_a_report_without_the_readings_says_what_it_lacks(job, tmp_path):
     path = tmp_path / "summary.md"
     write_report(result, path)
     text = path.read_text()
-    assert "Per-reading errors were not computed" in text
-    assert text.count("![") == 1  # the correlation matrix only
+    assert "The errors against each joint reading need the readings" in text
+    assert text.count("![") == 3  # histograms, by reading (the result's own errors), correlation
 
 
 def test_bad_requests_are_typed_errors(job, tmp_path):
     model, meas, result = job
     with pytest.raises(ReportError, match="a report is .md or .html"):
         write_report(result, tmp_path / "r.pdf")
-    other = replace(meas, markers=np.full(meas.count, "7", dtype=object))
-    with pytest.raises(ReportError, match=r"marker\(s\) \['7'\]"):
+    other = meas.subset(np.arange(meas.count) % 2 == 0)  # not the readings of this result
+    with pytest.raises(ReportError, match="training readings, the result has 60"):
         write_report(result, tmp_path / "r.md", model=model, measurements=other)
     assert not (tmp_path / "r.md").exists()

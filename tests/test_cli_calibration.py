@@ -75,11 +75,12 @@ def test_calibrate_from_a_parameter_table(job, tmp_path):
                                     "--measurements", str(job / "job.csv"), "--marker",
                                     "t=0.05,0,0.1", "--sigma-position", "0.05mm"])
     assert res.exit_code == 0, res.output
-    assert "identified unknowns (30 of 45)" in res.output
+    # 45 unknowns: 36 of DH, 6 of the frame, the marker's offset and, for poses, its turn
+    assert "identified unknowns (30 of 48)" in res.output
 
 
 BAD_FILES = {
-    "missing.csv": ("q1,q2,q3,q4,q5,q6,x,y\n" + "0,0,0,0,0,0,1,2\n", "line 1", "missing column"),
+    "missing.csv": ("q1,q2,q4,q5,q6,x,y,z\n" + "0,0,0,0,0,1,2,3\n", "line 1", "missing column"),
     "nan.csv": ("q1,q2,q3,q4,q5,q6,x,y,z\n0,0,0,0,0,0,1,nan,3\n", "line 2, column 8",
                 "not finite"),
     "unit.csv": ("q1,q2,q3,q4,q5,q6,x[yd],y,z\n0,0,0,0,0,0,1,2,3\n", "line 1, column 7",
@@ -88,14 +89,21 @@ BAD_FILES = {
                    "row has 8 values"),
     "duplicate.csv": ("q1,q2,q3,q4,q5,q6,x,y,z,z\n0,0,0,0,0,0,1,2,3,4\n", "line 1, column 10",
                       "duplicate column"),
-    "few.csv": ("q1,q2,q3,q4,q5,q6,x,y,z\n" + "0.1,0.2,0.3,0.4,0.5,0.6,1,2,3\n" * 3, "few.csv",
-                "need at least"),
+    # three readings of the PUMA itself (made in the test: plausible, only too few)
+    "few.csv": (None, "few.csv", "need at least"),
 }
 
 
 @pytest.mark.parametrize("name", sorted(BAD_FILES))
 def test_bad_measurements_exit_2_and_write_nothing(tmp_path, name):
     text, where, words = BAD_FILES[name]
+    if text is None:
+        from kinmodels.measurements import measurements_to_csv
+        from kinmodels.robots import BY_NAME
+        from kinmodels.simulate import simulate
+
+        text = measurements_to_csv(simulate(BY_NAME["puma560"].chain(), count=3, kind="point",
+                                            seed=0).measurements)
     path = tmp_path / name
     path.write_text(text)
     outputs = [tmp_path / "cal.json", tmp_path / "rep.json"]

@@ -60,7 +60,14 @@ def test_quaternions_round_trip_through_rotations():
 
 BAD_CSV = [
     # (text, line, column, words in the message)
-    ("q1,q2,x,y\n0,0,1,2\n", 1, 5, "missing column(s) ['z']"),
+    ("q1,x,y,qw,qx,qy\n0,1,2,1,0,0\n", 1, 7, "missing column(s) ['qz']"),
+    ("q1\n0\n", 1, 2, "missing column(s) ['x', 'y', 'z']"),
+    ("q1,x,y,z\n\u0663,1,2,3\n", 2, 1, "ASCII digits"),  # an Arabic-Indic three
+    ("q1,x,y,z\n\uff11,1,2,3\n", 2, 1, "ASCII digits"),  # a full-width one
+    ("q1,x,y,z\n1_0,1,2,3\n", 2, 1, "ASCII digits"),  # Python's float reads ten
+    ("q1,x,y,z\n0,1e160,2,3\n", 2, 2, "beyond any physical size"),
+    ("q1,x,y,z\n0,1.1e6,2,3\n", 2, 2, "millimetres? write x[mm]"),
+    ("q1,x,y,z,weight\n0,1,2,3,1e30\n", 2, 5, "weight must be positive, between 1e-06"),
     ("q1,q3,x,y,z\n0,0,1,2,3\n", 1, 6, "missing column(s) ['q2']"),
     ("q1,x,y,z\n0,1,nan,3\n", 2, 3, "not finite"),
     ("q1,x,y,z\n0,1,inf,3\n", 2, 3, "not finite"),

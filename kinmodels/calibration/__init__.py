@@ -8,7 +8,10 @@ with standard deviations, correlations, held-out errors and diagnoses
 """
 
 from .fit import LOSSES, MAX_EVALUATIONS, STRONG_CORRELATION, calibrate
-from .result import CalibrationResult, ErrorStats, Estimate, Outlier
+from .kinds import MarkerReadings, PlaneContacts, ReadingKind
+from .levels import LEVELS, JointOffsets
+from .result import CalibrationResult, ErrorStats, Estimate, LevelFit, Outlier
 
 __all__ = ["calibrate", "MAX_EVALUATIONS", "CalibrationResult", "ErrorStats", "Estimate",
-           "Outlier", "LOSSES", "STRONG_CORRELATION"]
+           "LevelFit", "Outlier", "LOSSES", "LEVELS", "STRONG_CORRELATION", "JointOffsets",
+           "ReadingKind", "MarkerReadings", "PlaneContacts"]

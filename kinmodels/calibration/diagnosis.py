@@ -29,6 +29,11 @@ def change(estimate) -> float:
 
 
 def _far(estimate, length: float) -> bool:
+    """Whether a model parameter moved beyond any plausible error: lengths by 0.1 L, angles
+    and direction components by 0.3; never a parameter in a scaled unit of its own (a
+    compliance in urad/(N m) is of order one for any real joint)."""
+    if getattr(estimate, "label", ""):
+        return False
     return abs(change(estimate)) > (FAR_LENGTH * length if estimate.unit == "m" else FAR_ANGLE)
 
 
@@ -69,12 +74,14 @@ def diagnose(result, train, kinds: str, length: float) -> list[str]:
         far = [f"{e.name} {change(e):+.3g} {e.unit}" for e in result.estimates
                if e.status == "identified" and e.kind == "model" and _far(e, length)]
         if far:  # a fit at the noise whose parameters left the stated errors far behind
-            out.append("the fit reaches the noise, but parameters moved far beyond any "
-                       "plausible error (" + ", ".join(far[:6]) + "): either the nominal "
-                       "robot is not this robot, or the convention is near a singularity of "
-                       "its parameters (DH/MDH at nearly parallel axes), so they mean nothing "
-                       "one by one and a convention proportional there (`kinmodels conform`) "
-                       "describes the robot with small changes")
+            out.append("the residuals are at the stated noise, but parameters moved far "
+                       "beyond any plausible error (" + ", ".join(far[:6]) + "): either the "
+                       "nominal robot is not this robot, a tool or marker frame is turned or "
+                       "offset more than stated (--marker ID=x,y,z,rx,ry,rz), "
+                       "or the convention is near a singularity of its parameters (DH/MDH "
+                       "at nearly parallel axes), so they mean nothing one by one and a "
+                       "convention proportional there (`kinmodels conform`) describes the "
+                       "robot with small changes")
     if result.residual_scale < RESIDUAL_SCALE_LOW:
         out.append(f"the residuals are {result.residual_scale:.3g} times the stated noise: the "
                    "stated noise is larger than the real one (a bare number is in metres or "
@@ -92,3 +99,64 @@ def diagnose(result, train, kinds: str, length: float) -> list[str]:
         out.append("joints barely moving across the readings (range): " + ", ".join(narrow)
                    + ": their axes are poorly located; spread the poses")
     return out
+
+
+def _mm(stats) -> str:
+    return f"{stats.position_rms * 1e3:.4g} mm"
+
+
+def verdicts(result, residual_variance: float, equations: int) -> list[str]:
+    """What the lower levels and the readings not fitted say of ``result``: the improvement
+    over the frames-only baseline, overfitting (:func:`~.validate.beyond_noise`) with the
+    simpler level that predicts better, and whether held-out readings confirm the noise."""
+    from .validate import beyond_noise
+
+    levels = result.levels
+    if not levels:
+        return []
+    mine, base = levels[-1], levels[0]
+    out = []
+    held = mine.held_out
+    if held is None:
+        if len(levels) > 1:
+            out.append(f"training readings: {mine.label} fits them to {_mm(mine.train)} RMS, "
+                       f"the nominal robot with its frames fitted (frames only) to "
+                       f"{_mm(base.train)}")
+        out.append(f"no readings were held out: the residuals ({result.residual_scale:.3g} "
+                   "times the stated noise) say how the fit matches its own readings, not how "
+                   "it predicts others (give test rows, --validate FILE or --kfold K)")
+        return out
+    if len(levels) > 1:
+        others = ", ".join(f"{lv.label} {_mm(lv.held_out)}" for lv in levels[:-1]
+                           if lv.held_out is not None)
+        out.append(f"held out ({mine.source}): {mine.label} predicts {_mm(held)} RMS, against "
+                   f"{others} (frames only: the nominal robot with the instrument frame and "
+                   "markers fitted)")
+    ratio = beyond_noise(held, held.rows or 0, residual_variance, mine.unknowns, equations)
+    simpler = [lv for lv in levels[:-1] if lv.held_out is not None and lv.unknowns
+               < mine.unknowns and _score(lv.held_out) < _score(held)]
+    best = min(simpler, key=lambda lv: _score(lv.held_out), default=None)
+    if ratio is not None:
+        what = (f"overfitting: {best.label} ({best.unknowns} unknowns) predicts them better, "
+                f"{_mm(best.held_out)}: calibrate at that level (--level {best.level}) or let "
+                "the data choose (kinmodels compare)" if best is not None else
+                "too few readings for its unknowns, readings that do not span the workspace, "
+                "or a model that cannot describe the robot")
+        out.append(f"the held-out errors ({_mm(held)}, {held.scale:.3g} times the stated "
+                   f"noise) are {ratio:.3g} times what the fit's residuals ({_mm(mine.train)}) "
+                   f"and the noise explain for {mine.unknowns} unknowns: {what}")
+    elif best is not None:
+        out.append(f"{best.label} ({best.unknowns} unknowns) predicts the held-out readings "
+                   f"better than {mine.label} ({mine.unknowns} unknowns): {_mm(best.held_out)} "
+                   f"against {_mm(held)}; these readings support no more than {best.label} "
+                   "(kinmodels compare chooses by cross-validation)")
+    elif held.scale is not None and held.scale <= RESIDUAL_SCALE_LIMIT:
+        out.append(f"the held-out readings confirm the fit: their errors are {held.scale:.3g} "
+                   "times the stated noise")
+    return out
+
+
+def _score(stats) -> float:
+    """A level's held-out error for comparing levels: the RMS of normalised residuals (the
+    position RMS where it is not known)."""
+    return stats.scale if stats.scale is not None else stats.position_rms

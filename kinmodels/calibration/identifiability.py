@@ -113,8 +113,9 @@ def choose_unknowns(jac: np.ndarray, stages: list[list[int]],
 
 
 def held_notes(jac: np.ndarray, stages: list[list[int]], chosen: list[int], names,
-               units, held_at: str = "nominal") -> dict[int, str]:
-    """Each held candidate with the combination identified instead, in words."""
+               units, held_at: str | dict = "nominal") -> dict[int, str]:
+    """Each held candidate with the combination identified instead, in words; ``held_at``
+    says at what value (a dict: per unknown, ``"nominal"`` for those it does not name)."""
     held = [i for s in stages for i in s if i not in chosen]
     if not held:
         return {}
@@ -122,5 +123,8 @@ def held_notes(jac: np.ndarray, stages: list[list[int]], chosen: list[int], name
     coef = np.linalg.lstsq(jac[:, chosen], jac[:, held], rcond=None)[0] if chosen else \
         np.zeros((0, len(held)))
     zero = norms[held] <= 1e-12 * max(float(np.max(norms)), 1e-300)
-    return {i: held_combination(coef[:, k], bool(zero[k]), chosen, i, names, units, held_at)
+    where = held_at if isinstance(held_at, dict) else {}
+    default = held_at if isinstance(held_at, str) else "nominal"
+    return {i: held_combination(coef[:, k], bool(zero[k]), chosen, i, names, units,
+                                where.get(i, default))
             for k, i in enumerate(held)}

@@ -25,6 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..chain import Chain
+from ..errors import KinmodelsError
+from ..identification import RANK_RTOL
 from ..model import Parameter
 from ..screw import vector_from_pose
 from ..serial import line_constants, small_poses
@@ -76,25 +78,64 @@ class LinkDisplacements(SerialLinkModel):
                                for c, m in zip(consts, self._consts)])
 
 
-def pilot_start(model, structure, nominal: Chain, problem, x0, fit):
-    """A start for ``model``'s fit of ``problem`` from the pilot's: the unknowns ``x0``
-    ``(k + 6 + 3 m,)`` with the model's ``k`` parameters replaced by ``from_screw`` of the
-    pilot's fitted robot, and the frame and markers the pilot fitted; ``None`` where the model
-    cannot take it (per-reading inputs, another per-joint structure for the fitted robot, a
-    geometry it cannot express exactly). ``fit(problem, start, stages, scales, extra)`` is the
-    calibration's own fit.
-    """
-    if model.required_inputs(structure) or model.inapplicable_properties():
-        return None
-    kinds = nominal.structure
+def pilot_problem(problem, nominal: Chain):
+    """The pilot model of ``nominal`` on ``problem``'s readings, with the same unknowns after
+    the model's: ``(pilot, its problem)``."""
     pilot = LinkDisplacements(nominal)
-    k, kp = problem.k, 6 * (len(kinds) + 1)
-    pp = Problem(pilot, kinds, problem.meas, problem.marker_ids, problem.sigma_position,
-                 problem.sigma_orientation)
-    start = np.concatenate([np.zeros(kp), x0[k:]])
-    stages = [[], list(range(kp)), list(range(kp, pp.size))]
+    return pilot, problem.with_model(pilot, nominal.structure)
+
+
+def stationarity_gain(model, structure, nominal: Chain, problem, x, candidates) -> float | None:
+    """The drop of the chi-square that one Gauss-Newton step of the pilot would give from the
+    robot of ``x`` (``problem``'s unknowns, the model's parameters first): the squared norm
+    of the residuals projected on the pilot's columns and the ``candidates`` among the other
+    unknowns (those the fit may move). Complete conventions describe the same robots, so at
+    a minimum of ``model`` over them it is zero to the solver's tolerance; a significant gain
+    says the fit stopped where its own parameters are singular or at a local minimum, and a
+    complete convention would go on. ``None`` where the model's parameters describe no chain.
+    """
+    k = problem.k
+    try:
+        chain = model.to_screw(x[:k], structure)
+    except KinmodelsError:
+        return None
+    if chain.structure != nominal.structure:
+        return None
+    pilot, pp = pilot_problem(problem, nominal)
+    kp = pp.k
+    xp = np.concatenate([pilot._from_screw(chain, nominal.structure), x[k:]])
+    res = pp.residuals(xp)
+    cols = list(range(kp)) + [kp + i - k for i in candidates if i >= k]
+    jac, _ = pp.jacobian(xp, cols)
+    from ..identification import unit_columns
+
+    u, s, _ = np.linalg.svd(unit_columns(jac[:, cols]), full_matrices=False)
+    basis = u[:, s > s[0] * RANK_RTOL] if s.size and s[0] > 0 else u[:, :0]
+    return float(np.sum((basis.T @ res) ** 2))
+
+
+def pilot_start(model, structure, nominal: Chain, problem, start, stages, fit):
+    """A start for ``model``'s fit of ``problem`` from the pilot's: the unknowns ``start``
+    ``(size,)`` with the model's ``k`` parameters replaced by ``from_screw`` of the pilot's
+    fitted robot (except those in no stage, held by the user: they keep their values), and
+    the other unknowns the pilot fitted; ``None`` where the model cannot take it (another
+    per-joint structure for the fitted robot, a geometry it cannot express exactly).
+    ``stages`` are the model fit's; the pilot fits the other unknowns of the same stages,
+    from ``start``. ``fit(problem, start, stages, scales, extra)`` is the calibration's own.
+    """
+    kinds = nominal.structure
+    pilot, pp = pilot_problem(problem, nominal)
+    k, kp = problem.k, pp.k
+    try:  # from the robot of ``start`` where it is one (a warm start), else the nominal
+        chain = model.to_screw(start[:k], structure)
+        first = pilot._from_screw(chain, kinds) if chain.structure == kinds else np.zeros(kp)
+    except KinmodelsError:
+        first = np.zeros(kp)
+    xp = np.concatenate([first, start[k:]])
+    rest = [[kp + i - k for i in stage if i >= k] for stage in stages]
+    pstages = [[], list(range(kp))] + [r for r in rest if r]
     length = nominal.characteristic_length()
-    result = fit(pp, start, stages, unknown_scales(pp.units(), length),
+    result = fit(pp, xp, pstages, unknown_scales(pp.units(), length),
                  ExtraRows(pp.size, {}, [], length))
     fitted = pilot.to_screw(result.x[:kp], kinds)
     # a start is optional: a model that cannot take this robot, whatever its code raises
@@ -105,4 +146,7 @@ def pilot_start(model, structure, nominal: Chain, problem, x0, fit):
         params = model.from_screw(fitted)
     except Exception:  # noqa: BLE001
         return None
+    held = np.ones(k, bool)
+    held[[i for stage in stages for i in stage if i < k]] = False
+    params = np.where(held, start[:k], params)  # the user's fixed parameters stay put
     return np.concatenate([params, result.x[kp:]])

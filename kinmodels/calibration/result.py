@@ -14,8 +14,12 @@ from ..convert import structure_text
 class Estimate:
     """One unknown: ``status`` is ``"identified"``, ``"held"`` (not identifiable from these
     data; ``note`` names the combination identified instead) or ``"fixed"`` (by the user).
-    ``kind`` is ``"model"``, ``"frame"`` or ``"marker"``. ``std`` is ``nan`` unless identified.
-    Values in metres and radians."""
+    ``kind`` is ``"model"``, ``"frame"``, ``"marker"`` or ``"kind"`` (an unknown of the reading
+    kind, such as a touched plane's pose). ``std`` is ``nan`` unless identified. Values in
+    metres and radians (or the model's own scaled unit, ``label``).
+    ``nominal`` is the value stated before the fit (a model parameter's nominal, the stated
+    instrument frame and markers); the fit started from the frames-only fit's values of the
+    frame, markers and the kind's unknowns."""
 
     name: str
     unit: str
@@ -25,19 +29,27 @@ class Estimate:
     std: float
     status: str
     note: str = ""
+    #: The unit shown for a parameter in scaled units (``"urad/(N*m)"`` for a compliance
+    #: whose ``unit`` is ``"1"``); empty when ``unit`` says it.
+    label: str = ""
 
 
 @dataclass(frozen=True)
 class ErrorStats:
-    """Errors of predicted against measured readings: position in metres (of the 3-D error
-    vector's norm), orientation in radians (the angle of the rotation error; ``None`` for
-    points). ``count`` readings."""
+    """Errors of predicted against measured readings: position in metres (of the error vector's
+    norm over the coordinates each reading measured; a plane contact's distance), orientation in
+    radians (the angle of the rotation error; ``None`` without orientations). ``count``
+    readings; ``scale``, when given, the RMS of the errors in units of the stated noise (1 when
+    the readings are predicted to their noise)."""
 
     count: int
     position_rms: float
     position_max: float
     orientation_rms: float | None = None
     orientation_max: float | None = None
+    scale: float | None = None
+    #: Number of residual rows (measured components) behind ``scale``.
+    rows: int | None = None
 
     @classmethod
     def of(cls, dpos: np.ndarray, drot: np.ndarray | None) -> "ErrorStats":
@@ -50,17 +62,68 @@ class ErrorStats:
                          orientation_max=float(np.max(a)))
         return cls(**stats)
 
+    @classmethod
+    def of_rows(cls, errors: np.ndarray, mask: np.ndarray, row_units,
+                normalized: np.ndarray | None = None) -> "ErrorStats":
+        """From a reading kind's errors ``(N, r)`` (rows ``mask`` ``(N, r)`` measured; units
+        ``row_units`` ``(r,)``, ``"m"`` or ``"rad"``) and, optionally, the same errors
+        normalised by the noise."""
+        units = np.asarray(row_units)
+        stats = {"count": len(errors)}
+        for name, unit in (("position", "m"), ("orientation", "rad")):
+            rows = units == unit
+            have = mask[:, rows].any(axis=1) if rows.any() else np.zeros(len(errors), bool)
+            if not have.any():
+                if name == "position":
+                    stats.update(position_rms=float("nan"), position_max=float("nan"))
+                continue
+            norms = np.sqrt(np.sum(np.where(mask[:, rows], errors[:, rows], 0) ** 2, axis=1))
+            stats[f"{name}_rms"] = float(np.sqrt(np.mean(norms[have] ** 2)))
+            stats[f"{name}_max"] = float(np.max(norms[have]))
+        if normalized is not None and mask.any():
+            stats["scale"] = float(np.sqrt(np.mean(normalized[mask] ** 2)))
+            stats["rows"] = int(mask.sum())
+        return cls(**stats)
+
+
+@dataclass(frozen=True)
+class LevelFit:
+    """One level fitted to the same readings (:mod:`.levels`): ``level`` (``"frames"``,
+    ``"offsets"`` or ``"geometric"``), ``label`` (``"frames only"``, ``"joint offsets"``, the
+    model's name), the ``unknowns`` it identified, its ``train`` errors and ``chi2`` (sum of
+    squared normalised residuals) with ``dof`` degrees of freedom, and its errors on readings it
+    did not fit (``held_out``; ``None`` without any), from ``source`` (``"set column"``, a
+    file, ``"5-fold"``)."""
+
+    level: str
+    label: str
+    unknowns: int
+    train: ErrorStats
+    chi2: float
+    dof: int
+    held_out: ErrorStats | None = None
+    source: str | None = None
+
+    def to_dict(self) -> dict:
+        return {"level": self.level, "label": self.label, "unknowns": self.unknowns,
+                "train": _stats_dict(self.train), "chi2": _finite(self.chi2), "dof": self.dof,
+                "held_out": _stats_dict(self.held_out), "source": self.source}
+
 
 @dataclass(frozen=True)
 class Outlier:
     """A reading whose residual is beyond the chi-square bound (see ``calibrate``): its
     ``line`` in the file (0 if not from a file), ``index`` among the training readings,
-    ``marker`` and ``sigmas``, its residual norm in units of the stated noise."""
+    ``marker`` and ``sigmas``, how far out it is as the normal deviate of the same tail
+    probability (its chi-square of as many degrees of freedom as it has rows, in units of the
+    robust residual variance: a reading "at 4 sigma" is as rare as a normal value beyond 4).
+    ``excluded``: left out of the fit (``exclude_outliers``)."""
 
     line: int
     index: int
     marker: str
     sigmas: float
+    excluded: bool = False
 
 
 @dataclass(eq=False)
@@ -110,7 +173,28 @@ class CalibrationResult:
     outliers: list[Outlier]
     diagnoses: list[str]
     identification_time: float
+    #: The levels fitted to the same readings, lowest first, this fit last (:class:`LevelFit`);
+    #: the first, ``frames only``, is the baseline every improvement is stated against.
+    levels: list = field(default_factory=list)
+    #: Position error per reading (m) before (the frames-only baseline) and after, by set:
+    #: ``{"identification": ((N,), (N,)), "held out": ...}`` (NaN where a reading has none).
+    reading_errors: dict = field(default_factory=dict)
+    #: Seconds spent on the lower levels' fits and their validation, besides identification.
+    baseline_time: float = 0.0
+    #: Per training reading, how many sigmas out it is (as :attr:`Outlier.sigmas`) ``(N,)``.
+    reading_sigmas: np.ndarray | None = None
     extra: dict = field(default_factory=dict)
+
+    @property
+    def held_out_scale(self) -> float | None:
+        """The held-out RMS of normalised residuals (1 at the stated noise; ``None`` without
+        held-out readings): what ``--fail-above`` judges."""
+        return None if self.validation_after is None else self.validation_after.scale
+
+    @property
+    def baseline(self) -> LevelFit | None:
+        """The frames-only level (the robot nominal), if it was fitted."""
+        return next((lv for lv in self.levels if lv.level == "frames"), None)
 
     def estimate(self, name: str) -> Estimate:
         for e in self.estimates:
@@ -129,9 +213,7 @@ class CalibrationResult:
     def to_dict(self) -> dict:
         """A JSON-ready summary (SI units: metres, radians, seconds)."""
 
-        def stats(s):
-            return None if s is None else s.__dict__.copy()
-
+        stats = _stats_dict
         return {
             "schema": "kinmodels.calibration", "schema_version": 1,
             "model": self.model_name, "structure": structure_text(self.structure),
@@ -144,7 +226,9 @@ class CalibrationResult:
             "sigma_position_m": self.sigma_position,
             "sigma_orientation_rad": self.sigma_orientation,
             "parameters": {n: float(v) for n, v in zip(self.parameter_names, self.params)},
-            "estimates": [e.__dict__ | {"std": _finite(e.std)} for e in self.estimates],
+            "estimates": [{k: v for k, v in e.__dict__.items() if k != "label"}
+                          | {"std": _finite(e.std), "unit": e.label or e.unit}
+                          for e in self.estimates],
             "identified": list(self.identified),
             "correlation": self.correlation.tolist(),
             "strong_correlations": [list(c) for c in self.strong_correlations],
@@ -156,8 +240,16 @@ class CalibrationResult:
                            "after": stats(self.validation_after)},
             "outliers": [o.__dict__ for o in self.outliers],
             "diagnoses": list(self.diagnoses),
+            "levels": [lv.to_dict() for lv in self.levels],
+            "held_out_scale": self.held_out_scale,
+            "baseline_time_s": self.baseline_time,
         } | self.extra
 
 
-def _finite(x: float):
-    return float(x) if np.isfinite(x) else None
+def _finite(x):
+    return float(x) if x is not None and np.isfinite(x) else None
+
+
+def _stats_dict(s: ErrorStats | None):
+    return None if s is None else {k: _finite(v) if isinstance(v, float) else v
+                                   for k, v in s.__dict__.items()}

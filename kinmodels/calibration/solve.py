@@ -38,11 +38,14 @@ def chi2_gain(jac: np.ndarray, chosen: list[int], added: list[int], res: np.ndar
 
 
 class Objective:
-    """Residuals and Jacobian of the chosen unknowns, plus prior and constraint rows."""
+    """Residuals and Jacobian of the chosen unknowns, plus prior and constraint rows.
+    ``columns``: the unknowns whose columns :meth:`full_jacobian` computes (default all; the
+    others are left zero, so a fit of the frames alone never differentiates the model)."""
 
-    def __init__(self, problem, x0, chosen, scales, extra: ExtraRows):
+    def __init__(self, problem, x0, chosen, scales, extra: ExtraRows, columns=None):
         self.problem, self.x0, self.chosen, self.scales = problem, x0, chosen, scales
         self.extra = extra
+        self.columns = columns
         self.method = "?"
 
     def full(self, z):
@@ -54,19 +57,21 @@ class Objective:
         x = self.full(z)
         return np.concatenate([self.problem.residuals(x), self.extra.values(x)])
 
-    def full_jacobian(self, x):
-        jac, self.method = self.problem.jacobian(x)
+    def full_jacobian(self, x, columns=None):
+        jac, method = self.problem.jacobian(x, self.columns if columns is None else columns)
+        if method != "none":
+            self.method = method
         return np.vstack([jac, self.extra.jacobian(x)])
 
     def jac(self, z):
-        return self.full_jacobian(self.full(z))[:, self.chosen] * self.scales
+        return self.full_jacobian(self.full(z), self.chosen)[:, self.chosen] * self.scales
 
 
 def solve(obj: Objective, loss: str, f_scale: float, max_iterations: int):
     """scipy's least squares of ``obj`` from its start: MINPACK's Levenberg-Marquardt for the
     plain loss (and at least as many rows as unknowns), a trust region for a robust one."""
     z0 = np.zeros(len(obj.chosen))
-    m = obj.problem.meas.count * obj.problem.meas.rows_per_reading + obj.extra.count
+    m = obj.problem.equations + obj.extra.count
     method = "lm" if loss == "linear" and m >= len(z0) else "trf"
     kwargs = {} if method == "lm" else {"loss": loss, "f_scale": f_scale}
     return scipy.optimize.least_squares(obj.fun, z0, jac=obj.jac, method=method,
@@ -76,6 +81,11 @@ def solve(obj: Objective, loss: str, f_scale: float, max_iterations: int):
 
 @dataclass
 class Fit:
+    """One fit: the unknowns ``x`` at the solution and the ``start`` it began from, scipy's
+    ``sol``, its objective, the ``chosen`` unknowns, the candidates' ``rank``, the Jacobian of
+    all unknowns at the solution, and unknowns identifiable there that the data do not
+    support (``{index: chi-square gain}``)."""
+
     x: np.ndarray
     sol: object
     obj: Objective
@@ -83,6 +93,7 @@ class Fit:
     rank: int
     jac_end: np.ndarray
     insignificant: dict
+    start: np.ndarray | None = None
 
 
 def residual_variance(sol, unknowns: int) -> float:
@@ -97,11 +108,12 @@ def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_iteration
     parallel axes, a true one without) and the added unknowns lower the chi-square
     significantly, solve again with them."""
     x = start.copy()
-    obj = Objective(problem, x, [], scales[[]], extra)
+    columns = sorted(i for stage in stages for i in stage)
+    obj = Objective(problem, x, [], scales[[]], extra, columns)
     chosen, rank = choose_unknowns(obj.full_jacobian(x), stages)
     insignificant: dict[int, float] = {}
     for attempt in range(2):
-        obj = Objective(problem, x, chosen, scales[chosen], extra)
+        obj = Objective(problem, x, chosen, scales[chosen], extra, columns)
         sol = solve(obj, loss, f_scale, max_iterations)
         x = obj.full(sol.x)
         jac_end = obj.full_jacobian(x)
@@ -118,7 +130,13 @@ def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_iteration
             break
         chosen, rank = again, rank_again
         x = np.where(np.isin(np.arange(x.size), chosen), x, start)  # newly held: at start
-    return Fit(x, sol, obj, chosen, rank, jac_end, insignificant)
+    return Fit(x, sol, obj, chosen, rank, jac_end, insignificant, start)
+
+
+def chi_square(sol, rows: int) -> float:
+    """The sum of squared normalised residuals of the readings' ``rows`` (no prior or
+    constraint rows)."""
+    return float(np.sum(sol.fun[:rows] ** 2))
 
 
 def stalled(sol, rows: int, unknowns: int) -> bool:
@@ -126,7 +144,7 @@ def stalled(sol, rows: int, unknowns: int) -> bool:
     probability :data:`SIGNIFICANCE` for the stated noise (a local minimum, or a model or a
     noise that does not fit): one fit at the noise in a thousand gets a pilot for nothing."""
     dof = max(rows - unknowns, 1)
-    return float(np.sum(sol.fun[:rows] ** 2)) > scipy.stats.chi2.ppf(1 - SIGNIFICANCE, dof)
+    return chi_square(sol, rows) > scipy.stats.chi2.ppf(1 - SIGNIFICANCE, dof)
 
 
 def significantly_better(new: Fit, old: Fit) -> bool:

@@ -1,0 +1,229 @@
+"""Checks of the readings against the robot, before anything is fitted.
+
+A measurement file can be valid (every cell a finite number in a known unit) and still be
+nonsense for this robot: positions in millimetres under a column without ``[mm]``, joint
+readings in degrees, a length unit on a revolute joint, a row copied twice, a column that never
+changes. The robot's joint kinds, its joint limits and the nominal robot's predictions at the
+same joint readings are known, so each of these is found and named, with the likely unit,
+before the fit (a :class:`ImplausibleReadingsError`, exit code 2 from the command line):
+
+* ``units``: a length unit on a revolute joint's column, an angle unit on a prismatic one;
+  joint readings beyond the joint's limits (by :data:`LIMIT_MARGIN`) that a unit explains;
+  positions whose spread differs from the nominal robot's by more than :data:`SPREAD_RATIO`,
+  with the unit that explains the ratio;
+* ``duplicates``: two rows with the same joint readings, marker and measurement;
+* ``constant``: a joint or coordinate column with one value in every row;
+* ``misfit``: readings that the nominal robot, with its instrument frame and markers fitted,
+  misses by more than :data:`MISFIT_LIMIT` of its size (:func:`check_misfit`), with the column
+  whose unit explains it where one does.
+
+``accept`` names the checks a caller knows to be wrong for its readings (a joint locked on
+purpose: ``accept=("constant",)``); the others still run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ImplausibleReadingsError
+from ..measurement_table import ANGLE_UNITS, LENGTH_UNITS, POSITION_COLUMNS
+
+CHECKS = ("units", "duplicates", "constant", "misfit")
+#: Readings beyond a joint's stated limits by more than this (rad; for a prismatic joint this
+#: fraction of L) are no readings of it: controllers keep joints within their limits, and
+#: encoders err by micro-radians.
+LIMIT_MARGIN = 0.1
+#: Bound on the magnitude of a revolute reading where no limit is stated (rad): a joint
+#: wrapped by its encoder reads within one turn either way.
+REVOLUTE_BOUND = 2 * np.pi
+#: The measured positions' spread (RMS distance from their centre) and the nominal robot's at
+#: the same readings agree within this factor for any real job: the instrument frame does not
+#: change a spread, and a tool or marker offset of a tenth of the robot's size changes it by
+#: far less. A unit mistake changes it by 25 (in), 100 (cm), 1000 (mm) or more.
+SPREAD_RATIO = 3.0
+#: The nominal robot with its frames fitted misses real readings by manufacturing errors
+#: (millimetres, ~1% of its size): more than this fraction of its size is no such error.
+MISFIT_LIMIT = 0.1
+#: Unit names in the messages.
+UNIT_WORDS = {"m": "metres", "cm": "centimetres", "mm": "millimetres", "um": "micrometres",
+              "in": "inches", "rad": "radians", "deg": "degrees", "mrad": "milliradians"}
+
+
+def _explaining_unit(ratio: float, current: float, units: dict) -> str | None:
+    """The unit (of ``units``) whose factor is the current one over ``ratio`` within a
+    factor of 2: what the column's values were written in."""
+    wanted = current / ratio
+    best = min(units, key=lambda u: abs(np.log(units[u] / wanted)))
+    return best if abs(np.log(units[best] / wanted)) < np.log(2) else None
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def check_joint_columns(meas, kinds: str, limits, length: float, accept=()) -> None:
+    """Units of the joint columns against the joint kinds and readings against the limits
+    ``(n, 2)`` (NaN where none is stated); :class:`ImplausibleReadingsError` naming the
+    column."""
+    if "units" in accept:
+        return
+    units = meas.column_units
+    lim = np.full((len(kinds), 2), np.nan) if limits is None else np.asarray(limits, float)
+    for j, kind in enumerate(kinds):
+        col = f"q{j + 1}"
+        unit = units.get(col)
+        wrong = LENGTH_UNITS if kind == "R" else ANGLE_UNITS
+        if unit in wrong:
+            joint = "revolute" if kind == "R" else "prismatic"
+            right = "q{0}[deg] or q{0}[rad]" if kind == "R" else "q{0}[mm] or q{0}[m]"
+            raise ImplausibleReadingsError(
+                f"column {col}[{unit}]: joint {j + 1} is {joint}, and [{unit}] is "
+                f"{'a length' if kind == 'R' else 'an angle'}: write {right.format(j + 1)}",
+                file=meas.source, check="units", column_name=col)
+        values = meas.q[:, j]
+        lo, hi = lim[j]
+        margin = LIMIT_MARGIN * (1 if kind == "R" else length)
+        if np.isnan(lo) or np.isnan(hi):
+            if kind != "R":
+                continue
+            lo, hi, stated = -REVOLUTE_BOUND, REVOLUTE_BOUND, "one turn either way"
+        else:
+            stated = f"its limits are [{_fmt(lo)}, {_fmt(hi)}] {'rad' if kind == 'R' else 'm'}"
+        if values.min() >= lo - margin and values.max() <= hi + margin:
+            continue
+        factor = {None: 1.0, "": 1.0}.get(unit, (LENGTH_UNITS | ANGLE_UNITS).get(unit, 1.0))
+        raw = values / factor
+        candidates = ({"deg": ANGLE_UNITS["deg"], "mrad": ANGLE_UNITS["mrad"]} if kind == "R"
+                      else {"mm": LENGTH_UNITS["mm"], "cm": LENGTH_UNITS["cm"]})
+        fits = [u for u, f in candidates.items()
+                if raw.min() * f >= lo - margin and raw.max() * f <= hi + margin]
+        hint = (f": {UNIT_WORDS[fits[0]]}? write {col}[{fits[0]}]" if fits else
+                ": a wrong unit or a column of another joint")
+        shown = f"[{unit}]" if unit else ""
+        raise ImplausibleReadingsError(
+            f"column {col}{shown} spans {_fmt(values.min())} to {_fmt(values.max())} "
+            f"{'rad' if kind == 'R' else 'm'}, and {stated}{hint}", file=meas.source,
+            check="units", column_name=col)
+
+
+def check_position_spread(meas, predicted: np.ndarray, length: float, accept=()) -> None:
+    """The measured positions' spread against the nominal robot's ``predicted`` positions
+    ``(N, 3)`` at the same readings: a column (or all three) in another unit than stated."""
+    if "units" in accept or meas.kind not in ("point", "pose"):
+        return
+    mask = meas.position_measured()
+    full = mask.all(axis=1)
+    ref = predicted[full] if full.sum() >= 3 else predicted
+    spread_ref = float(np.sqrt(np.mean(np.sum((ref - ref.mean(0)) ** 2, 1)))) if len(ref) else 0
+    if spread_ref < 1e-3 * length:  # the robot hardly moved: no scale to compare against
+        return
+    units = meas.column_units
+    current = {c: LENGTH_UNITS.get(units.get(c) or "m", 1.0) for c in POSITION_COLUMNS}
+    if full.sum() >= 3:
+        pts = meas.positions[full]
+        spread = float(np.sqrt(np.mean(np.sum((pts - pts.mean(0)) ** 2, 1))))
+        ratio = spread / spread_ref
+        cols = [c for c, a in zip(POSITION_COLUMNS, range(3)) if mask[:, a].any()]
+        same_unit = len({current[c] for c in cols}) == 1
+        if (ratio > SPREAD_RATIO or ratio < 1 / SPREAD_RATIO) and same_unit:
+            unit = _explaining_unit(ratio, current[cols[0]], LENGTH_UNITS)
+            hint = (f": {UNIT_WORDS[unit]}? write " + ", ".join(f"{c}[{unit}]" for c in cols)
+                    if unit else ": a wrong unit, or readings of another robot")
+            far = float(np.max(np.linalg.norm(pts, axis=1)))
+            raise ImplausibleReadingsError(
+                f"positions lie up to {_fmt(far)} m from the instrument's origin and spread "
+                f"{_fmt(spread)} m (RMS about their centre), where the nominal robot's, at "
+                f"the same joint readings, spread {_fmt(spread_ref)} m (a robot of "
+                f"{_fmt(length)} m){hint}", file=meas.source, check="units")
+    for a, col in enumerate(POSITION_COLUMNS):
+        values = meas.positions[mask[:, a], a]
+        if len(values) < 3:
+            continue
+        std = float(np.std(values))
+        if std > SPREAD_RATIO * spread_ref:
+            unit = _explaining_unit(std / (spread_ref / np.sqrt(3)), current[col],
+                                    LENGTH_UNITS)
+            hint = (f": {UNIT_WORDS[unit]}? write {col}[{unit}]" if unit
+                    else ": a wrong unit or column")
+            raise ImplausibleReadingsError(
+                f"column {col} spreads {_fmt(std)} m (standard deviation), more than the "
+                f"nominal robot's positions at the same readings in all three coordinates "
+                f"({_fmt(spread_ref)} m){hint}", file=meas.source, check="units",
+                column_name=col)
+
+
+def check_duplicates_and_constants(meas, accept=()) -> None:
+    """Two identical rows (joint readings, marker and measurement), and a joint or coordinate
+    column with a single value."""
+    n = meas.count
+    if "duplicates" not in accept and n > 1:
+        parts = [meas.q, np.where(meas.position_measured(), meas.positions, np.nan)]
+        if meas.quaternions is not None:
+            parts.append(meas.quaternions)
+        parts += [np.asarray(v, float)[:, None] for v in meas.extra.values()
+                  if np.asarray(v).dtype != object]
+        table = np.concatenate(parts, axis=1)
+        labels = [tuple(map(str, row)) for row in zip(
+            meas.markers, *[v for v in meas.extra.values() if np.asarray(v).dtype == object])]
+        seen: dict = {}
+        for i in range(n):
+            key = (labels[i], np.nan_to_num(table[i], nan=np.inf).tobytes())
+            if key in seen:
+                j = seen[key]
+                raise ImplausibleReadingsError(
+                    f"lines {meas.lines[j]} and {meas.lines[i]} are the same reading (the same "
+                    "joint readings, marker and measurement): a row written twice?",
+                    file=meas.source, check="duplicates", line=int(meas.lines[i]) or None)
+            seen[key] = i
+    if "constant" in accept or n < 3:
+        return
+    for j in range(meas.joint_count):
+        if np.ptp(meas.q[:, j]) == 0:
+            raise ImplausibleReadingsError(
+                f"column q{j + 1} is {meas.q[0, j]:.6g} in all {n} readings: joint {j + 1} "
+                "never moved, so nothing locates its axis (move it across the readings, or "
+                "hold its parameters with --fix)", file=meas.source, check="constant",
+                column_name=f"q{j + 1}")
+    mask = meas.position_measured()
+    for a, col in enumerate(POSITION_COLUMNS):
+        values = meas.positions[mask[:, a], a]
+        if len(values) >= 3 and np.ptp(values) == 0:
+            raise ImplausibleReadingsError(
+                f"column {col} is {values[0]:.6g} in all {len(values)} readings that give it: "
+                "a coordinate the instrument did not measure? leave the column out (or its "
+                "cells empty)", file=meas.source, check="constant", column_name=col)
+
+
+def check_misfit(rms: float, length: float, source: str, explained: str | None,
+                 accept=()) -> None:
+    """Refuse readings the nominal robot with its frames fitted misses by ``rms`` (m) beyond
+    :data:`MISFIT_LIMIT` of ``length``; ``explained`` names the column and unit that
+    explain it (from :func:`misfit_candidates` tried by the caller), if any."""
+    if "misfit" in accept or rms <= MISFIT_LIMIT * length:
+        return
+    why = (explained or "not this robot, joints in another order or sense, a marker far from "
+           "where it is stated, or a unit")
+    raise ImplausibleReadingsError(
+        f"the nominal robot, with the instrument frame and markers fitted to the readings, "
+        f"misses them by {rms * 1e3:.4g} mm RMS, {rms / length:.2g} of its size ({_fmt(length)}"
+        f" m; manufacturing errors are about 0.01): {why}", file=source, check="misfit")
+
+
+def misfit_candidates(meas, kinds: str):
+    """Unit fixes to try when the nominal robot misses the readings: ``(description,
+    readings)`` with one joint column rescaled (degrees for radians and back; millimetres for
+    metres on a prismatic joint)."""
+    from dataclasses import replace
+
+    units = meas.column_units
+    for j, kind in enumerate(kinds):
+        col = f"q{j + 1}"
+        unit = units.get(col) or ("rad" if kind == "R" else "m")
+        tries = ({"rad": ("deg", ANGLE_UNITS["deg"]), "deg": ("rad", 1 / ANGLE_UNITS["deg"])}
+                 if kind == "R" else {"m": ("mm", 1e-3), "mm": ("m", 1e3)})
+        if unit not in tries:
+            continue
+        new, factor = tries[unit]
+        q = meas.q.copy()
+        q[:, j] *= factor
+        yield (f"column {col} in {UNIT_WORDS[new]}? write {col}[{new}]", replace(meas, q=q))

@@ -1,0 +1,116 @@
+"""Errors on readings a fit did not use: held-out readings, k-fold cross-validation, and what
+they say of the fit.
+
+**When cross-validation runs by itself.** A least-squares fit of ``p`` unknowns to ``m``
+equations leaves residuals smaller than the noise, ``E[RSS/m] = sigma^2 (1 - p/m)``, and
+predicts new readings worse than it, ``sigma^2 (1 + p/m)`` (linear least squares, readings
+alike). Below :data:`EQUATIONS_PER_UNKNOWN` equations per unknown the fit's own residual
+understates the error of prediction by more than 10% of its RMS, so with no held-out readings
+``calibrate`` cross-validates (:data:`DEFAULT_FOLDS` folds): what a fit of few readings says
+of the robot is then measured, not assumed.
+
+**Overfitting.** Under the model and the stated noise, the held-out mean square of normalised
+residuals is about ``s^2 (1 + p/m)`` (``s^2`` the fit's residual variance). A held-out mean
+square beyond the :data:`~.solve.SIGNIFICANCE` quantile of the F distribution of (held-out
+rows, the fit's degrees of freedom) is more than the noise explains (:func:`beyond_noise`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import CalibrationError
+from .result import ErrorStats
+from .solve import SIGNIFICANCE, Objective, solve
+
+#: With no held-out readings, fits of fewer equations than this per identified unknown are
+#: cross-validated (module docstring: the residual then understates the prediction error by
+#: more than 10% of its RMS, sqrt((1 + 1/10) / (1 - 1/10)) = 1.106).
+EQUATIONS_PER_UNKNOWN = 10
+#: Folds of the automatic cross-validation: 80% of the readings in each fit.
+DEFAULT_FOLDS = 5
+#: A held-out error must also be this many times the expected one to be called overfitting
+#: or a poor prediction: with hundreds of held-out rows a significant 10% excess is real but
+#: no reason to distrust a calibration.
+PRACTICAL_RATIO = 1.5
+
+
+def needs_cross_validation(equations: int, unknowns: int) -> bool:
+    """Whether a fit of ``unknowns`` to ``equations`` is cross-validated by default."""
+    return equations < EQUATIONS_PER_UNKNOWN * max(unknowns, 1)
+
+
+def fold_of(count: int, folds: int) -> np.ndarray:
+    """Each reading's fold ``(count,)``: a fixed random permutation, so folds are balanced and
+    the same for every level and model fitted to these readings."""
+    if folds < 2 or folds > count:
+        raise CalibrationError(f"k-fold needs 2 <= k <= {count} (the training readings), got "
+                               f"{folds}")
+    return np.random.default_rng(0).permutation(count) % folds
+
+
+def prediction(problem, x) -> tuple[ErrorStats, np.ndarray]:
+    """Errors of ``x`` on ``problem``'s readings, and per reading its sum of squared
+    normalised residuals ``(N,)``."""
+    mask = problem.mask()
+    normalized = problem.normalized_errors(x)
+    stats = ErrorStats.of_rows(problem.errors(x), mask, problem.kind.row_units, normalized)
+    return stats, np.sum(normalized ** 2, axis=1)
+
+
+def pooled(parts: list) -> tuple[ErrorStats, np.ndarray]:
+    """One :class:`ErrorStats` of the readings of several ``(problem, x)``."""
+    errors = np.concatenate([p.errors(x) for p, x in parts])
+    mask = np.concatenate([p.mask() for p, _ in parts])
+    normalized = np.concatenate([p.normalized_errors(x) for p, x in parts])
+    stats = ErrorStats.of_rows(errors, mask, parts[0][0].kind.row_units, normalized)
+    return stats, np.sum(normalized ** 2, axis=1)
+
+
+def cross_validate(problem, x, chosen, scales, extra, folds, loss, f_scale, max_iterations,
+                   fold=None):
+    """Errors pooled over ``folds`` fits of ``chosen`` unknowns, each leaving one fold out and
+    predicting it; each fit starts from ``x`` (the fit of all readings, so a fold converges
+    in a few evaluations to its own minimum) and holds the other unknowns there. Returns
+    ``(ErrorStats, per-reading squared normalised residuals (N,) in the readings' order)``.
+    ``fold``: each reading's fold (default :func:`fold_of`)."""
+    count = problem.meas.count
+    fold = fold_of(count, folds) if fold is None else fold
+    parts, order = [], []
+    for f in range(folds):
+        train = problem.with_readings(problem.meas.subset(fold != f))
+        test = problem.with_readings(problem.meas.subset(fold == f))
+        if chosen:
+            obj = Objective(train, x, chosen, scales[chosen], extra, sorted(chosen))
+            xf = obj.full(solve(obj, loss, f_scale, max_iterations).x)
+            if extra.twists:
+                from .constraints import project_lower_pair
+
+                xf = project_lower_pair(xf, extra.twists)
+        else:
+            xf = x
+        parts.append((test, xf))
+        order.append(np.flatnonzero(fold == f))
+    stats, per = pooled(parts)
+    out = np.empty(count)
+    out[np.concatenate(order)] = per
+    return stats, out
+
+
+def beyond_noise(held: ErrorStats, held_rows: int, residual_variance: float, unknowns: int,
+                 equations: int) -> float | None:
+    """How many times the held-out mean square of normalised residuals exceeds the one the
+    fit predicts, ``s^2 (1 + p/m)``, when it does so beyond the F quantile of
+    :data:`SIGNIFICANCE` and by :data:`PRACTICAL_RATIO`; ``None`` otherwise (the held-out
+    errors are what the noise explains)."""
+    import scipy.stats
+
+    if held is None or held.scale is None or held_rows == 0:
+        return None
+    dof = max(equations - unknowns, 1)
+    expected = max(residual_variance, 1e-300) * (1 + unknowns / max(equations, 1))
+    ratio = held.scale ** 2 / expected
+    if ratio > scipy.stats.f.ppf(1 - SIGNIFICANCE, held_rows, dof) and \
+            ratio > PRACTICAL_RATIO ** 2:
+        return float(np.sqrt(ratio))
+    return None
