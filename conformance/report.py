@@ -10,18 +10,15 @@ list, as that string.
 
 from __future__ import annotations
 
-import json
-import math
 import re
 from pathlib import Path
-
-import numpy as np
 
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
 from kinmodels.chain_io import write_atomic
+from kinmodels.strict_json import strict_dumps
 
 from .results import PROPERTIES
 from .scoring import ModelScore
@@ -39,38 +36,6 @@ def _pct(v) -> str:
 def report_document(scores: dict[str, ModelScore], meta: dict) -> dict:
     return {"schema": REPORT_SCHEMA, "schema_version": REPORT_VERSION, "run": meta,
             "models": [s.to_dict() for s in scores.values()]}
-
-
-def _text_of(x: float) -> str:
-    return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
-
-
-def strict_json_value(obj):
-    """``obj`` made of JSON types only, non-finite numbers written as the module says."""
-    if isinstance(obj, dict):
-        out = {}
-        for k, v in obj.items():
-            v = strict_json_value(v)
-            if isinstance(v, float) and not math.isfinite(v):
-                out[str(k)], out[f"{k}_text"] = None, _text_of(v)
-            else:
-                out[str(k)] = v
-        return out
-    if isinstance(obj, (list, tuple, np.ndarray)):
-        items = [strict_json_value(v) for v in (obj.tolist() if isinstance(obj, np.ndarray)
-                                                  else obj)]
-        return [_text_of(v) if isinstance(v, float) and not math.isfinite(v) else v
-                for v in items]
-    if isinstance(obj, np.generic):
-        return strict_json_value(obj.item())
-    if obj is None or isinstance(obj, (str, bool, int, float)):
-        return obj
-    return str(obj)
-
-
-def strict_dumps(obj, **kwargs) -> str:
-    """JSON text of ``obj`` without ``Infinity``/``NaN`` tokens."""
-    return json.dumps(strict_json_value(obj), allow_nan=False, **kwargs)
 
 
 def write_json(path, scores, meta) -> None:

@@ -145,7 +145,8 @@ def plugins_cmd(ctx: click.Context, strict: bool) -> None:
     for col in ("plugin", "distribution", "version", "source", "registers", "status"):
         table.add_column(col)
     for info in reg.plugins.values():
-        regs = ", ".join(info.models + [f"robot:{r}" for r in info.robots]) or "-"
+        regs = ", ".join(info.models + [f"robot:{r}" for r in info.robots]
+                         + [f"kind:{k}" for k in info.kinds]) or "-"
         table.add_row(info.name, info.distribution or "-", info.version or "-", info.source,
                       regs, "[green]ok[/green]")
     for f in reg.failures:
@@ -344,10 +345,12 @@ from .cli_plan import plan_cmd  # noqa: E402 - registered last: cli_plan imports
 main.add_command(plan_cmd)
 
 from .cli_calibration import calibrate_cmd  # noqa: E402 - imports this module
+from .cli_compare import compare_cmd  # noqa: E402 - imports this module
 from .cli_simulate import simulate_cmd  # noqa: E402 - imports this module
 
 main.add_command(simulate_cmd)
 main.add_command(calibrate_cmd)
+main.add_command(compare_cmd)
 
 from .cli_convert import convert_cmd  # noqa: E402 - imports this module
 

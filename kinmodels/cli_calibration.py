@@ -1,12 +1,13 @@
 """The ``calibrate`` command: a thin layer over :mod:`kinmodels.calibration`.
 
 Every input is read and validated, and every output rendered to text, before the first file
-is written; each file is written atomically. Bad input exits with code 2 and writes nothing.
+is written; each file is written atomically. Bad input exits with code 2 and writes nothing;
+a gate (``--fail-above``, ``--max-error``) not met exits with code 1, after writing the
+``--json`` and ``--report`` that show why (not the calibrated chain or URDF).
 """
 
 from __future__ import annotations
 
-import json
 import re
 import sys
 from pathlib import Path
@@ -14,25 +15,33 @@ from pathlib import Path
 import click
 import numpy as np
 
-from .cli import KinmodelsCLIError, _console, _guard, _registry
-from .cli_inputs import (angle_of, checked_outputs, length_of, nominal_chain, parse_markers,
-                         parse_payload, parse_quantity, parsed_structure, stated_joint_limits,
-                         structure_from_names, torque_function, write_all)
+from .calibration.levels import LEVELS
+from .calibration.sanity import CHECKS
+from .cli import CheckFailed, KinmodelsCLIError, _console, _guard, _registry
+from .cli_calibration_text import gates_failed, print_result, print_selection
+from .cli_inputs import (POSE_HELP, angle_of, checked_outputs, length_of, nominal_chain,
+                         parse_markers, parse_payload, parse_pose, parse_quantity,
+                         parsed_structure, stated_joint_limits, structure_from_names,
+                         torque_function, write_all)
 from .numbers import ascii_float
 
 __all__ = ["calibrate_cmd", "parse_quantity"]
 
 
-# ------------------------------------------------------------------------------ calibrate
-def _nominal_params(ctx, model, robot, chain_file, urdf, tip, params_file, structure, n_joints):
+def nominal_model(ctx, model, source: dict, params_file, structure, n_joints):
+    """The nominal parameters and structure of ``model``, and the nominal robot's joint
+    limits ``(n, 2)`` (NaN where none is stated; all NaN for a ``--params`` table), from one of
+    ``source``'s ``--robot``, ``--chain``, ``--urdf`` (with ``tip`` and ``base``), or a table."""
+    robot, chain_file, urdf = source["robot"], source["chain"], source["urdf"]
     if params_file is None:
-        chain = nominal_chain(ctx, robot, chain_file, urdf, tip)
+        chain = nominal_chain(ctx, robot, chain_file, urdf, source["tip"], source["base"])
         own = model.structure_for(chain)
         if structure and parsed_structure(model, structure) != own:
             raise KinmodelsCLIError(f"--structure {structure!r} differs from the one "
                                     f"{model.name!r} uses for this robot ({own!r}); give "
                                     "--params for a parameter table in that structure")
-        return model.from_screw(chain), own
+        limits = stated_joint_limits(ctx, robot, chain, urdf)[0]
+        return model.from_screw(chain), own, limits
     if any(x is not None for x in (robot, chain_file, urdf)):
         raise KinmodelsCLIError("give one of --robot, --chain, --urdf or --params")
     from .param_tables import read_parameter_table, table_structure
@@ -40,16 +49,9 @@ def _nominal_params(ctx, model, robot, chain_file, urdf, tip, params_file, struc
     text = (structure or table_structure(params_file)
             or structure_from_names(model, params_file) or "R" * n_joints)
     structure = parsed_structure(model, text)
-    return read_parameter_table(params_file, model.parameter_names(structure)), structure
-
-
-def _nominal_limits(ctx, robot, chain_file, urdf, tip, n):
-    """The nominal robot's joint limits ``(n, 2)`` for the calibrated URDF (NaN rows, written
-    continuous, where none is stated; all NaN for a ``--params`` table)."""
-    if robot is None and chain_file is None and urdf is None:
-        return np.full((n, 2), np.nan)
-    chain = nominal_chain(ctx, robot, chain_file, urdf, tip)
-    return stated_joint_limits(ctx, robot, chain, urdf)[0]
+    n = len(model.joint_kinds(structure))
+    return (read_parameter_table(params_file, model.parameter_names(structure)), structure,
+            np.full((n, 2), np.nan))
 
 
 def _parse_priors(entries) -> dict:
@@ -67,41 +69,10 @@ def _parse_priors(entries) -> dict:
     return out
 
 
-def _summary(result, console) -> None:
-    from rich.table import Table
-
-    table = Table(title=f"{result.model_name}: identified unknowns ({len(result.identified)} "
-                        f"of {len(result.estimates)})")
-    for col in ("unknown", "nominal", "calibrated", "std", "unit"):
-        table.add_column(col, justify="right" if col != "unknown" else "left")
-    for e in result.estimates:
-        if e.status == "identified":
-            table.add_row(e.name, f"{e.nominal:.6g}", f"{e.value:.9g}", f"{e.std:.2g}", e.unit)
-    console.print(table)
-    for e in result.estimates:
-        if e.status != "identified" and e.kind == "model":
-            console.print(f"  {e.status}: {e.note or e.name}")
-
-    def line(label, s):
-        if s is None:
-            return
-        rot = (f", orientation RMS {s.orientation_rms:.3g} rad (max {s.orientation_max:.3g})"
-               if s.orientation_rms is not None else "")
-        console.print(f"{label}: {s.count} readings, position RMS {s.position_rms * 1e3:.4g} mm "
-                      f"(max {s.position_max * 1e3:.4g}){rot}")
-
-    line("training, before", result.train_before)
-    line("training, after ", result.train_after)
-    if result.validation_after is not None:
-        line(f"held out ({result.validation_source}), before", result.validation_before)
-        line(f"held out ({result.validation_source}), after ", result.validation_after)
-    plural = "" if result.iterations == 1 else "s"
-    console.print(f"identification {result.identification_time:.3f} s, "
-                  f"{result.iterations} evaluation{plural}, Jacobian {result.jacobian_method}, "
-                  f"condition number {result.condition_number:.3g}, residual "
-                  f"{result.residual_scale:.3g} x stated noise")
-    for d in result.diagnoses:
-        console.print(f"[yellow]note:[/yellow] {d}")
+def _positive(value, what):
+    if value is not None and not (np.isfinite(value) and value > 0):
+        raise KinmodelsCLIError(f"{what}: a finite number > 0, got {value!r}")
+    return value
 
 
 @click.command("calibrate")
@@ -110,6 +81,9 @@ def _summary(result, console) -> None:
 @click.option("--chain", "chain_file", type=click.Path(dir_okay=False), help="Nominal chain file.")
 @click.option("--urdf", type=click.Path(dir_okay=False), help="Nominal URDF (with --tip).")
 @click.option("--tip", help="The URDF frame ending the chain.")
+@click.option("--base", help="The URDF frame starting the chain (default its root); a frame off "
+                             "the tip's path, such as a head camera's, walks the joints between "
+                             "them backwards.")
 @click.option("--params", "params_file", type=click.Path(dir_okay=False),
               help="Nominal parameters of MODEL: JSON {name: value} or CSV name,value (SI "
                    "units), as `kinmodels convert` writes.")
@@ -117,20 +91,44 @@ def _summary(result, console) -> None:
 @click.option("--measurements", "meas_file", required=True, type=click.Path(dir_okay=False))
 @click.option("--validate", "validate_file", type=click.Path(dir_okay=False),
               help="Held-out readings (besides the 'test' rows of --measurements).")
-@click.option("--kfold", type=click.IntRange(2), help="Cross-validate when nothing is held out.")
+@click.option("--kfold", type=click.IntRange(2), help="Cross-validate when nothing is held out "
+              "(by default 5 folds where the readings are fewer than 10 equations per unknown).")
 @click.option("--sigma-position", default="0.1mm", show_default=True,
-              help="Position noise per coordinate.")
-@click.option("--sigma-orientation", help="Orientation noise (default sigma-position / L).")
-@click.option("--fix", "fix", multiple=True, metavar="NAME", help="Hold an unknown at nominal.")
+              help="Position noise per coordinate (a unit: mm, um; bare numbers in metres).")
+@click.option("--sigma-orientation", help="Orientation noise per component (rad, mrad, urad, "
+                                          "deg; default sigma-position / L).")
+@click.option("--frame", "frame_text", metavar="POSE",
+              help="Nominal pose of the robot's base in the instrument's frame, " + POSE_HELP
+              + "; fitted unless held (--fix frame).")
+@click.option("--marker", "markers", multiple=True, metavar="ID=x,y,z[,rx,ry,rz]",
+              help="Nominal marker pose in the tool frame (repeatable; default zero): an offset "
+                   "and, for pose readings, a rotation vector (a camera turned on the flange).")
+@click.option("--fix", "fix", multiple=True, metavar="NAME",
+              help="Hold an unknown at its stated value (frame, marker<ID> hold a frame's or "
+                   "marker's unknowns at once).")
 @click.option("--free", "free", multiple=True, metavar="NAME",
               help="Choose this unknown before any other.")
 @click.option("--prior", "priors", multiple=True, metavar="NAME=MEAN,STD")
 @click.option("--loss", default="linear", show_default=True,
               type=click.Choice(["linear", "soft_l1", "huber", "cauchy", "arctan"]))
-@click.option("--marker", "markers", multiple=True, metavar="ID=x,y,z",
-              help="Nominal marker offset in the tool frame (repeatable; default zero).")
 @click.option("--lower-pair", is_flag=True,
               help="Hold unconstrained twists (poe) to unit rotation and no pitch.")
+@click.option("--level", type=click.Choice(LEVELS), default="geometric", show_default=True,
+              help="What the fit may change: the frames only (the robot nominal), the joint "
+                   "offsets too, or MODEL's parameters.")
+@click.option("--select", "select_level", is_flag=True,
+              help="Choose the level from the data: frames only, joint offsets and MODEL, "
+                   "cross-validated; the fewest unknowns within one standard error of the "
+                   "best (see also `kinmodels compare`).")
+@click.option("--exclude-outliers", type=float, metavar="SIGMAS",
+              help="Leave out readings beyond SIGMAS (as a normal deviate) and fit again.")
+@click.option("--accept", "accept", multiple=True, type=click.Choice(CHECKS),
+              help="Skip one check of the readings against the robot (repeatable).")
+@click.option("--fail-above", type=float, metavar="RATIO",
+              help="Exit 1 if the held-out errors exceed RATIO times the stated noise "
+                   "(cross-validated when nothing is held out).")
+@click.option("--max-error", metavar="LENGTH",
+              help="Exit 1 if the held-out position RMS exceeds LENGTH (0.5mm).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
               help="Write the calibrated chain file.")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False),
@@ -145,75 +143,91 @@ def _summary(result, console) -> None:
                    "kinmodels.calibration.MAX_EVALUATIONS, 2000).")
 @click.pass_context
 @_guard
-def calibrate_cmd(ctx, model_name, robot, chain_file, urdf, tip, params_file, structure,
-                  meas_file, validate_file, kfold, sigma_position, sigma_orientation, fix, free,
-                  priors, loss, markers, lower_pair, output, json_path, urdf_out,
-                  report_path, payload, max_evaluations) -> None:
-    """Identify MODEL's parameters from measured points or poses."""
+def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, urdf_out,
+                  report_path, select_level, fail_above, max_error, **opts) -> None:
+    """Identify MODEL's parameters from measured points, poses or plane contacts."""
     from .calibration import calibrate
     from .chain_io import chain_to_json
     from .measurements import load_measurements
+    from .strict_json import strict_dumps
 
     if report_path and Path(report_path).suffix.lower() not in (".md", ".html", ".htm"):
         raise KinmodelsCLIError(f"--report: {report_path!r} must end in .md or .html")
+    source = {k: opts.pop(k) for k in ("robot", "chain_file", "urdf", "tip", "base")}
+    source["chain"] = source.pop("chain_file")
     checked_outputs({"--measurements": meas_file, "--validate": validate_file,
-                     "--chain": chain_file, "--urdf": urdf, "--params": params_file},
+                     "--chain": source["chain"], "--urdf": source["urdf"],
+                     "--params": opts["params_file"]},
                     {"-o": output, "--json": json_path, "--urdf-out": urdf_out,
                      "--report": report_path})
-    model = _registry(ctx).model(model_name)
-    meas = load_measurements(meas_file)
-    validation = load_measurements(validate_file) if validate_file else None
-    nominal, structure = _nominal_params(ctx, model, robot, chain_file, urdf, tip, params_file,
-                                         structure, meas.joint_count)
-    torques = (torque_function(ctx, robot, urdf, tip)
+    gates = {"fail_above": _positive(fail_above, "--fail-above"),
+             "max_error": _positive(length_of(max_error, "--max-error"), "--max-error")}
+    _positive(opts["exclude_outliers"], "--exclude-outliers")
+    registry = _registry(ctx)
+    model = registry.model(model_name)
+    meas = load_measurements(meas_file, kind_columns=registry.kind_columns())
+    validation = (load_measurements(validate_file, kind_columns=registry.kind_columns())
+                  if validate_file else None)
+    nominal, structure, limits = nominal_model(ctx, model, source, opts.pop("params_file"),
+                                               opts.pop("structure"), meas.joint_count)
+    if source["base"] is not None and "torque" in model.required_inputs(structure):
+        raise KinmodelsCLIError("--base: joint torques come from a chain from the URDF's root; "
+                                "a model of compliance needs one")
+    torques = (torque_function(ctx, source["robot"], source["urdf"], source["tip"])
                if "torque" in model.required_inputs(structure) else None)
-    result = calibrate(model, nominal, structure, meas, validation=validation, kfold=kfold,
-                       sigma_position=length_of(sigma_position, "--sigma-position"),
-                       sigma_orientation=angle_of(sigma_orientation, "--sigma-orientation"),
-                       fix=fix, free=free, priors=_parse_priors(priors), loss=loss,
-                       markers=parse_markers(markers), lower_pair=lower_pair,
-                       payload=parse_payload(payload, "--payload"),
-                       max_iterations=max_evaluations, torques=torques)
-    if (output or urdf_out) and result.chain is None:
+    payload = parse_payload(opts.pop("payload"), "--payload")
+    kw = dict(validation=validation, kfold=opts.pop("kfold"),
+              sigma_position=length_of(opts.pop("sigma_position"), "--sigma-position"),
+              sigma_orientation=angle_of(opts.pop("sigma_orientation"), "--sigma-orientation"),
+              fix=opts.pop("fix"), free=opts.pop("free"), priors=_parse_priors(opts.pop("priors")),
+              loss=opts.pop("loss"), markers=parse_markers(opts.pop("markers")),
+              frame=parse_pose(opts.pop("frame_text"), "--frame"),
+              lower_pair=opts.pop("lower_pair"), payload=payload,
+              max_iterations=opts.pop("max_evaluations"), torques=torques,
+              joint_limits=limits, accept=opts.pop("accept"),
+              kind=registry.reading_kinds.get(meas.kind),
+              exclude_outliers=opts.pop("exclude_outliers"))
+    level = opts.pop("level")
+    console = _console()
+    if select_level:
+        from .calibration.select import select
+
+        selection = select([(model, nominal, structure)], meas, **kw)
+        print_selection(selection, console)
+        level = selection.choice.level
+    if any(v is not None for v in gates.values()):
+        kw["cross_validation"] = True  # a gate judges readings the fit did not use
+    result = calibrate(model, nominal, structure, meas, level=level, **kw)
+    failed = gates_failed(result, **gates)
+    if (output or urdf_out) and result.chain is None and not failed:
         raise KinmodelsCLIError(f"model {model_name!r}: no lower-pair chain is the calibrated "
                                 "robot (its joint corrections vary with the readings): no "
                                 "chain or URDF written; --json or --report alone keep its "
                                 "parameters")
     outputs = []
-    if output:
+    if output and not failed:
         outputs.append((output, chain_to_json(result.chain) + "\n"))
     if json_path:
         data = result.to_dict() | {"command": "kinmodels " + " ".join(sys.argv[1:]),
-                                   "measurements": meas_file, "validate": validate_file}
-        outputs.append((json_path, json.dumps(data, indent=2) + "\n"))
-    if urdf_out:
-        try:
-            from .urdf_out import urdf_from_chain
-        except ImportError:
-            raise KinmodelsCLIError("--urdf-out: kinmodels.urdf_out is not available") from None
-        outputs.append((urdf_out, urdf_from_chain(
-            result.chain, name=f"{model_name}_calibrated",
-            limits=_nominal_limits(ctx, robot, chain_file, urdf, tip, result.chain.n))))
-    report = None
-    if report_path:
-        try:
-            from .calibration_report import write_report as report
-        except ImportError:
-            raise KinmodelsCLIError("--report: kinmodels.calibration_report is not "
-                                    "available") from None
-    _summary(result, _console())
+                                   "measurements": meas_file, "validate": validate_file,
+                                   "gates": {"failed": failed, **gates}}
+        outputs.append((json_path, strict_dumps(data, indent=2) + "\n"))
+    if urdf_out and not failed:
+        from .urdf_out import urdf_from_chain
+
+        outputs.append((urdf_out, urdf_from_chain(result.chain, name=f"{model_name}_calibrated",
+                                                  limits=limits)))
+    print_result(result, console)
     written = []
-    if report is not None:  # first: it computes the most, so a failure leaves nothing written
-        from .reading_inputs import complete_inputs
+    if report_path:  # first: it computes the most, so a failure leaves nothing written
+        from .calibration_report import write_report
 
-        def completed(m):  # the per-reading inputs the fit used (torques, directions, ...)
-            return None if m is None else complete_inputs(
-                m, model, structure, torques, parse_payload(payload, "--payload"))
-
-        written += [str(p) for p in report(result, report_path, model=model,
-                                           measurements=completed(meas),
-                                           validation=completed(validation))]
+        written += [str(p) for p in write_report(result, report_path, measurements=meas)]
     write_all(outputs)
     written += [path for path, _ in outputs]
     for path in written:
         click.echo(f"wrote {path}")
+    if failed:
+        skipped = [p for p in (output, urdf_out) if p]
+        raise CheckFailed("; ".join(failed) + (f"; not written: {', '.join(skipped)}"
+                                               if skipped else ""))

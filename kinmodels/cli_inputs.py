@@ -54,21 +54,66 @@ def finite_option(ctx, param, value):
     return value
 
 
+def _values_with_units(text: str, units: list[dict], what: str) -> list[float]:
+    """Comma-separated quantities, the i-th in ``units[i]`` (a bare number in SI). A unit on
+    the last value of a group of one kind (the lengths, the angles) applies to that group's
+    bare values too: ``50,0,100mm`` is all in millimetres, ``0,0,90deg`` all in degrees."""
+    parts = [v.strip() for v in str(text).split(",")]
+    if len(parts) != len(units):
+        raise KinmodelsCLIError(f"{what}: expected {len(units)} comma-separated values, got "
+                                f"{text!r}")
+    out = [parse_quantity(v, u, what) for v, u in zip(parts, units)]
+    for group in (LENGTH_UNITS, ANGLE_UNITS):
+        idx = [i for i, u in enumerate(units) if u is group]
+        if not idx:
+            continue
+        m = _QUANTITY.match(parts[idx[-1]])
+        unit = m.group(2) if m else ""
+        bare = [i for i in idx[:-1] if not _QUANTITY.match(parts[i]).group(2)]
+        if unit and len(bare) == len(idx) - 1:
+            for i in bare:
+                out[i] *= group[unit]
+    return out
+
+
+POSE_HELP = ("x,y,z,rx,ry,rz: a translation and a rotation vector (axis times angle), each "
+             "value with an optional unit (1.2,0,400mm,0,0,90deg; bare numbers in metres and "
+             "radians)")
+
+
+def parse_pose(text, what: str):
+    """``x,y,z,rx,ry,rz`` (lengths, then a rotation vector; units per value) as ``(4, 4)``;
+    ``None`` for ``None``."""
+    if text is None:
+        return None
+    from .screw import pose_from_vector
+
+    values = _values_with_units(text, [LENGTH_UNITS] * 3 + [ANGLE_UNITS] * 3, what)
+    if np.linalg.norm(values[3:]) > 4 * np.pi:
+        raise KinmodelsCLIError(f"{what}: a rotation vector of {np.linalg.norm(values[3:]):.3g}"
+                                " rad is more than two turns: angles in degrees need a unit "
+                                "(90deg)")
+    return pose_from_vector(np.array(values))
+
+
 def parse_markers(entries) -> dict:
-    """``ID=x,y,z`` (metres, or ``ID=x,y,z[mm]``) entries as ``{id: (3,)}``."""
+    """``ID=x,y,z`` or ``ID=x,y,z,rx,ry,rz`` (a marker's offset in the tool frame and, for
+    pose readings, its rotation vector; units per value, or one length unit for all three
+    offsets as ``ID=x,y,z[mm]``) as ``{id: (3,) or (6,)}`` in metres and radians."""
     out = {}
     for entry in entries:
-        m = re.match(r"^([^=]+)=([^\[]+)(?:\[(\w+)\])?$", entry.strip())
-        try:
-            values = [ascii_float(v) for v in m.group(2).split(",")] if m else []
-        except ValueError:
-            values = []
+        m = re.match(r"^([^=]+)=([^\[]+)(?:\[(\w+)\])?$", str(entry).strip())
+        count = len(m.group(2).split(",")) if m else 0
         unit = m.group(3) if m else None
-        if len(values) != 3 or not np.all(np.isfinite(values)) or (unit and unit not in
-                                                                    LENGTH_UNITS):
-            raise KinmodelsCLIError(f"--marker: expected ID=x,y,z (metres, or [mm] ...), "
-                                    f"got {entry!r}")
-        out[m.group(1).strip()] = np.array(values) * (LENGTH_UNITS[unit] if unit else 1.0)
+        if m is None or count not in (3, 6) or (unit and unit not in LENGTH_UNITS):
+            raise KinmodelsCLIError(f"--marker: expected ID=x,y,z or ID=x,y,z,rx,ry,rz (metres "
+                                    f"and radians, or a unit per value: 50mm, 90deg; or "
+                                    f"ID=x,y,z[mm]), got {entry!r}")
+        units = [LENGTH_UNITS] * 3 + [ANGLE_UNITS] * (count - 3)
+        values = np.array(_values_with_units(m.group(2), units, f"--marker {entry!r}"))
+        if unit:
+            values[:3] *= LENGTH_UNITS[unit]
+        out[m.group(1).strip()] = values
     return out
 
 
@@ -86,7 +131,10 @@ def parse_payload(text, what: str):
         raise KinmodelsCLIError(f"{what}: expected MASS,x,y,z (kg >= 0, then the centre of "
                                 f"mass in the tool frame, m or [mm] ...), got {text!r}")
     try:
-        return mass, parse_markers([f"com={m.group(2)}"])["com"]
+        com = parse_markers([f"com={m.group(2)}"])["com"]
+        if com.size != 3:
+            raise KinmodelsCLIError("a centre of mass has three coordinates")
+        return mass, com
     except KinmodelsCLIError:
         raise KinmodelsCLIError(f"{what}: expected MASS,x,y,z (the centre of mass three "
                                 f"finite numbers, m or [mm] ...), got {text!r}") from None
@@ -134,13 +182,16 @@ def structure_from_names(model, params_file) -> str | None:
     return None
 
 
-def nominal_chain(ctx, robot, chain_file, urdf, tip):
-    """The nominal chain of exactly one of ``--robot``, ``--chain``, ``--urdf`` (``--tip``)."""
+def nominal_chain(ctx, robot, chain_file, urdf, tip, base=None):
+    """The nominal chain of exactly one of ``--robot``, ``--chain``, ``--urdf`` (``--tip``,
+    and ``--base`` for a chain that starts elsewhere than the URDF's root)."""
     from .chain_io import load_chain
 
     given = [x is not None for x in (robot, chain_file, urdf)]
     if sum(given) != 1:
         raise KinmodelsCLIError("give exactly one of --robot NAME, --chain FILE or --urdf FILE")
+    if base is not None and not urdf:
+        raise KinmodelsCLIError("--base names a frame of a URDF: give --urdf FILE --tip FRAME")
     if chain_file:
         return load_chain(chain_file)
     if urdf:
@@ -148,7 +199,7 @@ def nominal_chain(ctx, robot, chain_file, urdf, tip):
             raise KinmodelsCLIError("--urdf needs --tip FRAME")
         from .pinocchio_bridge import chain_from_urdf
 
-        return chain_from_urdf(urdf, tip)
+        return chain_from_urdf(urdf, tip, base_frame=base)
     return _registry(ctx).robot(robot).chain()
 
 

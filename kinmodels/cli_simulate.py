@@ -13,9 +13,10 @@ import click
 import numpy as np
 
 from .cli import KinmodelsCLIError, _guard, _registry
-from .cli_inputs import (angle_of, checked_outputs, joint_limits_for, length_of, nominal_chain,
-                         parse_markers, parse_payload, parse_quantity, per_joint,
-                         read_configurations, torque_function, write_all)
+from .cli_inputs import (POSE_HELP, angle_of, checked_outputs, joint_limits_for, length_of,
+                         nominal_chain, parse_markers, parse_payload, parse_pose,
+                         parse_quantity, per_joint, read_configurations, torque_function,
+                         write_all)
 from .measurements import ANGLE_UNITS, LENGTH_UNITS
 
 __all__ = ["simulate_cmd"]
@@ -36,15 +37,25 @@ __all__ = ["simulate_cmd"]
                    "writes), instead of --count random ones; same seed, same true robot.")
 @click.option("--test-count", type=click.IntRange(0), default=0, show_default=True,
               help="Held-out configurations (set column 'test').")
-@click.option("--kind", type=click.Choice(["pose", "point"]), default="pose", show_default=True)
+@click.option("--kind", type=click.Choice(["pose", "point", "plane"]), default="pose",
+              show_default=True, help="What is measured: the marker's pose or point, or its "
+                                      "contacts with planes of unknown pose.")
+@click.option("--planes", type=click.IntRange(1, 1000), default=3, show_default=True,
+              help="Planes touched (--kind plane).")
+@click.option("--measure", "components", help="The coordinates measured, some of x,y,z (and "
+                                              "orientation for poses): x,y for a camera "
+                                              "seeing a plane.")
+@click.option("--frame", "frame_text", metavar="POSE",
+              help="The true pose of the robot's base in the instrument's frame, " + POSE_HELP)
 @click.option("--length-error", default="1mm", show_default=True,
               help="Size of each line shift, prismatic offset and the tool shift.")
 @click.option("--angle-error", default="0.1deg", show_default=True,
               help="Size of each axis tilt, revolute offset and the tool turn.")
 @click.option("--position-noise", default="0.05mm", show_default=True)
 @click.option("--orientation-noise", default="0", show_default=True)
-@click.option("--marker", "markers", multiple=True, metavar="ID=x,y,z",
-              help="A marker offset in the tool frame (repeatable; default one at the tool).")
+@click.option("--marker", "markers", multiple=True, metavar="ID=x,y,z[,rx,ry,rz]",
+              help="A marker's pose in the tool frame: an offset and optionally a rotation "
+                   "vector (repeatable; default one at the tool).")
 @click.option("--model", "models", multiple=True,
               help="Write the true parameters of this model (repeatable; default dh).")
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True)
@@ -60,7 +71,7 @@ __all__ = ["simulate_cmd"]
 @click.pass_context
 @_guard
 def simulate_cmd(ctx, robot, chain_file, urdf, tip, output, count, configurations_file,
-                 test_count, kind,
+                 test_count, kind, planes, components, frame_text,
                  length_error, angle_error, position_noise, orientation_noise, markers, models,
                  seed, payload, test_payload, compliance, backlash, temperature,
                  expansion) -> None:
@@ -102,15 +113,20 @@ def simulate_cmd(ctx, robot, chain_file, urdf, tip, output, count, configuration
         if errors["torques"] is None:
             raise KinmodelsCLIError("--compliance needs joint torques: a catalogue robot or "
                                     "--urdf (its inertias)")
+    measured = None if components is None else [c.strip() for c in components.split(",")]
     sim = simulate(chain, count=count, test_count=test_count, kind=kind, markers=marker_map,
-                   seed=seed, limits=limits, configurations=configurations, **sizes,
-                   **errors)
+                   seed=seed, limits=limits, configurations=configurations,
+                   frame=parse_pose(frame_text, "--frame"), components=measured,
+                   planes=planes, **sizes, **errors)
     truth = {"schema": "kinmodels.simulation_truth", "schema_version": 1, "seed": seed,
              "sizes_si": sizes, "joint_offsets": sim.joint_offsets.tolist(),
              "markers": {k: v.tolist() for k, v in sim.markers.items()},
              "joint_limits": limits.tolist(), "joint_limits_source": limits_source, "models": {},
              "nongeometric_si": {k: np.asarray(v).tolist()
-                                 for k, v in (sim.nongeometric or {}).items()}}
+                                 for k, v in (sim.nongeometric or {}).items()},
+             "frame": sim.frame.tolist(),
+             "planes": {k: {"normal": n.tolist(), "offset": d}
+                        for k, (n, d) in (sim.planes or {}).items()}}
     reg = _registry(ctx)
     for name in models or ("dh",):
         model = reg.model(name)
@@ -118,7 +134,8 @@ def simulate_cmd(ctx, robot, chain_file, urdf, tip, output, count, configuration
         truth["models"][name] = {
             "structure": structure_text(structure),
             "parameters": dict(zip(model.parameter_names(structure),
-                                   model.from_screw(sim.true_chain).tolist())),
+                                   model.from_screw(sim.true_chain).tolist()))
+            | model.error_parameters(structure, sim.nongeometric or {}),
             "nominal_parameters": dict(zip(model.parameter_names(structure),
                                            model.from_screw(chain).tolist()))}
     outputs = [(str(out), measurements_text(sim.measurements, out)),

@@ -131,9 +131,19 @@ def check_readings(chain: Chain, count: int = CHECK_SAMPLES, seed: int = 0) -> n
     return q * scale
 
 
+def _model_poses(model, params, q, structure) -> np.ndarray:
+    """A model's poses at readings ``q``; a model of per-reading inputs (compliance,
+    backlash, temperature) at its neutral ones, where it is its geometry (a conversion
+    carries the geometry; its non-geometric parameters stay as they are)."""
+    from .reading_inputs import neutral_inputs
+
+    return model.forward(params, q, structure,
+                         inputs=neutral_inputs(model, structure, len(q)) or None)
+
+
 def _source_poses(source, chain: Chain, q: np.ndarray) -> np.ndarray:
     if isinstance(source, Table):
-        return source.model.forward(source.params, q, source.structure)
+        return _model_poses(source.model, source.params, q, source.structure)
     return forward_kinematics(chain, q)
 
 
@@ -185,7 +195,7 @@ def convert(source, target, *, fmt: str = "json", urdf_name: str = "robot",
         structure = target.structure_for(chain)
         names = target.parameter_names(structure)
         text = table_text(names, params, fmt)
-        poses = target.forward(params, q, structure)
+        poses = _model_poses(target, params, q, structure)
     dp, dr = pose_error(poses, reference)
     return Conversion(chain, name, structure, names, params, text,
                       float(np.max(dp)) / length, float(np.max(dr)), length, samples)

@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Callable
 import pluggy
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .calibration.kinds import ReadingKind
     from .model import Model
     from .robots import Robot
 
@@ -78,6 +79,26 @@ def register_robots(register: "Callable[[Robot], None]") -> None:
     :return: nothing (a returned value is ignored).
 
     Failures are handled as for :func:`register_models` (stage ``register_robots``).
+    """
+
+
+@hookspec
+def register_reading_kinds(register: "Callable[[ReadingKind], None]") -> None:
+    """Register kinds of calibration readings besides the built-in ones (a measured point or
+    pose, plane contacts): a distance between two readings, a camera's image coordinates.
+    Called once per plugin, when the plugin is loaded.
+
+    :param register: a function taking one :class:`kinmodels.calibration.kinds.ReadingKind`
+        instance. Its ``name`` (a lower-case identifier, unique among all kinds, the built-in
+        ``point``, ``pose`` and ``plane`` included) is the ``kind`` of the readings it
+        handles; its ``columns`` (``{name: "length" | "angle" | "number" | "label"}``) are
+        the measurement-file columns that make a file one of its readings, each unique among
+        all kinds. As for :func:`register_models`, calls after the hook returns are not
+        collected.
+
+    :return: nothing (a returned value is ignored).
+
+    Failures are handled as for :func:`register_models` (stage ``register_reading_kinds``).
     """
 
 

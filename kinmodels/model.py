@@ -154,6 +154,15 @@ class Model(abc.ABC):
         readings alone, such as every lower-pair convention."""
         return ()
 
+    def error_parameters(self, structure, errors: dict) -> dict[str, float]:
+        """This model's own parameters for the non-geometric errors of a robot, ``{name:
+        value}`` in the model's units: ``errors`` as
+        :attr:`kinmodels.simulate.Simulation.nongeometric` holds them in SI (``compliance``
+        ``(n,)`` rad/(N m), ``backlash`` ``(n,)`` rad, ``expansion`` 1/K). ``{}`` (the
+        default) for a model without such parameters; what a simulation's truth file writes
+        beside the geometric ones of :meth:`from_screw`."""
+        return {}
+
     def _forward_with_inputs(self, params, q, structure, inputs: dict) -> np.ndarray:
         """Tool poses ``(N, 4, 4)`` given validated per-reading ``inputs`` (name -> array of
         ``N`` rows); called by :meth:`forward` for a model with :meth:`required_inputs`.

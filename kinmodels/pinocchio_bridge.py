@@ -199,25 +199,30 @@ def _find_frame(model: pin.Model, name: str, path: Path, what: str) -> int:
     return min(matches, key=lambda i: (order.get(model.frames[i].type, len(order)), i))
 
 
-def serial_path(model: pin.Model, tip_frame_id: int, base_frame_id: int = 0) -> list[int]:
-    """Ids of the joints moving the tip frame relative to the base frame, root to tip.
+def serial_path(model: pin.Model, tip_frame_id: int, base_frame_id: int = 0
+                ) -> list[tuple[int, int]]:
+    """The joints moving the tip frame relative to the base frame, from the base to the tip:
+    ``(joint id, sense)`` with sense ``+1`` for a joint walked in its own direction (from its
+    parent to its child link) and ``-1`` for one walked against it.
 
-    The base frame must be rigidly attached to the universe or to a joint on the tip's path
-    (else ``ValueError``). ``model.frames[0]`` is the universe.
+    The path climbs from the base frame to the last link it shares with the tip's path to the
+    root (their common ancestor), against each joint's direction, then descends to the tip: a
+    head camera seeing the hand walks the neck's joints backwards, then down the arm. A base
+    frame on the tip's own path from the root (the usual case) gives every joint sense +1.
+    ``model.frames[0]`` is the universe.
     """
-    path = []
-    j = model.frames[tip_frame_id].parentJoint
-    while j > 0:
-        path.append(j)
-        j = model.parents[j]
-    path.reverse()
-    jb = model.frames[base_frame_id].parentJoint
-    if jb == 0:
-        return path
-    if jb not in path:
-        raise ValueError(f"frame {model.frames[base_frame_id].name!r} is not on the path "
-                         f"from the root to frame {model.frames[tip_frame_id].name!r}")
-    return path[path.index(jb) + 1:]
+    def to_root(j):
+        out = []
+        while j > 0:
+            out.append(j)
+            j = model.parents[j]
+        return out
+
+    tip_up = to_root(model.frames[tip_frame_id].parentJoint)
+    base_up = to_root(model.frames[base_frame_id].parentJoint)
+    common = set(tip_up) & set(base_up)
+    climb = [(j, -1) for j in base_up if j not in common]
+    return climb + [(j, 1) for j in reversed(tip_up) if j not in common]
 
 
 def readings_to_configuration(model: pin.Model, joint_names, readings) -> np.ndarray:
@@ -253,15 +258,19 @@ def chain_from_urdf(path, tip_frame: str, *, base_frame: str | None = None) -> C
     tool pose are those of the Pinocchio model at zero readings (the neutral configuration;
     a continuous joint's zero is ``(cos, sin) = (1, 0)``), expressed in the base frame. Its
     joint reading of a continuous joint is the angle ``atan2(q[1], q[0])``. Joints off the
-    path (grippers, other branches) are ignored, as are joints above ``base_frame``.
+    path (grippers, other branches) are ignored, as are joints above both the base and the
+    tip. A ``base_frame`` off the tip's path from the root (a head camera seeing the arm's
+    hand, :func:`serial_path`) walks the joints between it and the common ancestor against
+    their direction: each is in the chain with its axis reversed (the same reading moves the
+    tip the other way), in the order met from the base.
 
     ``tip_frame``/``base_frame`` name Pinocchio frames: URDF links, joints and fixed joints.
     When a link and a joint share the name, the link is taken.
 
     Raises :class:`~kinmodels.errors.URDFError` naming the file: unreadable or malformed file;
     unknown frame (with close names); a joint on the path that is not revolute, continuous or
-    prismatic (floating, planar, mimic, helical, spherical, ...), named; a base frame not on
-    the tip's path; no moving joint between base and tip.
+    prismatic (floating, planar, mimic, helical, spherical, ...), named; no moving joint
+    between base and tip.
     """
     path = Path(path)
     if not path.is_file():
@@ -270,10 +279,8 @@ def chain_from_urdf(path, tip_frame: str, *, base_frame: str | None = None) -> C
     model = _build_urdf_model(path, xml_joints)
     tip_id = _find_frame(model, tip_frame, path, "tip frame")
     base_id = 0 if base_frame is None else _find_frame(model, base_frame, path, "base frame")
-    try:
-        joint_ids = serial_path(model, tip_id, base_id)
-    except ValueError as exc:
-        raise URDFError(f"{path}: base {exc}") from None
+    walk = serial_path(model, tip_id, base_id)
+    joint_ids = [j for j, _ in walk]
     kinds = []
     for jid in joint_ids:
         name = model.names[jid]
@@ -303,10 +310,10 @@ def chain_from_urdf(path, tip_frame: str, *, base_frame: str | None = None) -> C
     base = data.oMf[base_id] if base_frame is not None else pin.SE3.Identity()
     scale = max(1.0, float(np.max(np.abs([data.oMi[j].translation for j in joint_ids]))))
     joints = []
-    for jid, kind in zip(joint_ids, kinds):
+    for (jid, sense), kind in zip(walk, kinds):
         name = model.names[jid]
         col = jac[:, model.joints[jid].idx_v]
-        xi = base.actInv(pin.Motion(col[:3], col[3:])).vector
+        xi = sense * base.actInv(pin.Motion(col[:3], col[3:])).vector
         v, w = xi[:3], xi[3:]
         if kind == "R":
             nw = float(np.linalg.norm(w))

@@ -42,8 +42,8 @@ _NAME = re.compile(r"^[a-z][a-z0-9_.+-]*$")
 #: Why a plugin that implements no hook fails: most often its functions lack the decorator, or
 #: ``--plugin`` names the wrong module, and either way nothing would be registered, silently.
 NO_HOOKS = ("implements no kinmodels hook (register_models, register_robots, "
-            "register_derived_models or model_from_name, each decorated with "
-            "@kinmodels.hookimpl)")
+            "register_reading_kinds, register_derived_models or model_from_name, each "
+            "decorated with @kinmodels.hookimpl)")
 
 #: Longest failure message a listing shows; the traceback (``PluginFailure.detail``) keeps all.
 MAX_FAILURE_MESSAGE = 300
@@ -60,6 +60,7 @@ class PluginInfo:
     target: str  # entry-point value, module name or file path
     models: list[str] = field(default_factory=list)
     robots: list[str] = field(default_factory=list)
+    kinds: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -94,8 +95,11 @@ class Registry:
         self.failures: list[PluginFailure] = []
         self.models: dict[str, Model] = {}
         self.robots: dict[str, object] = {}
+        #: Third-party reading kinds (:mod:`kinmodels.calibration.kinds`) by name.
+        self.reading_kinds: dict[str, object] = {}
         self.model_plugin: dict[str, str] = {}
         self.robot_plugin: dict[str, str] = {}
+        self.kind_plugin: dict[str, str] = {}
         self._building: set[str] = set()  # names model_from_name is building (no recursion)
         # plugins whose register_derived_models has run; None until start-up loading is over
         self._derived: set[str] | None = None
@@ -155,6 +159,12 @@ class Registry:
             return self.robots[name]
         except KeyError:
             raise UnknownRobotError(name, list(self.robots)) from None
+
+    def kind_columns(self) -> dict[str, tuple[str, str]]:
+        """The measurement-file columns of the registered reading kinds: ``{column: (type,
+        kind name)}`` (for :func:`kinmodels.measurements.load_measurements`)."""
+        return {col: (typ, name) for name, kind in self.reading_kinds.items()
+                for col, typ in kind.columns.items()}
 
     # ------------------------------------------------------------------ loading
     def load_entry_points(self, group: str = ENTRY_POINT_GROUP) -> None:
@@ -230,7 +240,8 @@ class Registry:
                     self.pm.unregister(obj)
                 self._fail(info, "validate", exc)
                 return None
-            for hook_name, kind in (("register_models", "model"), ("register_robots", "robot")):
+            for hook_name, kind in (("register_models", "model"), ("register_robots", "robot"),
+                                    ("register_reading_kinds", "kind")):
                 error = self._collect(obj, info, hook_name, kind)
                 if error is not None:
                     self.pm.unregister(obj)
@@ -267,8 +278,12 @@ class Registry:
             raise UnknownModelError(str(name), list(self.models)) from None
 
     def _accept(self, item, info: PluginInfo, kind: str) -> None:
-        table, owner, names = ((self.models, self.model_plugin, info.models) if kind == "model"
-                               else (self.robots, self.robot_plugin, info.robots))
+        table, owner, names = {
+            "model": (self.models, self.model_plugin, info.models),
+            "robot": (self.robots, self.robot_plugin, info.robots),
+            "kind": (self.reading_kinds, self.kind_plugin, info.kinds)}[kind]
+        if kind == "kind":
+            self._check_kind(item)
         if kind == "model":
             if inspect.isclass(item) and issubclass(item, Model):
                 item = item()
@@ -288,15 +303,36 @@ class Registry:
         owner[name] = info.name
         names.append(name)
 
+    def _check_kind(self, item) -> None:
+        """A reading kind must be a ReadingKind instance whose name and columns are free."""
+        from .calibration.kinds import BUILTIN_KINDS, ReadingKind
+
+        if not isinstance(item, ReadingKind):
+            raise PluginError(f"register() was given {item!r}, not a "
+                              "kinmodels.calibration.kinds.ReadingKind instance")
+        name = getattr(item, "name", None)
+        if name in {k.name for k in BUILTIN_KINDS}:
+            raise PluginError(f"reading kind name {name!r} is built in")
+        columns = getattr(item, "columns", None)
+        if not isinstance(columns, dict) or not columns or any(
+                t not in ("length", "angle", "number", "label") for t in columns.values()):
+            raise PluginError(f"reading kind {name!r}: columns must be a non-empty "
+                              "{name: 'length' | 'angle' | 'number' | 'label'}")
+        taken = self.kind_columns()
+        from .measurement_table import LABEL_COLUMNS, POSITION_COLUMNS
+
+        clash = [c for c in columns if c in taken or c in POSITION_COLUMNS + LABEL_COLUMNS]
+        if clash:
+            raise PluginError(f"reading kind {name!r}: column(s) {clash} are taken")
+
     def _withdraw(self, info: PluginInfo) -> None:
-        for name in info.models:
-            self.models.pop(name, None)
-            self.model_plugin.pop(name, None)
-        for name in info.robots:
-            self.robots.pop(name, None)
-            self.robot_plugin.pop(name, None)
-        info.models.clear()
-        info.robots.clear()
+        for names, table, owner in ((info.models, self.models, self.model_plugin),
+                                    (info.robots, self.robots, self.robot_plugin),
+                                    (info.kinds, self.reading_kinds, self.kind_plugin)):
+            for name in names:
+                table.pop(name, None)
+                owner.pop(name, None)
+            names.clear()
 
     def _fail(self, info: PluginInfo, stage: str, exc: BaseException) -> None:
         if isinstance(exc, SystemExit):

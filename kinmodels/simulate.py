@@ -7,10 +7,18 @@ The true robot is the nominal chain with, on every joint, its axis tilted by ``a
 ``length_error`` in a random direction and turned by ``angle_error`` about a random axis. Every
 error has exactly its stated size; only directions and signs are random.
 
-Each configuration is measured once per marker: the marker's position ``T(q) m`` (``m`` in the
-true tool frame), or the pose ``T(q) trans(m)``, with Gaussian noise of standard deviation
-``position_noise`` (m) per coordinate and ``orientation_noise`` (rad) per component of a
-rotation vector applied in the base frame.
+Each configuration is measured once per marker, in the instrument's frame ``W`` (the pose
+of the robot's base there; identity by default): the marker's position ``W T(q) m`` (``m`` in
+the true tool frame), or the pose ``W T(q) M`` (the marker's pose ``M``: its offset ``m`` and
+a rotation, a camera's optical frame turned on the flange), with Gaussian noise of standard
+deviation ``position_noise`` (m) per coordinate and ``orientation_noise`` (rad) per component
+of a rotation vector applied in the instrument's frame. ``components`` keeps only some of the
+coordinates (``"x"``, ``"y"``, ``"z"``) and the orientation (``"orientation"``).
+
+Plane contacts (``kind="plane"``): the marker touches one of ``planes`` planes (drawn through
+points of the workspace, with random normals) at each reading; the configuration is a random
+one moved along the joint that moves the marker most along the plane's normal until it touches
+(Newton's method), the touch off the plane by Gaussian noise of ``position_noise``.
 
 Non-geometric errors (docs/non-geometric.md): with ``compliance`` ``c`` (rad per N m) and
 ``backlash`` ``b`` (rad, the dead band's width) the true robot is at ``q - c tau - (b / 2) d``
@@ -50,6 +58,11 @@ class Simulation:
     #: The true non-geometric errors drawn in: ``compliance`` ``(n,)`` rad/N m, ``backlash``
     #: ``(n,)`` rad, ``expansion`` 1/K (those simulated).
     nongeometric: dict | None = None
+    #: The true instrument frame ``(4, 4)`` (the pose of the base in the instrument's frame).
+    frame: np.ndarray | None = None
+    #: The touched planes ``{id: (normal (3,), offset)}`` (``n . p = d`` in the instrument's
+    #: frame) of plane contacts.
+    planes: dict | None = None
 
 
 def _random_planar(rng: np.random.Generator) -> np.ndarray:
@@ -120,7 +133,8 @@ def simulate(chain: Chain, *, count: int = 100, test_count: int = 0, length_erro
              limits=None, seed: int = 0, true_chain: Chain | None = None,
              true_poses=None, compliance=None, backlash=None, torques=None, payload=None,
              test_payload=None, temperature=None, expansion: float = 0.0,
-             configurations=None) -> Simulation:
+             configurations=None, frame=None, components=None,
+             planes: int = 3) -> Simulation:
     """Simulate a calibration job on ``chain`` (see the module docstring).
 
     ``count`` training and ``test_count`` held-out configurations (``set`` column), each
@@ -135,18 +149,28 @@ def simulate(chain: Chain, *, count: int = 100, test_count: int = 0, length_erro
     ``expansion``: the non-geometric errors of the module docstring. ``configurations``
     ``(k, n)`` (planned ones, say) are the training configurations instead of ``count``
     random ones; the true robot is drawn first, so it is the same for the same ``seed``
-    whatever the configurations.
+    whatever the configurations. ``markers`` values are ``(3,)`` offsets or ``(6,)`` offsets
+    and rotation vectors; ``frame`` ``(4, 4)`` the true instrument frame; ``components``,
+    ``planes``: see the module docstring.
     """
-    if kind not in ("point", "pose"):
-        raise ParameterError(f"kind is 'point' or 'pose', not {kind!r}", parameter="kind")
+    if kind not in ("point", "pose", "plane"):
+        raise ParameterError(f"kind is 'point', 'pose' or 'plane', not {kind!r}",
+                             parameter="kind")
     if count < 1 or test_count < 0:
         raise ParameterError(f"need count >= 1 and test_count >= 0, got {count}, {test_count}",
                              parameter="count")
     check_sizes(length_error=length_error, angle_error=angle_error,
                 position_noise=position_noise, orientation_noise=orientation_noise)
     rng = np.random.default_rng(seed)
-    markers = {"1": np.zeros(3)} if not markers else {
-        str(k): np.asarray(v, dtype=float).reshape(3) for k, v in markers.items()}
+    markers = {"1": np.zeros(6)} if not markers else {
+        str(k): _marker_pose(v, k) for k, v in markers.items()}
+    # as given: an offset (3,), or an offset and a rotation vector (6,)
+    stated = {k: v if np.any(v[3:]) else v[:3] for k, v in markers.items()}
+    world = np.eye(4) if frame is None else np.asarray(frame, dtype=float)
+    if world.shape != (4, 4) or not np.all(np.isfinite(world)):
+        raise ParameterError(f"frame must be a finite (4, 4) transform, got shape "
+                             f"{world.shape}", parameter="frame")
+    mask = _component_mask(components, kind)
     lim = default_limits(chain) if limits is None else np.asarray(limits, dtype=float)
     if lim.shape != (chain.n, 2) or not np.all(lim[:, 0] <= lim[:, 1]):
         raise ParameterError(f"limits must be ({chain.n}, 2) with lower <= upper, got "
@@ -181,30 +205,124 @@ def simulate(chain: Chain, *, count: int = 100, test_count: int = 0, length_erro
         poses = poses.copy()
         poses[:, :3, 3] *= (1 + expansion * (inputs["temperature"]
                                              - REFERENCE_TEMPERATURE))[:, None]
+    if kind == "plane":
+        return _plane_contacts(chain, true_chain, offsets, markers, lim, count, test_count, rng,
+                               position_noise, planes, truth, world)
     rows_q, pos, rot, ids, sets = [], [], [], [], []
     for mid, m in markers.items():
         rows_q.append(q)
-        pos.append(poses[:, :3, 3] + poses[:, :3, :3] @ m)
-        rot.append(poses[:, :3, :3])
+        pos.append(poses[:, :3, 3] + poses[:, :3, :3] @ m[:3])
+        rot.append(poses[:, :3, :3] @ rotation_from_vector(m[3:]))
         ids.append(np.full(total, mid, dtype=object))
         sets.append(np.array(["train"] * count + ["test"] * test_count, dtype=object))
     # interleave so that the rows of one configuration are adjacent
     order = np.arange(total * len(markers)).reshape(len(markers), total).T.ravel()
     q_all = np.concatenate(rows_q)[order]
-    p_all = np.concatenate(pos)[order]
-    r_all = np.concatenate(rot)[order]
+    p_all = np.concatenate(pos)[order] @ world[:3, :3].T + world[:3, 3]
+    r_all = world[:3, :3] @ np.concatenate(rot)[order]
     p_all = p_all + rng.normal(scale=position_noise, size=p_all.shape)
     quats = None
     if kind == "pose":
         noise = rotation_from_vector(rng.normal(scale=orientation_noise, size=(len(p_all), 3)))
         quats = quaternion_from_rotation(noise @ r_all)
+    n_rows = len(q_all)
     meas = Measurements(q=q_all, kind=kind, positions=p_all, quaternions=quats,
-                        markers=np.concatenate(ids)[order], weights=np.ones(len(q_all)),
-                        sets=np.concatenate(sets)[order], lines=np.zeros(len(q_all), int),
+                        markers=np.concatenate(ids)[order], weights=np.ones(n_rows),
+                        sets=np.concatenate(sets)[order], lines=np.zeros(n_rows, int),
                         source="<simulated>",
                         inputs={k: np.concatenate([v] * len(markers))[order]
-                                for k, v in inputs.items()})
-    return Simulation(chain, true_chain, offsets, markers, meas, truth or None)
+                                for k, v in inputs.items()},
+                        position_mask=None if mask[:3].all() else np.tile(mask[:3], (n_rows, 1)),
+                        orientation_mask=None if kind != "pose" or mask[3]
+                        else np.zeros(n_rows, bool))
+    return Simulation(chain, true_chain, offsets, stated, meas, truth or None, world)
+
+
+def _marker_pose(value, name) -> np.ndarray:
+    """A marker's true pose ``(6,)``: offset and rotation vector (zero if not given)."""
+    v = np.asarray(value, dtype=float).reshape(-1)
+    if v.shape not in ((3,), (6,)) or not np.all(np.isfinite(v)):
+        raise ParameterError(f"marker {name!r}: a pose is (3,) or (6,) finite numbers, got "
+                             f"{value!r}", parameter="markers")
+    return np.concatenate([v, np.zeros(6 - v.size)])
+
+
+def _component_mask(components, kind) -> np.ndarray:
+    """Which of x, y, z, orientation are measured ``(4,)`` bool."""
+    names = ("x", "y", "z", "orientation")
+    if components is None:
+        return np.array([True, True, True, kind == "pose"])
+    wanted = set(components)
+    if not wanted or wanted - set(names) or (kind != "pose" and "orientation" in wanted) \
+            or kind == "plane":
+        raise ParameterError(f"components are some of x, y, z (and orientation for poses), "
+                             f"for point or pose readings, got {sorted(wanted)}",
+                             parameter="components")
+    return np.array([n in wanted for n in names])
+
+
+#: Newton's method puts a plane contact's marker on its plane to this fraction of the noise
+#: (or of L/1e9 for noise-free readings): far below what is measured.
+CONTACT_TOL = 1e-3
+
+
+def _plane_contacts(chain, true_chain, offsets, markers, lim, count, test_count, rng, noise,
+                    planes, truth, world):
+    """Plane-contact readings of ``true_chain`` (see the module docstring)."""
+    if len(markers) != 1 or not isinstance(planes, (int, np.integer)) or planes < 1:
+        raise ParameterError("plane contacts take one marker (the probe's tip) and planes >= 1",
+                             parameter="planes")
+    if true_chain is None:
+        raise ParameterError("plane contacts need a true chain (not true_poses)",
+                             parameter="kind")
+    (mid, m), = markers.items()
+    length = chain.characteristic_length()
+    lim_lo, lim_hi = lim[:, 0], lim[:, 1]
+
+    def tip(qq):
+        pose = forward_kinematics(true_chain, qq)
+        return pose[..., :3, 3] + pose[..., :3, :3] @ m[:3]
+
+    found = {}
+    for k in range(planes):
+        normal = rng.normal(size=3)
+        normal /= np.linalg.norm(normal)
+        found[str(k + 1)] = (normal, float(normal @ tip(rng.uniform(lim_lo, lim_hi))))
+    total = count + test_count
+    out_q, ids = np.empty((total, chain.n)), []
+    for i in range(total):
+        pid = str(i % planes + 1)
+        normal, offset = found[pid]
+        target = offset + rng.normal(scale=noise)
+        for _ in range(100):  # a random configuration moved onto the plane
+            qi = rng.uniform(lim_lo, lim_hi)
+            for _ in range(30):
+                gap = normal @ tip(qi) - target
+                if abs(gap) <= CONTACT_TOL * max(noise, length * 1e-9):
+                    break
+                jac = spatial_jacobian(true_chain, qi)
+                p = tip(qi)
+                rates = normal @ (jac[:3] + np.cross(jac[3:].T, p).T)
+                j = int(np.argmax(np.abs(rates)))
+                qi[j] -= gap / rates[j]
+            else:
+                continue
+            if np.all(qi >= lim_lo) and np.all(qi <= lim_hi):
+                break
+        else:
+            raise ParameterError(f"no configuration within the joint limits touches plane "
+                                 f"{pid}", parameter="planes")
+        out_q[i] = qi
+        ids.append(pid)
+    placed = {pid: (world[:3, :3] @ n, d + float((world[:3, :3] @ n) @ world[:3, 3]))
+              for pid, (n, d) in found.items()}
+    meas = Measurements(q=out_q, kind="plane", positions=np.zeros((total, 3)), quaternions=None,
+                        markers=np.full(total, mid, dtype=object), weights=np.ones(total),
+                        sets=np.array(["train"] * count + ["test"] * test_count, dtype=object),
+                        lines=np.zeros(total, int), source="<simulated>",
+                        extra={"plane": np.array(ids, dtype=object)})
+    return Simulation(chain, true_chain, offsets, {mid: m if np.any(m[3:]) else m[:3]}, meas,
+                      truth or None, world, placed)
 
 
 def _payload_rows(payload, count: int):

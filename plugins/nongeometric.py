@@ -157,6 +157,22 @@ class NonGeometricModel(BaseExtension, Model):
                 out.append(Parameter("expansion", "1", None, "thermal", label="ppm/K"))
         return tuple(out)
 
+    def error_parameters(self, structure, errors: dict) -> dict[str, float]:
+        """Compliance (rad/(N m) in ``errors``, urad/(N m) here), backlash (rad) and expansion
+        (1/K; ppm/K here) of a simulated robot as this model's parameters; the transducer's
+        none (a simulation draws no transducer error)."""
+        out = {}
+        if "compliance" in self.effects and "compliance" in errors:
+            out.update({f"compliance{i}": float(c) / MICRO
+                        for i, c in enumerate(np.asarray(errors["compliance"]), start=1)})
+        if "backlash" in self.effects and "backlash" in errors:
+            out.update({f"backlash{i}": float(b)
+                        for i, b in enumerate(np.asarray(errors["backlash"]), start=1)})
+        if "thermal" in self.effects and "expansion" in errors:
+            out["expansion"] = float(errors["expansion"]) / MICRO
+        names = set(self.parameter_names(structure))
+        return {k: v for k, v in out.items() if k in names}
+
     def _slices(self, structure) -> dict:
         """Per effect the slice of its parameters in the vector."""
         kinds = self.joint_kinds(structure)

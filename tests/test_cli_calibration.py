@@ -53,7 +53,8 @@ def test_calibrate_writes_chain_and_json_report(job, tmp_path):
         "--sigma-position", "0.05mm", "--sigma-orientation", "5e-5", "--marker",
         "t=0.05,0,0.1", "-o", str(out), "--json", str(rep)])
     assert res.exit_code == 0, res.output
-    assert "held out (set column), after" in res.output
+    assert "held out (set column), calibrated" in res.output
+    assert "held out (set column), frames only" in res.output  # the baseline
     data = json.loads(rep.read_text())
     assert data["identification_time_s"] > 0 and data["model"] == "mdh"
     assert data["validation"]["after"]["position_rms"] < NOISE_MARGIN * np.sqrt(3) * SIGMA
@@ -102,8 +103,9 @@ def test_bad_measurements_exit_2_and_write_nothing(tmp_path, name):
         from kinmodels.robots import BY_NAME
         from kinmodels.simulate import simulate
 
-        text = measurements_to_csv(simulate(BY_NAME["puma560"].chain(), count=3, kind="point",
-                                            seed=0).measurements)
+        puma = BY_NAME["puma560"]
+        text = measurements_to_csv(simulate(puma.chain(), count=3, kind="point", seed=0,
+                                            limits=puma.joint_limits()).measurements)
     path = tmp_path / name
     path.write_text(text)
     outputs = [tmp_path / "cal.json", tmp_path / "rep.json"]

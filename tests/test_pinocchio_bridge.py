@@ -315,8 +315,37 @@ def test_urdf_base_frame(tmp_path, reference):
         expected.append((data.oMf[base_id].inverse() * data.oMf[tip_id]).homogeneous)
     assert_poses_close(forward_kinematics(sub, q[:, 4:]), np.array(expected),
                        sub.characteristic_length())
-    with pytest.raises(URDFError, match="not on the path"):
-        chain_from_urdf(path, "l4b", base_frame="tip")
+    # the base beyond the tip: the joints between them walked against their direction
+    back = chain_from_urdf(path, "l4b", base_frame="tip")
+    assert back.names == tuple(reversed(full.names[4:]))
+    reverse = []
+    for qk in reference.pinocchio_configurations(model, full.names, q):
+        pin.framesForwardKinematics(model, data, qk)
+        reverse.append((data.oMf[tip_id].inverse() * data.oMf[base_id]).homogeneous)
+    assert_poses_close(forward_kinematics(back, q[:, 4:][:, ::-1]), np.array(reverse),
+                       back.characteristic_length())
+
+
+def test_a_base_off_the_tips_path_walks_the_joints_between_them_backwards(reference):
+    """TIAGo's head camera seeing its hand: up the neck against its joints' direction, then
+    down the arm; checked against Pinocchio's own frames on the whole tree."""
+    from kinmodels.robots import robots_directory
+
+    path = robots_directory() / "tiago_description" / "robots" / "tiago.urdf"
+    chain = chain_from_urdf(path, "arm_tool_link", base_frame="xtion_rgb_optical_frame")
+    assert chain.names == ("head_2_joint", "head_1_joint") + tuple(
+        f"arm_{i}_joint" for i in range(1, 8))
+    model = pin.buildModelFromUrdf(str(path))
+    data = model.createData()
+    base_id = model.getFrameId("xtion_rgb_optical_frame")
+    tip_id = model.getFrameId("arm_tool_link")
+    q = np.random.default_rng(3).uniform(-1.5, 1.5, size=(12, chain.n))
+    expected = []
+    for qk in reference.pinocchio_configurations(model, chain.names, q):
+        pin.framesForwardKinematics(model, data, qk)
+        expected.append((data.oMf[base_id].inverse() * data.oMf[tip_id]).homogeneous)
+    assert_poses_close(forward_kinematics(chain, q), np.array(expected),
+                       chain.characteristic_length())
 
 
 def test_urdf_no_moving_joint(tmp_path):

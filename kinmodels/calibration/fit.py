@@ -32,7 +32,7 @@ from .result import CalibrationResult, Estimate, LevelFit, Outlier
 from .sanity import check_misfit, misfit_candidates
 from .setup import (LOSSES, MAX_EVALUATIONS, Setup, calibrated_chain, capacity_check,
                     prepare)
-from .solve import SIGNIFICANCE, chi_square, fit_from
+from .solve import chi_square, fit_from
 from .uncertainty import spread
 from .validate import DEFAULT_FOLDS, cross_validate, needs_cross_validation, prediction
 
@@ -50,7 +50,8 @@ def calibrate(model, nominal_params, structure, measurements, *, validation=None
               frame=None, lower_pair: bool = False, max_iterations: int | None = MAX_EVALUATIONS,
               torques=None, payload=None, joint_limits=None, accept=(), kind=None,
               level: str = "geometric", exclude_outliers: float | None = None,
-              cross_validation: bool | None = None) -> CalibrationResult:
+              cross_validation: bool | None = None, baselines: bool = True
+              ) -> CalibrationResult:
     """Identify ``model``'s parameters (structure ``structure``, start ``nominal_params``)
     from ``measurements``, in the stages of the module docstring.
 
@@ -73,6 +74,8 @@ def calibrate(model, nominal_params, structure, measurements, *, validation=None
     :class:`~.kinds.ReadingKind` for ``measurements.kind``. ``level``: ``"frames"``,
     ``"offsets"`` or ``"geometric"`` (:mod:`.levels`). ``exclude_outliers``: readings beyond
     this many sigmas (:class:`~.result.Outlier`) are left out and the fit repeated.
+    ``baselines=False`` leaves out the lower levels' fits (the frames-only fit still starts
+    the model's): ``CalibrationResult.levels`` then holds this fit alone.
 
     A model of per-reading inputs (:meth:`~kinmodels.model.Model.required_inputs`) takes them
     from the readings' ``inputs``, completed by
@@ -85,7 +88,7 @@ def calibrate(model, nominal_params, structure, measurements, *, validation=None
                    loss=loss, f_scale=f_scale, markers=markers, frame=frame,
                    lower_pair=lower_pair, max_iterations=max_iterations, torques=torques,
                    payload=payload, joint_limits=joint_limits, accept=accept, kind=kind,
-                   level=level, cross_validation=cross_validation)
+                   level=level, cross_validation=cross_validation, baselines=baselines)
     if exclude_outliers is None:
         return _calibrate(prepare(model, nominal_params, structure, measurements, **options))
     if not (np.isfinite(exclude_outliers) and exclude_outliers > 0):
@@ -184,14 +187,15 @@ def _start_after_frames(s: Setup, x_frames) -> tuple[np.ndarray, list[int]]:
 
 
 def _held_out(s: Setup, problem, x, chosen, fold):
-    """Errors of a level on readings it did not fit: the held-out readings, or the folds."""
+    """Errors of a level on readings it did not fit, the held-out readings or the folds, and
+    per such reading its sum of squared normalised residuals; ``(None, None)`` without."""
     if s.held is not None:
-        return prediction(problem.with_readings(s.held), x)[0]
+        return prediction(problem.with_readings(s.held), x)
     if fold is None:
-        return None
+        return None, None
     folds = int(fold.max()) + 1
     return cross_validate(problem, x, chosen, s.scales_for(problem), s.extra_for(problem),
-                          folds, s.loss, s.f_scale, s.max_iterations, fold)[0]
+                          folds, s.loss, s.f_scale, s.max_iterations, fold)
 
 
 def _calibrate(s: Setup) -> CalibrationResult:
@@ -218,12 +222,6 @@ def _calibrate(s: Setup) -> CalibrationResult:
                    {i + problem.k - s.problem.k: FRAMES_HELD for i in moved})
         notes = held_notes(fit.jac_end, stages, chosen, s.names_for(problem),
                            s.units_for(problem), held_at)
-        for i, g in fit.insignificant.items():
-            at = held_at if isinstance(held_at, str) else held_at.get(i, "nominal")
-            notes[i] = (f"{s.names_for(problem)[i]} is identifiable at the solution but the "
-                        f"data do not support it (it would lower the chi-square by {g:.3g}, "
-                        f"below the {1 - SIGNIFICANCE:g} quantile): held at {at}; "
-                        + notes[i])
         sp = spread(problem, x, sol, fit.jac_end, chosen, s.loss)
     elapsed = time.perf_counter() - t_start
 
@@ -263,7 +261,10 @@ def _calibrate(s: Setup) -> CalibrationResult:
     chain = calibrated_chain(problem.model, parts.params, problem.structure, s.train.q,
                              s.length)
     held_stats = levels[-1].held_out
-    before = levels[0].held_out
+    base = next((lv for lv in levels if lv.level == "frames"), None)
+    train_before = base.train if base is not None else prediction(s.problem, frames.x)[0]
+    before = base.held_out if base is not None else (
+        prediction(s.problem.with_readings(s.held), frames.x)[0] if s.held is not None else None)
     result = CalibrationResult(
         model_name=problem.model.name, structure=problem.structure,
         parameter_names=tuple(problem.model.parameter_names(problem.structure)),
@@ -276,7 +277,7 @@ def _calibrate(s: Setup) -> CalibrationResult:
         sigma_position=problem.sigma_position, sigma_orientation=problem.sigma_orientation,
         loss=s.loss, converged=bool(sol.status > 0), iterations=int(sol.nfev),
         message=str(sol.message), jacobian_method=fit.obj.method if problem.k else "none",
-        train_before=levels[0].train, train_after=levels[-1].train,
+        train_before=train_before, train_after=levels[-1].train,
         validation_before=before, validation_after=held_stats,
         validation_source=levels[-1].source, outliers=outliers, diagnoses=[],
         identification_time=elapsed, levels=levels,
@@ -299,11 +300,13 @@ def _levels(s: Setup, frames, problem, fit, x, chosen, fold) -> list[LevelFit]:
         train, _ = prediction(prob, xx)
         chi2 = chi_square(f.sol, prob.equations)
         dof = max(prob.equations - len(ch), 1)
-        held = _held_out(s, prob, xx, ch, fold)
-        return LevelFit(level, label, len(ch), train, chi2, dof, held, source)
+        held, per = _held_out(s, prob, xx, ch, fold)
+        return LevelFit(level, label, len(ch), train, chi2, dof, held, source, per)
 
     source = s.held_source if s.held is not None else (
         f"{int(fold.max()) + 1}-fold" if fold is not None else None)
+    if not s.baselines and s.level != "frames":
+        return [record(s.level, level_label(s.level, s.model.name), problem, fit, x, chosen)]
     out = [record("frames", level_label("frames", ""), s.problem, frames, frames.x,
                   frames.chosen)]
     if s.level == "frames":

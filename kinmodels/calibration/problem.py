@@ -32,7 +32,7 @@ import numpy as np
 
 from ..measurements import Measurements
 from .kinds import ReadingKind, kind_for
-from .rotations import frame_rotation, left_jacobian
+from .rotations import frame_left_jacobian, frame_rotation, left_jacobian
 
 FRAME_NAMES = ("frame_x", "frame_y", "frame_z", "frame_rx", "frame_ry", "frame_rz")
 FRAME_UNITS = ("m", "m", "m", "rad", "rad", "rad")
@@ -187,7 +187,16 @@ class Problem:
 
     def predict(self, x: np.ndarray):
         """Predicted marker positions ``(N, 3)`` and rotations ``(N, 3, 3)`` (instrument
-        frame)."""
+        frame). The last prediction is kept: the solver asks for residuals and Jacobian at
+        the same point."""
+        last = self.__dict__.get("_last_prediction")
+        if last is not None and np.array_equal(last[0], x):
+            return last[1]
+        out = self._predict(x)
+        object.__setattr__(self, "_last_prediction", (np.array(x, dtype=float), out))
+        return out
+
+    def _predict(self, x):
         parts = self.split(x)
         poses = self._poses(parts.params)
         r_w = frame_rotation(parts.rotation)
@@ -238,7 +247,7 @@ class Problem:
         if columns is None or (np.size(columns) and np.min(columns) < k):
             method = self._model_columns(parts.params, r_w, arm, dp, w)
         dp[:, :, k:k + 3] = np.eye(3)
-        rate = left_jacobian(parts.rotation)  # columns: rotation rates of the frame
+        rate = frame_left_jacobian(parts.rotation)  # columns: rotation rates of the frame
         world = (poses[:, :3, 3] + arm) @ r_w.T
         dp[:, :, k + 3:k + 6] = _cross(rate[None, :, :], world[:, :, None])
         w[:, :, k + 3:k + 6] = rate
@@ -274,6 +283,6 @@ class Problem:
             jm = jm[inverse]
         dt, wt = jm[:, :3], jm[:, 3:]
         k = self.k
-        dp[:, :, :k] = np.einsum("ij,njk->nik", r_w, dt + _cross(wt, arm[:, :, None]))
-        w[:, :, :k] = np.einsum("ij,njk->nik", r_w, wt)
+        np.matmul(r_w, dt + _cross(wt, arm[:, :, None]), out=dp[:, :, :k])
+        np.matmul(r_w, wt, out=w[:, :, :k])
         return getattr(method, "method", str(method))

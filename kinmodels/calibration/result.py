@@ -103,6 +103,9 @@ class LevelFit:
     dof: int
     held_out: ErrorStats | None = None
     source: str | None = None
+    #: Per reading not fitted, its sum of squared normalised residuals (for the standard error
+    #: of a cross-validated score, :mod:`.select`).
+    held_out_sq: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict:
         return {"level": self.level, "label": self.label, "unknowns": self.unknowns,

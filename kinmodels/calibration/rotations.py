@@ -3,6 +3,8 @@ vectorised logarithm. Rotation vectors ``(..., 3)``, matrices ``(..., 3, 3)``.""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..screw import hat, vector_from_rotation
@@ -41,13 +43,34 @@ def inverse_right_jacobian(rv: np.ndarray) -> np.ndarray:
     return np.eye(3) + 0.5 * k + d[..., None, None] * (k @ k)
 
 
+def _scalar_coefficients(t: float) -> tuple[float, float, float]:
+    """``sin t / t``, ``(1 - cos t)/t^2`` and ``(t - sin t)/t^3`` of one angle, by their series
+    below 1e-3 (as :func:`so3_coefficients`)."""
+    if t < 1e-3:
+        t2 = t * t
+        return 1 - t2 / 6, 0.5 - t2 / 24, 1 / 6 - t2 / 120
+    s, c = math.sin(t), math.cos(t)
+    return s / t, (1 - c) / (t * t), (t - s) / (t * t * t)
+
+
+def _hat3(v) -> np.ndarray:
+    x, y, z = float(v[0]), float(v[1]), float(v[2])
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
 def frame_rotation(rho: np.ndarray) -> np.ndarray:
-    """``rotation_from_vector`` of one rotation vector ``(3,)``, by Rodrigues' formula."""
-    k = hat(rho)
-    b, _ = so3_coefficients(np.linalg.norm(rho))
-    t = float(np.linalg.norm(rho))
-    a = np.sin(t) / t if t > 1e-8 else 1 - t * t / 6
-    return np.eye(3) + a * k + float(b) * (k @ k)
+    """``rotation_from_vector`` of one rotation vector ``(3,)``, by Rodrigues' formula (in
+    Python floats: one vector is cheaper so than through numpy's batched path)."""
+    a, b, _ = _scalar_coefficients(math.sqrt(float(np.dot(rho, rho))))
+    k = _hat3(rho)
+    return np.eye(3) + a * k + b * (k @ k)
+
+
+def frame_left_jacobian(rho: np.ndarray) -> np.ndarray:
+    """:func:`left_jacobian` of one rotation vector ``(3,)``."""
+    _, b, c = _scalar_coefficients(math.sqrt(float(np.dot(rho, rho))))
+    k = _hat3(rho)
+    return np.eye(3) + b * k + c * (k @ k)
 
 
 def rotation_log(rot: np.ndarray) -> np.ndarray:

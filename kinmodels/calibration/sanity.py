@@ -95,10 +95,15 @@ def check_joint_columns(meas, kinds: str, limits, length: float, accept=()) -> N
         raw = values / factor
         candidates = ({"deg": ANGLE_UNITS["deg"], "mrad": ANGLE_UNITS["mrad"]} if kind == "R"
                       else {"mm": LENGTH_UNITS["mm"], "cm": LENGTH_UNITS["cm"]})
-        fits = [u for u, f in candidates.items()
-                if raw.min() * f >= lo - margin and raw.max() * f <= hi + margin]
+        # a unit is the likely reason only where the readings cannot be this joint's in any
+        # unit of its kind that size: beyond a turn for radians, beyond ten times the travel
+        # for metres (readings slightly past a limit are a wrong limit or column instead)
+        impossible = (np.max(np.abs(values)) > REVOLUTE_BOUND if kind == "R"
+                      else np.ptp(values) > 10 * max(hi - lo, margin))
+        fits = [u for u, f in candidates.items() if impossible
+                and raw.min() * f >= lo - margin and raw.max() * f <= hi + margin]
         hint = (f": {UNIT_WORDS[fits[0]]}? write {col}[{fits[0]}]" if fits else
-                ": a wrong unit or a column of another joint")
+                ": a wrong unit or column, or limits other than this robot's")
         shown = f"[{unit}]" if unit else ""
         raise ImplausibleReadingsError(
             f"column {col}{shown} spans {_fmt(values.min())} to {_fmt(values.max())} "
@@ -119,28 +124,17 @@ def check_position_spread(meas, predicted: np.ndarray, length: float, accept=())
         return
     units = meas.column_units
     current = {c: LENGTH_UNITS.get(units.get(c) or "m", 1.0) for c in POSITION_COLUMNS}
-    if full.sum() >= 3:
-        pts = meas.positions[full]
-        spread = float(np.sqrt(np.mean(np.sum((pts - pts.mean(0)) ** 2, 1))))
-        ratio = spread / spread_ref
-        cols = [c for c, a in zip(POSITION_COLUMNS, range(3)) if mask[:, a].any()]
-        same_unit = len({current[c] for c in cols}) == 1
-        if (ratio > SPREAD_RATIO or ratio < 1 / SPREAD_RATIO) and same_unit:
-            unit = _explaining_unit(ratio, current[cols[0]], LENGTH_UNITS)
-            hint = (f": {UNIT_WORDS[unit]}? write " + ", ".join(f"{c}[{unit}]" for c in cols)
-                    if unit else ": a wrong unit, or readings of another robot")
-            far = float(np.max(np.linalg.norm(pts, axis=1)))
-            raise ImplausibleReadingsError(
-                f"positions lie up to {_fmt(far)} m from the instrument's origin and spread "
-                f"{_fmt(spread)} m (RMS about their centre), where the nominal robot's, at "
-                f"the same joint readings, spread {_fmt(spread_ref)} m (a robot of "
-                f"{_fmt(length)} m){hint}", file=meas.source, check="units")
+    # one column at a time first: a coordinate in another unit than its neighbours spreads
+    # far more than the whole robot's positions in all three coordinates
     for a, col in enumerate(POSITION_COLUMNS):
         values = meas.positions[mask[:, a], a]
         if len(values) < 3:
             continue
         std = float(np.std(values))
-        if std > SPREAD_RATIO * spread_ref:
+        others = [b for b in range(3) if b != a and mask[:, b].any()]
+        if std > SPREAD_RATIO * spread_ref and not all(
+                np.std(meas.positions[mask[:, b], b]) > SPREAD_RATIO * spread_ref
+                for b in others):
             unit = _explaining_unit(std / (spread_ref / np.sqrt(3)), current[col],
                                     LENGTH_UNITS)
             hint = (f": {UNIT_WORDS[unit]}? write {col}[{unit}]" if unit
@@ -150,6 +144,22 @@ def check_position_spread(meas, predicted: np.ndarray, length: float, accept=())
                 f"nominal robot's positions at the same readings in all three coordinates "
                 f"({_fmt(spread_ref)} m){hint}", file=meas.source, check="units",
                 column_name=col)
+    if full.sum() >= 3:
+        pts = meas.positions[full]
+        spread = float(np.sqrt(np.mean(np.sum((pts - pts.mean(0)) ** 2, 1))))
+        ratio = spread / spread_ref
+        cols = [c for c, a in zip(POSITION_COLUMNS, range(3)) if mask[:, a].any()]
+        if ratio > SPREAD_RATIO or ratio < 1 / SPREAD_RATIO:
+            unit = _explaining_unit(ratio, current[cols[0]], LENGTH_UNITS) \
+                if len({current[c] for c in cols}) == 1 else None
+            hint = (f": {UNIT_WORDS[unit]}? write " + ", ".join(f"{c}[{unit}]" for c in cols)
+                    if unit else ": a wrong unit, or readings of another robot")
+            far = float(np.max(np.linalg.norm(pts, axis=1)))
+            raise ImplausibleReadingsError(
+                f"positions lie up to {_fmt(far)} m from the instrument's origin and spread "
+                f"{_fmt(spread)} m (RMS about their centre), where the nominal robot's, at "
+                f"the same joint readings, spread {_fmt(spread_ref)} m (a robot of "
+                f"{_fmt(length)} m){hint}", file=meas.source, check="units")
 
 
 def check_duplicates_and_constants(meas, accept=()) -> None:

@@ -65,6 +65,7 @@ class Setup:
     accept: tuple
     level: str
     certify: bool
+    baselines: bool = True
     restart: str | None = None
     labels: tuple = field(default_factory=tuple)
 
@@ -213,7 +214,7 @@ def _marker_vector(value, width: int, name: str) -> np.ndarray:
 def prepare(model, nominal_params, structure, measurements, *, validation, kfold,
             sigma_position, sigma_orientation, fix, free, priors, loss, f_scale, markers,
             frame, lower_pair, max_iterations, torques, payload, joint_limits, accept, kind,
-            level, cross_validation) -> Setup:
+            level, cross_validation, baselines=True) -> Setup:
     """Check the options and readings and lay out the unknowns (see :class:`Setup`)."""
     max_iterations = MAX_EVALUATIONS if max_iterations is None else max_iterations
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) \
@@ -322,7 +323,7 @@ def prepare(model, nominal_params, structure, measurements, *, validation, kfold
     return Setup(model, structure, kinds, x_model, measurements, train, held_meas, held_source,
                  problem, x0, fixed, stages, frame_stages, unknown_scales(units, length), extra,
                  twists, prior_ix, chain0, length, loss, f_scale, int(max_iterations), kfold,
-                 cross_validation, accept, level, certify, labels=labels)
+                 cross_validation, accept, level, certify, bool(baselines), labels=labels)
 
 
 def capacity_check(s: Setup) -> None:

@@ -1,6 +1,6 @@
 """The least-squares fits behind :func:`kinmodels.calibration.calibrate`: the objective of
 the chosen unknowns, one fit with its second choice at the solution, and the tests that
-decide a pilot restart (:mod:`.pilot`)."""
+decide a pilot restart (:mod:`.restart`)."""
 
 from __future__ import annotations
 
@@ -17,24 +17,11 @@ from .identifiability import choose_unknowns
 #: of the step: unknowns are scaled by L (lengths) so a relative step of 1e-7 is ~1e-10 L
 #: for millimetre errors, four orders below the standard deviations of a 0.05 mm job.
 SOLVER_TOL = 1e-7
-#: An unknown that becomes identifiable only at the solution (a nominal robot with exactly
-#: parallel axes, a true one without) is added and the fit repeated only if it would lower the
-#: chi-square significantly: beyond the quantile of this upper-tail probability (a likelihood
-#: ratio test, as for outliers). A fit whose chi-square passes the same quantile is tried again
-#: from a proportional pilot fit's start (:mod:`.pilot`), and the better of the two is kept.
+#: Upper-tail probability of the chi-square tests of a fit (likelihood ratios, as for
+#: outliers): a fit whose chi-square passes its quantile is tried again from a proportional
+#: pilot fit's start (:mod:`.restart`), and the restarted fit is kept only if it lowers the
+#: chi-square beyond the quantile of one degree of freedom.
 SIGNIFICANCE = 1e-3
-
-
-def chi2_gain(jac: np.ndarray, chosen: list[int], added: list[int], res: np.ndarray) -> float:
-    """The Gauss-Newton drop of the sum of squared residuals ``res`` from freeing ``added``
-    besides ``chosen``: the squared norm of ``res`` projected on their columns' part
-    orthogonal to the chosen ones."""
-    if not added:
-        return 0.0
-    q, _ = np.linalg.qr(jac[:, chosen])
-    extra = jac[:, added] - q @ (q.T @ jac[:, added])
-    q2, _ = np.linalg.qr(extra)
-    return float(np.sum((q2.T @ res) ** 2))
 
 
 class Objective:
@@ -55,16 +42,18 @@ class Objective:
 
     def fun(self, z):
         x = self.full(z)
-        return np.concatenate([self.problem.residuals(x), self.extra.values(x)])
+        res = self.problem.residuals(x)
+        return np.concatenate([res, self.extra.values(x)]) if self.extra.count else res
 
     def full_jacobian(self, x, columns=None):
         jac, method = self.problem.jacobian(x, self.columns if columns is None else columns)
         if method != "none":
             self.method = method
-        return np.vstack([jac, self.extra.jacobian(x)])
+        return np.vstack([jac, self.extra.jacobian(x)]) if self.extra.count else jac
 
     def jac(self, z):
-        return self.full_jacobian(self.full(z), self.chosen)[:, self.chosen] * self.scales
+        full = self.full_jacobian(self.full(z), self.chosen)
+        return np.multiply(full[:, self.chosen], self.scales)
 
 
 def solve(obj: Objective, loss: str, f_scale: float, max_iterations: int):
@@ -82,9 +71,8 @@ def solve(obj: Objective, loss: str, f_scale: float, max_iterations: int):
 @dataclass
 class Fit:
     """One fit: the unknowns ``x`` at the solution and the ``start`` it began from, scipy's
-    ``sol``, its objective, the ``chosen`` unknowns, the candidates' ``rank``, the Jacobian of
-    all unknowns at the solution, and unknowns identifiable there that the data do not
-    support (``{index: chi-square gain}``)."""
+    ``sol``, its objective, the ``chosen`` unknowns, the candidates' ``rank`` and the
+    Jacobian of all unknowns at the solution."""
 
     x: np.ndarray
     sol: object
@@ -92,7 +80,6 @@ class Fit:
     chosen: list
     rank: int
     jac_end: np.ndarray
-    insignificant: dict
     start: np.ndarray | None = None
 
 
@@ -105,13 +92,15 @@ def residual_variance(sol, unknowns: int) -> float:
 def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_iterations) -> Fit:
     """Choose the unknowns at ``start`` (the others held at their values there), solve, and
     choose again at the solution: if the rank grew there (a nominal robot with exactly
-    parallel axes, a true one without) and the added unknowns lower the chi-square
-    significantly, solve again with them."""
+    parallel axes, a true one without), solve again with the added unknowns. Always, not
+    only where they lower the chi-square significantly: complete conventions describe the
+    same robots, and they reach the same chi-square only if each fits every direction of the
+    robot its parameters reach there (which of them the data support is the levels' and the
+    cross-validation's question, :mod:`.validate`)."""
     x = start.copy()
     columns = sorted(i for stage in stages for i in stage)
     obj = Objective(problem, x, [], scales[[]], extra, columns)
     chosen, rank = choose_unknowns(obj.full_jacobian(x), stages)
-    insignificant: dict[int, float] = {}
     for attempt in range(2):
         obj = Objective(problem, x, chosen, scales[chosen], extra, columns)
         sol = solve(obj, loss, f_scale, max_iterations)
@@ -122,15 +111,11 @@ def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_iteration
         rest = [[i for i in stage if i not in chosen] for stage in stages]
         again, rank_again = choose_unknowns(jac_end, first + rest)
         added = [i for i in again if i not in chosen]
-        gain = chi2_gain(jac_end, chosen, added, sol.fun)
-        variance = residual_variance(sol, len(chosen))
-        if (attempt == 1 or rank_again == rank or not added
-                or gain < scipy.stats.chi2.ppf(1 - SIGNIFICANCE, len(added)) * variance):
-            insignificant = {i: gain for i in added} if rank_again > rank else {}
+        if attempt == 1 or rank_again <= rank or not added:
             break
         chosen, rank = again, rank_again
         x = np.where(np.isin(np.arange(x.size), chosen), x, start)  # newly held: at start
-    return Fit(x, sol, obj, chosen, rank, jac_end, insignificant, start)
+    return Fit(x, sol, obj, chosen, rank, jac_end, start)
 
 
 def chi_square(sol, rows: int) -> float:

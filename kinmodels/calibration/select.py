@@ -1,0 +1,132 @@
+"""Choosing the model from the data: levels and conventions fitted to the same readings and
+cross-validated on the same folds.
+
+Each candidate (the frames-only level, the joint offsets, and each model named) is fitted to
+all training readings and to the folds of a k-fold split (:mod:`.validate`); its score is the
+mean square of its normalised held-out residuals per row, and its standard error that of the
+mean over the readings. The choice is the candidate of fewest unknowns whose score is within
+one standard error of the best one's (the "one standard error rule" of cross-validated model
+selection: L. Breiman, J. Friedman, R. Olshen, C. Stone, *Classification and Regression
+Trees*, 1984, sec. 3.4.3; T. Hastie, R. Tibshirani, J. Friedman, *The Elements of Statistical
+Learning*, 2009, sec. 7.10): a simpler model that predicts as well as the data can tell.
+
+Complete lower-pair conventions describe the same robots: on the same readings they reach the
+same chi-square. Where two of them do not, to the :data:`~.solve.SIGNIFICANCE` quantile of one
+degree of freedom, the selection says so (a local minimum one of them did not leave).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.stats
+
+from .fit import calibrate
+from .solve import SIGNIFICANCE
+from .validate import DEFAULT_FOLDS
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One candidate of a selection: its ``level``, ``label`` (the model's name for a
+    geometric fit), the ``unknowns`` it identified, its fit and cross-validated errors
+    (:class:`~.result.ErrorStats`), its ``chi2`` and ``dof``, its cross-validation ``score``
+    (mean square of normalised held-out residuals per row) and that score's standard error
+    ``se``; ``complete``: a complete lower-pair convention (which must reach the same
+    chi-square as any other)."""
+
+    level: str
+    label: str
+    unknowns: int
+    train: object
+    held_out: object
+    chi2: float
+    dof: int
+    score: float
+    se: float
+    complete: bool = False
+
+    def to_dict(self) -> dict:
+        from .result import _stats_dict
+
+        return {"level": self.level, "label": self.label, "unknowns": self.unknowns,
+                "train": _stats_dict(self.train), "held_out": _stats_dict(self.held_out),
+                "chi2": self.chi2, "dof": self.dof, "score": self.score, "se": self.se}
+
+
+@dataclass
+class Selection:
+    """The candidates, lowest level first, the ``chosen`` one's index, the ``folds`` and
+    notes in words; ``results`` the calibration of each model named (``{label: result}``)."""
+
+    candidates: list[Candidate]
+    chosen: int
+    folds: int
+    notes: list[str] = field(default_factory=list)
+    results: dict = field(default_factory=dict)
+
+    @property
+    def choice(self) -> Candidate:
+        return self.candidates[self.chosen]
+
+    def to_dict(self) -> dict:
+        return {"schema": "kinmodels.selection", "schema_version": 1, "folds": self.folds,
+                "rule": "fewest unknowns within one standard error of the best "
+                        "cross-validated score",
+                "candidates": [c.to_dict() for c in self.candidates],
+                "chosen": self.choice.label, "notes": list(self.notes)}
+
+
+def _score(per_reading: np.ndarray, rows: int) -> tuple[float, float]:
+    """Mean square per row of the held-out residuals and its standard error."""
+    per = np.asarray(per_reading, float)
+    scale = per.size / max(rows, 1)  # readings per row: the score is per row
+    mean = float(np.mean(per) * scale)
+    se = float(np.std(per, ddof=1) * scale / np.sqrt(per.size)) if per.size > 1 else np.inf
+    return mean, se
+
+
+def _candidate(level, label, fit, complete=False) -> Candidate:
+    score, se = _score(fit.held_out_sq, fit.held_out.rows or 0)
+    return Candidate(level, label, fit.unknowns, fit.train, fit.held_out, fit.chi2, fit.dof,
+                     score, se, complete)
+
+
+def select(models, measurements, *, folds: int = DEFAULT_FOLDS, **options) -> Selection:
+    """Fit the frames-only and joint-offset levels and each of ``models`` (``[(model,
+    nominal_params, structure), ...]``) to ``measurements`` and cross-validate all on the
+    same ``folds``; ``options`` are :func:`~.fit.calibrate`'s (the test rows and
+    ``validation`` are not used for the choice: they stay for the final check)."""
+    options = {k: v for k, v in options.items() if k not in ("kfold", "cross_validation",
+                                                              "level", "validation")}
+    train = measurements.subset(measurements.sets == "train")
+    candidates, results = [], {}
+    for i, (model, params, structure) in enumerate(models):
+        result = calibrate(model, params, structure, train, kfold=folds, baselines=i == 0,
+                           **options)
+        results[model.name] = result
+        if i == 0:
+            candidates += [_candidate(lv.level, lv.label, lv) for lv in result.levels[:-1]]
+        complete = not (model.required_inputs(structure) or model.inapplicable_properties())
+        candidates.append(_candidate("geometric", model.name, result.levels[-1], complete))
+    best = min(range(len(candidates)), key=lambda j: candidates[j].score)
+    bound = candidates[best].score + candidates[best].se
+    chosen = min((j for j, c in enumerate(candidates) if c.score <= bound),
+                 key=lambda j: (candidates[j].unknowns, j))
+    notes = [f"chosen: {candidates[chosen].label} ({candidates[chosen].unknowns} unknowns), "
+             f"the fewest unknowns within one standard error of the best cross-validated "
+             f"score ({candidates[best].label}: {candidates[best].score:.3g} +- "
+             f"{candidates[best].se:.3g})"]
+    complete = [c for c in candidates if c.complete]
+    if len(complete) > 1:
+        low = min(complete, key=lambda c: c.chi2)
+        variance = low.chi2 / max(low.dof, 1)
+        bound = scipy.stats.chi2.ppf(1 - SIGNIFICANCE, 1) * max(variance, 1e-300)
+        for c in complete:
+            if c.chi2 - low.chi2 > bound:
+                notes.append(f"{c.label} and {low.label} are complete conventions of the same "
+                             f"robots, yet {c.label} ends at chi-square {c.chi2:.6g} and "
+                             f"{low.label} at {low.chi2:.6g}: {c.label} stopped in a local "
+                             "minimum or at a singularity of its parameters")
+    return Selection(candidates, chosen, folds, notes, results)
