@@ -27,6 +27,8 @@ __all__ = ["simulate_cmd"]
 @click.option("--chain", "chain_file", type=click.Path(dir_okay=False), help="A chain file.")
 @click.option("--urdf", type=click.Path(dir_okay=False), help="A URDF (with --tip).")
 @click.option("--tip", help="The URDF frame ending the chain.")
+@click.option("--base", help="The URDF frame starting the chain (default its root); a frame off "
+                             "the tip's path walks the joints between them backwards.")
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
               help="Measurement file to write (.csv or .json); the truth is written beside it "
                    "as STEM.truth.json (chain) and STEM.truth-params.json.")
@@ -70,7 +72,7 @@ __all__ = ["simulate_cmd"]
               help="Thermal expansion coefficient (1/K) of every length.")
 @click.pass_context
 @_guard
-def simulate_cmd(ctx, robot, chain_file, urdf, tip, output, count, configurations_file,
+def simulate_cmd(ctx, robot, chain_file, urdf, tip, base, output, count, configurations_file,
                  test_count, kind, planes, components, frame_text,
                  length_error, angle_error, position_noise, orientation_noise, markers, models,
                  seed, payload, test_payload, compliance, backlash, temperature,
@@ -87,7 +89,7 @@ def simulate_cmd(ctx, robot, chain_file, urdf, tip, output, count, configuration
                      configurations_file},
                     {"-o": output, "the truth": f"{stem}.truth.json",
                      "the true parameters": f"{stem}.truth-params.json"})
-    chain = nominal_chain(ctx, robot, chain_file, urdf, tip)
+    chain = nominal_chain(ctx, robot, chain_file, urdf, tip, base)
     configurations = (None if configurations_file is None
                       else read_configurations(configurations_file, chain.n))
     limits, limits_source = joint_limits_for(ctx, robot, chain, urdf)
@@ -109,6 +111,9 @@ def simulate_cmd(ctx, robot, chain_file, urdf, tip, output, count, configuration
                                     f"{temperature!r}")
         errors["temperature"] = (float(span[0]), float(span[1]))
     if errors["compliance"] is not None:
+        if base is not None:
+            raise KinmodelsCLIError("--compliance: joint torques come from a chain from the "
+                                    "URDF's root, not from --base")
         errors["torques"] = torque_function(ctx, robot, urdf, tip)
         if errors["torques"] is None:
             raise KinmodelsCLIError("--compliance needs joint torques: a catalogue robot or "

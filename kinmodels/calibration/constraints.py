@@ -1,11 +1,17 @@
-"""Rows appended to the residuals: Gaussian priors, and the lower-pair constraints of
-unconstrained twists.
+"""Rows appended to the residuals: Gaussian priors, the lower-pair constraints of
+unconstrained twists, and the size of a robot whose readings do not fix its scale.
 
 A prior ``(mean, std)`` on an unknown adds the row ``(x - mean) / std``. Holding POE-style
 twists ``xi = (v, w)`` to lower pairs adds, per revolute joint, ``(|w| - 1) / TOL`` and
 ``(w . v) / (TOL L)`` (unit rotation, no pitch) and, per prismatic joint, ``w / TOL`` (three
 rows) and ``(|v| - 1) / TOL``: penalty rows so heavy that at the solution the constraints hold
 to ``~TOL`` times the residual's pull on them.
+
+Readings that do not fix the robot's scale (plane contacts: a robot shrunk about any point,
+its planes with it, touches them all the closer, down to nothing) add the row
+``(S - S0) / (TOL S0)``, ``S`` the predicted marker positions' spread and ``S0`` the nominal
+robot's: the one length such a calibration must be given (M. Ikits and J. M. Hollerbach,
+"Kinematic calibration using a plane constraint", ICRA 1997), the robot's overall size.
 """
 
 from __future__ import annotations
@@ -47,20 +53,27 @@ def twist_groups(names, kinds: str) -> list[tuple[str, np.ndarray, np.ndarray]]:
 class ExtraRows:
     """Prior and constraint rows: :meth:`values` ``(r,)`` and :meth:`jacobian` ``(r, size)``."""
 
-    def __init__(self, size: int, priors: dict | None = None, twists=None, length: float = 1.0):
+    def __init__(self, size: int, priors: dict | None = None, twists=None, length: float = 1.0,
+                 spread=None):
         self.size = size
         self.prior_idx = np.array(sorted(priors or {}), dtype=int)
         self.prior_mean = np.array([priors[i][0] for i in self.prior_idx])
         self.prior_std = np.array([priors[i][1] for i in self.prior_idx])
         self.twists = list(twists or [])
         self.length = length
+        #: ``(problem, S0)`` of the size row (module docstring), or None
+        self.spread = spread
 
     @property
     def count(self) -> int:
-        return len(self.prior_idx) + sum(2 if k == "R" else 4 for k, _, _ in self.twists)
+        return (len(self.prior_idx) + sum(2 if k == "R" else 4 for k, _, _ in self.twists)
+                + (1 if self.spread is not None else 0))
 
     def values(self, x: np.ndarray) -> np.ndarray:
         rows = [(x[self.prior_idx] - self.prior_mean) / self.prior_std]
+        if self.spread is not None:
+            problem, s0 = self.spread
+            rows.append(np.array([(problem.spread(x) - s0) / (LOWER_PAIR_TOL * s0)]))
         for kind, vi, wi in self.twists:
             v, w = x[vi], x[wi]
             if kind == "R":
@@ -74,6 +87,10 @@ class ExtraRows:
         out = np.zeros((self.count, self.size))
         n = len(self.prior_idx)
         out[np.arange(n), self.prior_idx] = 1 / self.prior_std
+        if self.spread is not None:
+            problem, s0 = self.spread
+            out[n] = problem.spread_jacobian(x) / (LOWER_PAIR_TOL * s0)
+            n += 1
         r = n
         for kind, vi, wi in self.twists:
             v, w = x[vi], x[wi]

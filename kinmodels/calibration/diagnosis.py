@@ -109,7 +109,7 @@ def verdicts(result, residual_variance: float, equations: int) -> list[str]:
     """What the lower levels and the readings not fitted say of ``result``: the improvement
     over the frames-only baseline, overfitting (:func:`~.validate.beyond_noise`) with the
     simpler level that predicts better, and whether held-out readings confirm the noise."""
-    from .validate import beyond_noise
+    from .validate import PRACTICAL_RATIO, beyond_noise
 
     levels = result.levels
     if not levels:
@@ -136,6 +136,11 @@ def verdicts(result, residual_variance: float, equations: int) -> list[str]:
     simpler = [lv for lv in levels[:-1] if lv.held_out is not None and lv.unknowns
                < mine.unknowns and _score(lv.held_out) < _score(held)]
     best = min(simpler, key=lambda lv: _score(lv.held_out), default=None)
+    # the fit matches its own readings far better than others: by the F test above, or,
+    # where a simpler level predicts better, by the plain ratio of the two errors
+    gap = (held.scale / mine.train.scale if held.scale and mine.train.scale else None)
+    if ratio is None and best is not None and gap is not None and gap > PRACTICAL_RATIO:
+        ratio = gap
     if ratio is not None:
         what = (f"overfitting: {best.label} ({best.unknowns} unknowns) predicts them better, "
                 f"{_mm(best.held_out)}: calibrate at that level (--level {best.level}) or let "

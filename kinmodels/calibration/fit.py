@@ -120,7 +120,7 @@ def calibrate(model, nominal_params, structure, measurements, *, validation=None
 def _fit_level(s: Setup, level: str, start):
     """The fit of one level from ``start``: ``(problem, fit, stages)``."""
     if level == "frames":
-        return s.problem, fit_from(s.problem, start, s.frame_stages, s.scales, s.extra,
+        return s.problem, fit_from(s.problem, start, s.frame_stages, s.scales, s.frame_extra,
                                    s.loss, s.f_scale, s.max_iterations), s.frame_stages
     if level == "offsets":
         offsets = JointOffsets(s.chain0)
@@ -131,7 +131,7 @@ def _fit_level(s: Setup, level: str, start):
                                  s.loss, s.f_scale, s.max_iterations), stages
     fit = fit_from(s.problem, start, s.stages, s.scales, s.extra, s.loss, s.f_scale,
                    s.max_iterations)
-    if s.loss == "linear":
+    if s.loss == "linear" and not s.problem.kind.scale_free:
         fit, s.restart = restart_if_stuck(s.model, s.structure, s.chain0, s.problem, fit,
                                           s.stages, s.scales, s.extra, s.f_scale,
                                           s.max_iterations, s.certify)
@@ -142,14 +142,14 @@ def _frames(s: Setup):
     """The frames-only fit, after the check that the nominal robot is near the readings."""
     free = {i for stage in s.frame_stages for i in stage}
     fit = fit_from(s.problem, frames_start(s.problem, s.x0, free), s.frame_stages, s.scales,
-                   s.extra, s.loss, s.f_scale, s.max_iterations)
+                   s.frame_extra, s.loss, s.f_scale, s.max_iterations)
     rms = prediction(s.problem, fit.x)[0].position_rms
     if "misfit" not in s.accept and rms > 0.1 * s.length and s.train.kind in ("point", "pose"):
         best, why = rms, None
         for words, meas in misfit_candidates(s.train, s.kinds):
             p2 = s.problem.with_readings(meas)
-            f2 = fit_from(p2, frames_start(p2, s.x0, free), s.frame_stages, s.scales, s.extra,
-                          s.loss, s.f_scale, s.max_iterations)
+            f2 = fit_from(p2, frames_start(p2, s.x0, free), s.frame_stages, s.scales,
+                          s.frame_extra, s.loss, s.f_scale, s.max_iterations)
             r2 = prediction(p2, f2.x)[0].position_rms
             if r2 < best / 10:
                 best, why = r2, words
@@ -285,6 +285,11 @@ def _calibrate(s: Setup) -> CalibrationResult:
         reading_sigmas=sp.sigmas)
     result.extra["level"] = s.level
     first = [s.restart] if s.restart else []
+    if s.extra.spread is not None and s.level == "geometric":
+        first.append(f"{s.train.kind} readings do not fix the robot's scale (a robot shrunk "
+                     "with its planes touches them all the closer): its size, the spread of "
+                     "the predicted marker positions, is held at the nominal robot's; no "
+                     "pilot restart runs")
     if s.held is not None and s.kfold:
         first.append(f"{s.kfold}-fold cross-validation was not run: the held-out readings "
                      f"({levels[-1].source}) validate this fit")

@@ -46,6 +46,10 @@ class ReadingKind(abc.ABC):
     #: Columns read from a measurement file: ``{name: "length" | "angle" | "number" |
     #: "label"}`` (values in ``Measurements.extra``, numbers in SI, labels as ``str``).
     columns: ClassVar[dict[str, str]] = {}
+    #: Whether the readings leave the robot's scale free: every error shrinks with the robot
+    #: and the kind's own unknowns (distances to planes of unknown pose), so calibration
+    #: holds the robot's size (:mod:`.constraints`) and runs no pilot restart.
+    scale_free: ClassVar[bool] = False
 
     def prepare(self, meas, p: np.ndarray, rot: np.ndarray) -> "ReadingKind":
         """This kind bound to ``meas``, given the nominal robot's predictions ``p`` ``(N, 3)``
@@ -129,6 +133,7 @@ class PlaneContacts(ReadingKind):
     rows = ("distance",)
     row_units = ("m",)
     columns = {"plane": "label"}
+    scale_free = True
     #: A plane needs three touches at least; points of a plane's touches predicted by the
     #: nominal robot within this fraction of their spread from a line cannot orient it.
     COLLINEAR = 1e-6

@@ -235,6 +235,35 @@ class Problem:
         model's columns (``"analytic"``, ``"complex-step"``, ``"central"``; ``"none"`` when
         ``columns``, the unknowns asked for, include none of the model's: its columns are then
         left zero, and so are the other columns not asked for)."""
+        dp, w, method = self.marker_derivatives(x, columns)
+        p, rot = self.predict(x)
+        own = self.split(x).own
+        errors = self.kind.errors(self.meas, p, rot, own)
+        jac_shared, jac_own = self.kind.jacobian(self.meas, p, rot, dp, w, own, errors)
+        jac = np.concatenate([jac_shared, jac_own], axis=2) * self.row_scale()[:, :, None]
+        return jac[self.mask()], method
+
+    def spread(self, x: np.ndarray) -> float:
+        """The predicted marker positions' RMS distance from their centre (m): the size of
+        what the robot does across these readings, whatever the instrument frame."""
+        p, _ = self.predict(x)
+        return float(np.sqrt(np.mean(np.sum((p - p.mean(axis=0)) ** 2, axis=1))))
+
+    def spread_jacobian(self, x: np.ndarray, columns=None) -> np.ndarray:
+        """The derivative of :meth:`spread` with respect to every unknown ``(size,)``:
+        ``sum_i (p_i - c) . dp_i / (N S)`` (the centre's own change sums to zero)."""
+        dp, _, _ = self.marker_derivatives(x, columns)
+        p, _ = self.predict(x)
+        d = p - p.mean(axis=0)
+        out = np.zeros(self.size)
+        out[:self.shared] = np.einsum("ni,nis->s", d, dp) / (len(p) * max(self.spread(x),
+                                                                          1e-300))
+        return out
+
+    def marker_derivatives(self, x: np.ndarray, columns=None):
+        """The derivatives of the predicted marker positions and the rotation rates with
+        respect to the shared unknowns, ``dp`` and ``w`` ``(N, 3, shared)``, and the method
+        of the model's columns (see :meth:`jacobian`)."""
         parts = self.split(x)
         n, k, shared = self.meas.count, self.k, self.shared
         poses = self._poses(parts.params)
@@ -261,12 +290,7 @@ class Problem:
             dp[sel, :, c:c + 3] = in_world[sel]
             if width == 6:
                 w[sel, :, c + 3:c + 6] = marker_rate[sel]
-        p, rot = self.predict(x)
-        own = parts.own
-        errors = self.kind.errors(self.meas, p, rot, own)
-        jac_shared, jac_own = self.kind.jacobian(self.meas, p, rot, dp, w, own, errors)
-        jac = np.concatenate([jac_shared, jac_own], axis=2) * self.row_scale()[:, :, None]
-        return jac[self.mask()], method
+        return dp, w, method
 
     def _model_columns(self, params, r_w, arm, dp, w) -> str:
         """Fill the model's columns of ``dp`` and ``w`` ``(N, 3, shared)``; the method."""

@@ -68,6 +68,8 @@ class Setup:
     baselines: bool = True
     restart: str | None = None
     labels: tuple = field(default_factory=tuple)
+    #: The extra rows of the frames-only fit (the priors alone)
+    frame_extra: ExtraRows | None = None
 
     # ------------------------------------------------ another model on the same unknowns
     def _shift(self, problem) -> int:
@@ -86,7 +88,7 @@ class Setup:
 
     def extra_for(self, problem) -> ExtraRows:
         if problem is self.problem or problem.model is self.model:
-            return self.extra
+            return self.extra if self.level != "frames" else self.frame_extra
         d, k = self._shift(problem), self.problem.k
         priors = {i + d: v for i, v in self.priors.items() if i >= k}
         return ExtraRows(problem.size, priors, [], self.length)
@@ -298,7 +300,11 @@ def prepare(model, nominal_params, structure, measurements, *, validation, kfold
         raise CalibrationError("prior standard deviations must be positive")
     k = problem.k
     twists = twist_groups(names[:k], kinds) if lower_pair else []
-    extra = ExtraRows(problem.size, prior_ix, twists, length)
+    # readings that leave the scale free: the model's fit holds the robot's size, not the
+    # frames-only fit (whose robot is nominal: a size row would only bend its markers)
+    spread = (problem, problem.spread(x0)) if reading_kind.scale_free else None
+    extra = ExtraRows(problem.size, prior_ix, twists, length, spread)
+    frame_extra = ExtraRows(problem.size, prior_ix, [], length)
     roles = problem.roles()
 
     def stage(role):
@@ -323,7 +329,8 @@ def prepare(model, nominal_params, structure, measurements, *, validation, kfold
     return Setup(model, structure, kinds, x_model, measurements, train, held_meas, held_source,
                  problem, x0, fixed, stages, frame_stages, unknown_scales(units, length), extra,
                  twists, prior_ix, chain0, length, loss, f_scale, int(max_iterations), kfold,
-                 cross_validation, accept, level, certify, bool(baselines), labels=labels)
+                 cross_validation, accept, level, certify, bool(baselines), labels=labels,
+                 frame_extra=frame_extra)
 
 
 def capacity_check(s: Setup) -> None:

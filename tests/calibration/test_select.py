@@ -1,0 +1,87 @@
+"""kinmodels/calibration/select.py, ``kinmodels compare`` and ``calibrate --select``: levels and
+conventions cross-validated on the same folds, the fewest unknowns within one standard error
+of the best, and a note where two complete conventions do not agree."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from click.testing import CliRunner
+
+import kinmodels.calibration.fit as fit_module
+from kinmodels.calibration.select import select
+from kinmodels.cli import main
+from kinmodels.measurements import measurements_to_csv
+from kinmodels.simulate import simulate
+
+
+def _models(registry, chain, names):
+    return [(m, m.from_screw(chain), m.structure_for(chain))
+            for m in (registry.model(n) for n in names)]
+
+
+def test_complete_conventions_tie_and_the_first_fewest_is_chosen(registry):
+    robot = registry.robot("puma560")
+    sim = simulate(robot.chain(), count=100, kind="point", markers={"t": [0.05, 0.03, 0.1]},
+                   position_noise=5e-5, seed=1, limits=robot.joint_limits())
+    sel = select(_models(registry, robot.chain(), ["dh", "mdh", "cpc"]), sim.measurements,
+                 sigma_position=5e-5, markers={"t": [0.05, 0.03, 0.1]},
+                 joint_limits=robot.joint_limits())
+    labels = [c.label for c in sel.candidates]
+    assert labels == ["frames only", "joint offsets", "dh", "mdh", "cpc"]
+    geometric = sel.candidates[2:]
+    # the same robots, the same readings: the same chi-square and held-out score
+    assert np.ptp([c.chi2 for c in geometric]) < 1e-6 * geometric[0].chi2
+    assert np.ptp([c.score for c in geometric]) < 1e-3 * geometric[0].score
+    assert sel.choice.label == "dh" and sel.choice.unknowns == 27
+    assert len(sel.notes) == 1  # the choice; no disagreement
+    assert sel.candidates[0].score > 100 * sel.choice.score  # the errors were real
+
+
+def test_with_few_readings_the_simpler_level_is_chosen(registry):
+    robot = registry.robot("panda")
+    from kinmodels.screw import pose_from_vector
+
+    sim = simulate(robot.chain(), count=17, kind="point", markers={"m": [0, 0.05, 0.1]},
+                   position_noise=1e-3, seed=7, limits=robot.joint_limits(),
+                   frame=pose_from_vector([2.0, 0.5, -0.3, 0, 0, 1.0]))
+    sel = select(_models(registry, robot.chain(), ["poe", "cpc"]), sim.measurements,
+                 sigma_position=1e-3, joint_limits=robot.joint_limits())
+    assert sel.choice.level in ("frames", "offsets")
+    assert sel.choice.unknowns < min(c.unknowns for c in sel.candidates[2:])
+
+
+def test_two_complete_conventions_that_disagree_are_named(registry, camera_job, monkeypatch):
+    robot, sim = camera_job(count=23, test_count=0, seed=2)
+    monkeypatch.setattr(fit_module, "restart_if_stuck",
+                        lambda model, structure, nominal, problem, fit, *a, **k: (fit, None))
+    sel = select(_models(registry, robot.chain(), ["hayati", "cpc"]), sim.measurements,
+                 sigma_position=2e-3, sigma_orientation=2e-3, fix=["frame"],
+                 accept=("misfit",), joint_limits=robot.joint_limits())
+    assert any("cpc and hayati are complete conventions of the same robots" in n
+               for n in sel.notes), sel.notes
+
+
+def test_compare_and_select_on_the_command_line(camera_job, tmp_path):
+    _, sim = camera_job()
+    meas = tmp_path / "cam.csv"
+    meas.write_text(measurements_to_csv(sim.measurements))
+    out = tmp_path / "sel.json"
+    runner = CliRunner()
+    res = runner.invoke(main, ["compare", "mdh", "cpc", "--robot", "ur10", "--measurements",
+                               str(meas), "--sigma-position", "2mm", "--sigma-orientation",
+                               "2mrad", "--json", str(out)])
+    assert res.exit_code == 0, res.output
+    data = json.loads(out.read_text())
+    assert [c["label"] for c in data["candidates"]] == ["frames only", "joint offsets", "mdh",
+                                                        "cpc"]
+    assert data["chosen"] in ("mdh", "cpc") and "one standard error" in data["rule"]
+    res = runner.invoke(main, ["calibrate", "cpc", "--robot", "ur10", "--measurements",
+                               str(meas), "--sigma-position", "2mm", "--sigma-orientation",
+                               "2mrad", "--select"])
+    assert res.exit_code == 0, res.output
+    assert "5-fold cross-validated" in res.output and "chosen: cpc" in res.output
+    bad = runner.invoke(main, ["compare", "cpc", "cpc", "--robot", "ur10", "--measurements",
+                               str(meas)])
+    assert bad.exit_code == 2 and "each MODEL once" in bad.output
