@@ -65,7 +65,6 @@ def nominal_urdf() -> str:
 
 def run_kinmodels(job: dict, repeats: int) -> dict:
     from kinmodels.calibration import calibrate
-    from kinmodels.calibration_report import reading_errors
     from kinmodels.measurements import Measurements
     from kinmodels.registry import load_registry
     from kinmodels.robots import PUMA560_DH
@@ -91,9 +90,9 @@ def run_kinmodels(job: dict, repeats: int) -> dict:
 
     results = [fit() for _ in range(repeats)]
     result = min(results, key=lambda r: r.identification_time)
-    truth = points(job["q_test"], job["p_test_true"], "truth")
-    err_truth = reading_errors(model, result, truth)[0]
-    err_test = reading_errors(model, result, test)[0]
+    predicted = result.predict_positions(job["q_test"], "1")
+    err_truth = np.linalg.norm(predicted - job["p_test_true"], axis=1)
+    err_test = np.linalg.norm(predicted - test.positions, axis=1)
     return {"time_s": result.identification_time,
             "held_out_rms_m": float(np.sqrt(np.mean(err_test**2))),
             "truth_rms_m": float(np.sqrt(np.mean(err_truth**2))),
@@ -107,7 +106,6 @@ def plan_study(seeds: int, k: int, candidates: int) -> None:
     (one tool point, 0.05 mm noise) and calibrated; the RMS against the truth on 200 other
     configurations, and the predicted mean standard deviation, for both."""
     from kinmodels.calibration import calibrate
-    from kinmodels.calibration_report import reading_errors
     from kinmodels.chain import forward_kinematics
     from kinmodels.measurements import Measurements
     from kinmodels.planning import candidate_configurations, plan_configurations
@@ -146,7 +144,8 @@ def plan_study(seeds: int, k: int, candidates: int) -> None:
             result = calibrate(model, nominal, structure, points(true, cand[rows], NOISE, rng),
                                sigma_position=NOISE, markers={"1": TOOL_POINT},
                                max_iterations=2000)  # few readings: LM needs more steps
-            err = reading_errors(model, result, truth)[0]
+            err = np.linalg.norm(result.predict_positions(truth.q, "1") - truth.positions,
+                                 axis=1)
             out[name].append(float(np.sqrt(np.mean(err**2))))
         print(f"{seed:>4}{plan.before['O1']:>11.4f}{plan.after['O1']:>12.4f}"
               f"{out['random'][-1] * 1e3:>9.4f}{out['planned'][-1] * 1e3:>9.4f}")

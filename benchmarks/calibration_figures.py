@@ -28,7 +28,7 @@ Then the same robot at 10..40 degC with steel's 11.5 ppm/K: mdh against mdh+ther
 
 Then the issue's timing job: the PUMA 560 with 1 mm / 0.1 deg errors on all DH parameters,
 the position of one tool point off the flange, 100 + 100 readings, 0.05 mm noise, fitted with
-dh; the identification time is the median of 5 runs.
+dh; the identification time is the median of 9 runs.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def figures(registry, robot: str, kind: str, markers: dict, models: list[str],
         rms = r.validation_after.position_rms
         x = np.concatenate([r.params, [e.value for e in r.estimates if e.kind != "model"]])
         against = Problem(model, structure, clean.measurements.subset(test), tuple(r.markers),
-                          SIGMA, SIGMA).errors(x)[0]
+                          SIGMA, SIGMA).errors(x)[:, :3]  # the position rows
         truth = np.sqrt(np.mean(np.sum(against ** 2, axis=1)))
         print(f"{name:14s}{len(r.identified):6d}{r.identification_time:8.3f}{rms * 1e3:9.4f}"
               f"{rms / (np.sqrt(3) * SIGMA):8.3f}{rms / drawn:8.3f}{truth * 1e3:9.4f}{z:8.2f}"
@@ -119,14 +119,15 @@ def timing_job(registry) -> None:
     model = registry.model("dh")
     structure = model.structure_for(nominal)
     p0 = model.from_screw(nominal)
-    times = []
-    for _ in range(5):
+    times, ident = [], []
+    for _ in range(9):
         t0 = time.perf_counter()
         r = calibrate(model, p0, structure, sim.measurements, sigma_position=SIGMA, markers=ONE)
         times.append(time.perf_counter() - t0)
+        ident.append(r.identification_time)
     print(f"\nPUMA 560 timing job (dh, 1 tool point, 100 + 100, DH-parameter errors): "
-          f"identification {np.median([r.identification_time]):.4f} s (last run), calibrate() "
-          f"{np.median(times):.4f} s median of 5; {len(r.identified)} identified, "
+          f"identification {np.median(ident):.4f} s, calibrate() {np.median(times):.4f} s "
+          f"(the lower levels and validation too), medians of 9; {len(r.identified)} identified, "
           f"{r.iterations} evaluations, held-out RMS {r.validation_after.position_rms * 1e3:.4f}"
           f" mm ({r.validation_after.position_rms / (np.sqrt(3) * SIGMA):.3f} x sqrt(3) sigma)")
 

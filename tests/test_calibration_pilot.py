@@ -22,15 +22,15 @@ CONVERGED_SCALE = 1.5
 
 def test_default_evaluation_limit_converges_a_20_reading_puma_job(registry):
     puma = registry.robot("puma560").chain()
-    # ill-conditioned (DH across the parallel shoulder axes) and few readings: LM from the
-    # nominal creeps (~170 evaluations); cut short, the pilot's start finishes it
+    # ill-conditioned (DH across the parallel shoulder axes) and few readings: the fit from
+    # the nominal creeps along DH's valley; cut short, the pilot's start finishes it
     limits = registry.robot("puma560").joint_limits()
     meas = simulate(puma, count=20, kind="point", seed=0, limits=limits,
                     position_noise=SIGMA_P).measurements
     model = registry.model("dh")
     nominal, structure = model.from_screw(puma), model.structure_for(puma)
-    cut = calibrate(model, nominal, structure, meas, sigma_position=SIGMA_P, max_iterations=5)
-    assert not cut.converged and any("stopped after 5 evaluations" in d for d in cut.diagnoses)
+    cut = calibrate(model, nominal, structure, meas, sigma_position=SIGMA_P, max_iterations=2)
+    assert not cut.converged and any("stopped after 2 evaluations" in d for d in cut.diagnoses)
     for limit in (100, None):
         result = calibrate(model, nominal, structure, meas, sigma_position=SIGMA_P,
                            max_iterations=limit)
@@ -39,24 +39,34 @@ def test_default_evaluation_limit_converges_a_20_reading_puma_job(registry):
         assert not any("stopped after" in d for d in result.diagnoses)
 
 
+#: An evaluation limit that cuts the fit from the nominal short on the UR10 job below (MDH
+#: walks ~100 evaluations along its valley there) but leaves a fit from the pilot's robot
+#: (a few evaluations) room to finish.
+SHORT_LIMIT = 6
+
+
 def test_a_stalled_dh_family_fit_restarts_from_the_pilot(registry):
-    # UR10, full pose, seed 4: the true shoulder axes are 0.1 deg from parallel, MDH's d's go
-    # far from nominal and LM from the nominal stalls at 31x the noise; the proportional
-    # pilot's robot, converted by from_screw, starts it next to the solution that CPC reaches
+    # UR10, full pose, seed 4: the true shoulder axes are 0.1 deg from parallel and MDH's d's
+    # go hundreds of metres from nominal; cut short on the way, the fit stalls at tens of
+    # times the noise, and the proportional pilot's robot, converted by from_screw, starts it
+    # next to the solution that CPC reaches
     robot = registry.robot("ur10")
     chain, limits = robot.chain(), robot.joint_limits()
     sim = simulate(chain, count=100, test_count=100, position_noise=SIGMA_P,
                    orientation_noise=SIGMA_P, kind="pose", seed=4, limits=limits)
     fits = {}
-    for name in ("mdh", "cpc"):
-        model = registry.model(name)
+    for name, limit in (("mdh", SHORT_LIMIT), ("cpc", None), ("mdh-free", None)):
+        model = registry.model(name.split("-")[0])
         fits[name] = calibrate(model, model.from_screw(chain), model.structure_for(chain),
                                sim.measurements, sigma_position=SIGMA_P,
-                               sigma_orientation=SIGMA_P)
+                               sigma_orientation=SIGMA_P, max_iterations=limit)
     assert fits["mdh"].residual_scale < 1.2
-    # the same robot fitted: equal held-out errors to 1e-3 of the noise
-    assert abs(fits["mdh"].validation_after.position_rms
-               - fits["cpc"].validation_after.position_rms) < 1e-3 * SIGMA_P
+    assert any("restarted from a proportional pilot" in d for d in fits["mdh"].diagnoses)
+    # the same robot fitted: equal held-out errors to 1e-3 of the noise; also without a limit,
+    # where the fit walks all the way from the nominal
+    for name in ("mdh", "mdh-free"):
+        assert abs(fits[name].validation_after.position_rms
+                   - fits["cpc"].validation_after.position_rms) < 1e-3 * SIGMA_P
     held = [e for e in fits["mdh"].estimates if e.status == "held" and e.kind == "model"]
     assert held and all("held at the value of the pilot fit" in e.note for e in held)
     # a parameter the user holds stays at its value, and the restart still runs: the pilot's
@@ -65,7 +75,7 @@ def test_a_stalled_dh_family_fit_restarts_from_the_pilot(registry):
     model = registry.model("dh")
     fixed = calibrate(model, model.from_screw(chain), model.structure_for(chain),
                       sim.measurements, sigma_position=SIGMA_P, sigma_orientation=SIGMA_P,
-                      fix=["theta1"])
+                      fix=["theta1"], max_iterations=SHORT_LIMIT)
     est = {e.name: e for e in fixed.estimates}
     assert est["theta1"].status == "fixed" and est["theta1"].value == est["theta1"].nominal
     assert fixed.residual_scale < 1.2

@@ -167,6 +167,16 @@ class Problem:
         """The rows each reading measured ``(N, r)`` bool (cached)."""
         return self._cached("_mask", lambda: np.asarray(self.kind.mask(self.meas), bool))
 
+    def _complete(self) -> bool:
+        """Whether every reading measured every row (then no row is masked out)."""
+        return self._cached("_all_rows", lambda: np.array(self.mask().all()))[()]
+
+    def _measured(self, rows: np.ndarray) -> np.ndarray:
+        """The measured rows of ``(N, r, ...)``: ``(equations, ...)``."""
+        if self._complete():
+            return rows.reshape(-1, *rows.shape[2:])
+        return rows[self.mask()]
+
     @property
     def equations(self) -> int:
         """Number of residual rows (measured components of all readings)."""
@@ -213,13 +223,16 @@ class Problem:
         """Per reading the kind's errors, measured minus predicted ``(N, r)`` (metres,
         radians; rows not measured are set to zero)."""
         p, rot = self.predict(x)
-        return np.where(self.mask(), self.kind.errors(self.meas, p, rot, self.split(x).own), 0.0)
+        errors = self.kind.errors(self.meas, p, rot, self.split(x).own)
+        return errors if self._complete() else np.where(self.mask(), errors, 0.0)
 
     def row_scale(self) -> np.ndarray:
-        """Per reading and row the factor ``sqrt(w) / sigma``: ``(N, r)``."""
-        sigma = np.array([self.sigma_position if u == "m" else self.sigma_orientation
-                          for u in self.kind.row_units])
-        return np.sqrt(self.meas.weights)[:, None] / sigma
+        """Per reading and row the factor ``sqrt(w) / sigma``: ``(N, r)`` (cached)."""
+        def build():
+            sigma = np.array([self.sigma_position if u == "m" else self.sigma_orientation
+                              for u in self.kind.row_units])
+            return np.sqrt(self.meas.weights)[:, None] / sigma
+        return self._cached("_row_scale", build)
 
     def normalized_errors(self, x: np.ndarray) -> np.ndarray:
         """The errors in units of the stated noise and weight ``(N, r)``, zero where not
@@ -228,7 +241,7 @@ class Problem:
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         """Weighted, normalised residuals of the measured rows ``(equations,)``."""
-        return self.normalized_errors(x)[self.mask()]
+        return self._measured(self.normalized_errors(x))
 
     def jacobian(self, x: np.ndarray, columns=None) -> tuple[np.ndarray, str]:
         """Exact Jacobian of :meth:`residuals` ``(equations, size)`` and the method of the
@@ -240,8 +253,10 @@ class Problem:
         own = self.split(x).own
         errors = self.kind.errors(self.meas, p, rot, own)
         jac_shared, jac_own = self.kind.jacobian(self.meas, p, rot, dp, w, own, errors)
-        jac = np.concatenate([jac_shared, jac_own], axis=2) * self.row_scale()[:, :, None]
-        return jac[self.mask()], method
+        if jac_own.shape[2]:
+            jac_shared = np.concatenate([jac_shared, jac_own], axis=2)
+        jac_shared *= self.row_scale()[:, :, None]
+        return self._measured(jac_shared), method
 
     def spread(self, x: np.ndarray) -> float:
         """The predicted marker positions' RMS distance from their centre (m): the size of
@@ -272,24 +287,28 @@ class Problem:
         arm = np.einsum("nij,nj->ni", poses[:, :3, :3], parts.offsets[mi])  # R_T m, base frame
         dp = np.zeros((n, 3, shared))
         w = np.zeros((n, 3, shared))
+        wanted = np.zeros(self.size, bool)
+        wanted[slice(None) if columns is None else np.asarray(columns, dtype=int)] = True
         method = "none"
-        if columns is None or (np.size(columns) and np.min(columns) < k):
+        if wanted[:k].any():
             method = self._model_columns(parts.params, r_w, arm, dp, w)
-        dp[:, :, k:k + 3] = np.eye(3)
-        rate = frame_left_jacobian(parts.rotation)  # columns: rotation rates of the frame
-        world = (poses[:, :3, 3] + arm) @ r_w.T
-        dp[:, :, k + 3:k + 6] = _cross(rate[None, :, :], world[:, :, None])
-        w[:, :, k + 3:k + 6] = rate
-        in_world = r_w @ poses[:, :3, :3]  # d p / d m and the marker rotations' frame
+        if wanted[k:k + 6].any():
+            dp[:, :, k:k + 3] = np.eye(3)
+            rate = frame_left_jacobian(parts.rotation)  # columns: rotation rates of the frame
+            world = (poses[:, :3, 3] + arm) @ r_w.T
+            dp[:, :, k + 3:k + 6] = _cross(rate[None, :, :], world[:, :, None])
+            w[:, :, k + 3:k + 6] = rate
         width = self.marker_width
-        if width == 6:
-            marker_rate = in_world @ left_jacobian(parts.rotations)[mi]
-        for j in range(len(self.marker_ids)):
-            sel = mi == j
-            c = k + 6 + width * j
-            dp[sel, :, c:c + 3] = in_world[sel]
+        if wanted[k + 6:shared].any():
+            in_world = r_w @ poses[:, :3, :3]  # d p / d m and the marker rotations' frame
             if width == 6:
-                w[sel, :, c + 3:c + 6] = marker_rate[sel]
+                marker_rate = in_world @ left_jacobian(parts.rotations)[mi]
+            for j in range(len(self.marker_ids)):
+                sel = mi == j
+                c = k + 6 + width * j
+                dp[sel, :, c:c + 3] = in_world[sel]
+                if width == 6:
+                    w[sel, :, c + 3:c + 6] = marker_rate[sel]
         return dp, w, method
 
     def _model_columns(self, params, r_w, arm, dp, w) -> str:

@@ -210,6 +210,18 @@ class CalibrationResult:
         """Held unknowns and the combination identified instead, in words."""
         return {e.name: e.note for e in self.estimates if e.status == "held"}
 
+    def predict_positions(self, q, marker: str) -> np.ndarray:
+        """The calibrated robot's positions of ``marker`` in the instrument's frame at joint
+        readings ``q`` ``(N, n)``: ``(N, 3)``, ``frame T(q) m`` of :attr:`chain`
+        (:class:`ValueError` where no chain is the calibrated robot, as for a higher-pair
+        model)."""
+        from ..chain import forward_kinematics
+
+        if self.chain is None:
+            raise ValueError(f"{self.model_name}: no chain is the calibrated robot")
+        pose = self.frame @ forward_kinematics(self.chain, np.atleast_2d(q))
+        return pose[:, :3, 3] + pose[:, :3, :3] @ np.asarray(self.markers[marker])[:3]
+
     def std_of(self) -> dict[str, float]:
         return {e.name: e.std for e in self.estimates if e.status == "identified"}
 

@@ -119,6 +119,31 @@ class Setup:
                 out |= set(range(k))
         return out
 
+    def generic_point(self, x: np.ndarray) -> np.ndarray:
+        """``x`` with the model's parameters those of a robot near the nominal (every axis
+        moved by 1e-2 rad and L/100, converted by the model's ``from_screw``): the unknowns
+        every real robot identifies are those of such a robot. A nominal's exactly parallel
+        axes hide directions that grow with the square of the misalignment (MDH's d: 1e-2
+        leaves them at 1e-6 relative, far above the rank threshold's 1e-9; 1e-4 would leave
+        them at it). ``x`` itself where the model cannot express that robot."""
+        if self.chain0 is None:
+            return x
+        from ..simulate import perturbed_chain
+
+        rng = np.random.default_rng(2)
+        near, _ = perturbed_chain(self.chain0, rng, length_error=1e-2 * self.length,
+                                  angle_error=1e-2)
+        try:  # a start is optional: whatever a plugin's extraction raises, keep x
+            if self.model.check_model_structure(self.model.structure_for(near)) != \
+                    self.structure:
+                return x
+            params = self.model.from_screw(near)
+        except Exception:  # noqa: BLE001
+            return x
+        out = x.copy()
+        out[:self.problem.k] = params
+        return out
+
     def marker_poses(self, parts) -> dict:
         return {m: parts.offsets[j].copy() for j, m in enumerate(self.problem.marker_ids)}
 
@@ -340,13 +365,7 @@ def capacity_check(s: Setup) -> None:
     if problem.equations > size:
         return
     if s.train.kind in ("point", "pose"):
-        # at a robot near the nominal, not the nominal itself: a nominal's exactly parallel
-        # axes hide directions that every real robot's readings identify (its generic rank).
-        # Those directions grow with the square of the misalignment (MDH's d at parallel axes:
-        # 1e-2 rad and L/100 leave them at 1e-6 relative, 1e-4 at the rank threshold's 1e-9)
-        x = s.x0.copy()
-        k = problem.k
-        x[:k] += np.random.default_rng(2).normal(scale=1e-2, size=k) * s.scales[:k]
+        x = s.generic_point(s.x0)  # what a real robot's readings identify: its generic rank
         probe = _synthetic(problem, x, 2 * (size // (rows * len(problem.marker_ids))) + 4,
                            s.length)
         _, capacity = choose_unknowns(probe.jacobian(x)[0], s.stages)

@@ -47,7 +47,7 @@ def test_cpc_stopped_short_reaches_hayatis_chi_square(camera_job, fit, no_restar
 def compliance_job(registry):
     """The UR10 with joint compliance and backlash, 5 kg in its gripper for identification
     and 12 kg held out, seed 4: MDH's shoulder parameters run far (axes 0.1 deg from
-    parallel), and the fit from the nominal stalls."""
+    parallel), and the fit from the nominal walks a long valley."""
     from kinmodels.reading_inputs import robot_torque_function
 
     robot = registry.robot("ur10")
@@ -61,10 +61,15 @@ def compliance_job(registry):
     return robot, sim, torques
 
 
+#: An evaluation limit that stops the fit from the nominal far short (MDH walks ~100
+#: evaluations along its valley on this job) and leaves a fit from the pilot's robot room.
+SHORT_LIMIT = 6
+
+
 def test_a_model_of_per_reading_inputs_restarts_too(compliance_job, fit, no_restart):
     robot, sim, torques = compliance_job
     kw = dict(sigma_position=2e-5, sigma_orientation=2e-5, markers={"t": [0, 0, 0.1]},
-              torques=torques, baselines=False)
+              torques=torques, baselines=False, max_iterations=SHORT_LIMIT)
     result = fit("mdh+compliance+backlash", robot, sim.measurements, **kw)
     floor = np.sqrt(3) * 2e-5
     assert result.validation_after.position_rms < 1.1 * floor
