@@ -178,8 +178,8 @@ def report_blocks(result, *, model=None, measurements=None, validation=None) -> 
         result.train_after.orientation_rms is not None
     blocks: list[tuple] = [("h", 1, f"Calibration of {result.model_name} ({result.structure})")]
     state = "converged" if result.converged else "did NOT converge"
-    blocks.append(("p", f"{result.kind} measurements; Levenberg-Marquardt ({result.loss} loss) "
-                        f"{state} after {result.iterations} evaluations ({result.message}); "
+    blocks.append(("p", f"{result.kind} measurements; trust-region least squares "
+                        f"({result.loss} loss) {state} after {result.iterations} evaluations ({result.message}); "
                         f"Jacobian: {result.jacobian_method}; identification time "
                         f"{result.identification_time:.3g} s."))
     blocks.append(("p", f"{len(result.identified)} unknowns identified (rank {result.rank}); "

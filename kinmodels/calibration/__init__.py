@@ -2,7 +2,7 @@
 
 Unknowns (:mod:`.problem`): the model's parameters, the measurement frame's pose and the
 marker offsets. The identifiable ones are chosen on the column-scaled exact Jacobian
-(:mod:`.identifiability`), fitted by Levenberg-Marquardt (robust loss optional), and reported
+(:mod:`.identifiability`), fitted by trust-region least squares (robust loss optional), and reported
 with standard deviations, correlations, held-out errors and diagnoses
 (:class:`.result.CalibrationResult`). See docs/calibration.md for a worked example.
 """

@@ -58,7 +58,9 @@ def diagnose(result, train, kinds: str, length: float) -> list[str]:
         if result.outliers:
             why.append(f"{len(result.outliers)} outlying reading(s) (lines "
                        + ", ".join(str(o.line) for o in result.outliers[:10]) + ")")
-        far = [e.name for e in result.estimates if e.status == "identified" and _far(e, length)]
+        # the model's parameters only: an instrument frame never stated moves as far as it is
+        far = [e.name for e in result.estimates if e.status == "identified"
+               and e.kind == "model" and _far(e, length)]
         if far:
             why.append("a start too far away or a local minimum (moved far from nominal: "
                        + ", ".join(far[:6]) + ")")

@@ -4,7 +4,7 @@ and the reading kind's own unknowns fitted to the readings.
 It is every calibration's baseline (:mod:`.levels`) and its start: the model's fit begins
 from the nominal parameters with these frames, so a camera or motion-capture frame far from
 the robot's base, or a camera turned on the flange, is found before any model parameter moves
-(Levenberg-Marquardt from an identity frame can stall a half turn away).
+(a local fit from an identity frame can stall a half turn away).
 
 Its own start is the better of the stated frame and a closed-form one: the rotation and
 translation that best map the nominal robot's predicted points onto the measured ones

@@ -3,9 +3,10 @@
 A convention that is not proportional (the seed's third property) can need parameters far
 from the nominal ones for a robot whose geometry is close to it: DH and MDH on a UR arm's
 parallel shoulder axes, tilted by 0.1 degrees in the true robot, put the common normal
-hundreds of metres away. Levenberg-Marquardt from the nominal then stalls in a local minimum
-with residuals tens of times the noise (measured: UR10, full pose, seed 4 of
-``benchmarks/calibration_figures.py``: 31 times).
+hundreds of metres away. A local fit from the nominal walks a long curved valley there (MDH on
+the UR10 pose job of seed 4 of ``benchmarks/calibration_figures.py``: 120 evaluations), and
+one cut short, or one stopped at a singularity of its parameters (CPC's line frames at their
+pole), stays tens of times the noise away.
 
 The pilot fits the same readings with a model that is proportional by construction: the
 nominal robot's link constants of unit joint lines (:func:`kinmodels.serial.line_constants`),

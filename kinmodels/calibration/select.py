@@ -108,7 +108,10 @@ def select(models, measurements, *, folds: int = DEFAULT_FOLDS, **options) -> Se
         results[model.name] = result
         if i == 0:
             candidates += [_candidate(lv.level, lv.label, lv) for lv in result.levels[:-1]]
-        complete = not (model.required_inputs(structure) or model.inapplicable_properties())
+        # a complete lower-pair convention whose fit is a lower-pair chain (unconstrained POE
+        # twists fit pitches and scales no such robot has: not comparable)
+        complete = result.chain is not None and not (
+            model.required_inputs(structure) or model.inapplicable_properties())
         candidates.append(_candidate("geometric", model.name, result.levels[-1], complete))
     best = min(range(len(candidates)), key=lambda j: candidates[j].score)
     bound = candidates[best].score + candidates[best].se
