@@ -26,3 +26,15 @@ def best_times_interleaved(fns, repeats: int) -> list[float]:
             fn()
             best[i] = min(best[i], time.perf_counter() - start)
     return best
+
+
+def median_times_interleaved(fns, rounds: int) -> list[float]:
+    """The median wall time of each of ``fns`` over ``rounds`` rounds, each round calling
+    every function once in turn (as :func:`best_times_interleaved`)."""
+    times = [[] for _ in fns]
+    for _ in range(rounds):
+        for i, fn in enumerate(fns):
+            start = time.perf_counter()
+            fn()
+            times[i].append(time.perf_counter() - start)
+    return [float(np.median(t)) for t in times]

@@ -96,7 +96,8 @@ class Problem:
 
     @property
     def k(self) -> int:
-        return self.model.parameter_count(self.structure)
+        """The model's parameter count (cached: the solver asks for it at every step)."""
+        return self._cached("_k", lambda: self.model.parameter_count(self.structure))
 
     @property
     def marker_width(self) -> int:
@@ -106,12 +107,13 @@ class Problem:
     @property
     def shared(self) -> int:
         """Number of unknowns the kind's rows depend on through the marker's pose."""
-        return self.k + 6 + self.marker_width * len(self.marker_ids)
+        return self._cached("_shared", lambda: self.k + 6 + self.marker_width
+                            * len(self.marker_ids))
 
     @property
     def size(self) -> int:
         """Number of unknowns: ``k + 6 + (3 or 6) * markers + own``."""
-        return self.shared + len(self.kind.unknowns())
+        return self._cached("_size", lambda: self.shared + len(self.kind.unknowns()))
 
     def names(self) -> tuple[str, ...]:
         comps = "xyz" if self.marker_width == 3 else ("x", "y", "z", "rx", "ry", "rz")

@@ -112,12 +112,13 @@ def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_iteration
         sol = solve(obj, loss, f_scale, max_iterations)
         x = obj.full(sol.x)
         jac_end = obj.full_jacobian(x)
+        if attempt == 1:
+            break
         # the unknowns chosen first are kept first, so a new rank only adds unknowns
         first = [[i for i in stage if i in chosen] for stage in stages]
         rest = [[i for i in stage if i not in chosen] for stage in stages]
         again, rank_again = choose_unknowns(jac_end, first + rest)
-        added = [i for i in again if i not in chosen]
-        if attempt == 1 or rank_again <= rank or not added:
+        if rank_again <= rank or not [i for i in again if i not in chosen]:
             break
         chosen, rank = again, rank_again
         x = np.where(np.isin(np.arange(x.size), chosen), x, start)  # newly held: at start

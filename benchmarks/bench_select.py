@@ -1,0 +1,90 @@
+"""Choosing the model from the data: ``select`` over 3 levels x 3 conventions with 5-fold
+cross-validation, against one calibration, on the PUMA 560 timing job, in the same run.
+
+    python benchmarks/bench_select.py [--rounds 5] [--models dh,mdh,cpc] [--folds 5]
+
+The job (``benchmarks/calibration_figures.py``'s timing job): the PUMA 560 with 1 mm / 0.1
+deg on every DH parameter, one tool point 50 mm / 0 / 100 mm off the flange, 100
+identification readings (and 100 held out, not used by the selection), 0.05 mm noise. Timed,
+in interleaved rounds (medians; one timing boundary: the library call, no file reading):
+
+* one fit: ``calibrate(dh)`` with nothing cross-validated and no lower levels, and its
+  ``identification_time`` (target: at most 0.05 s);
+* one calibration as the command runs it: ``calibrate(dh)`` with its baselines;
+* the selection: ``select`` of frames only, joint offsets and each model (the geometric
+  level of 3 conventions; frames and offsets are the same for every convention and fitted
+  once), each fitted to all readings and to 5 folds (target: at most 2 s).
+
+It prints each time and the selection's ratio to one fit.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from kinmodels.calibration import calibrate
+from kinmodels.calibration.select import select
+from kinmodels.dh_table import screw_from_dh
+from kinmodels.registry import load_registry
+from kinmodels.robots import PUMA560_DH
+from kinmodels.simulate import simulate
+
+from _timing import median_times_interleaved
+
+SIGMA = 5e-5
+MARKER = {"t": [0.05, 0.0, 0.1]}
+
+
+def timing_job():
+    """The nominal and the readings of the PUMA timing job (seeded as calibration_figures)."""
+    rng = np.random.default_rng(7)
+    rows = [(t + rng.choice([-1, 1]) * np.deg2rad(0.1), d + rng.choice([-1, 1]) * 1e-3,
+             a + rng.choice([-1, 1]) * 1e-3, al + rng.choice([-1, 1]) * np.deg2rad(0.1), k)
+            for t, d, a, al, k in PUMA560_DH]
+    nominal, true = screw_from_dh(PUMA560_DH), screw_from_dh(rows)
+    sim = simulate(nominal, count=100, test_count=100, position_noise=SIGMA, kind="point",
+                   markers=MARKER, true_chain=true, seed=1)
+    return nominal, sim.measurements
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--models", default="dh,mdh,cpc")
+    parser.add_argument("--folds", type=int, default=5)
+    args = parser.parse_args()
+    registry = load_registry()
+    nominal, meas = timing_job()
+    models = [(m, m.from_screw(nominal), m.structure_for(nominal))
+              for m in (registry.model(n) for n in args.models.split(","))]
+    dh = models[0]
+    kw = dict(sigma_position=SIGMA, markers=MARKER)
+    ident = []
+
+    def one_fit():
+        r = calibrate(*dh, meas, baselines=False, cross_validation=False, **kw)
+        ident.append(r.identification_time)
+
+    def one_calibration():
+        calibrate(*dh, meas, **kw)
+
+    def selection():
+        return select(models, meas, folds=args.folds, **kw)
+
+    selection()  # warm: imports, caches
+    fit_t, cal_t, sel_t = median_times_interleaved([one_fit, one_calibration, selection],
+                                                    args.rounds)
+    sel = selection()
+    print(f"PUMA 560 timing job, {args.rounds} interleaved rounds, medians:")
+    print(f"  one fit (dh, no baselines, no validation): {fit_t:.4f} s; its identification "
+          f"{np.median(ident):.4f} s (target <= 0.05 s)")
+    print(f"  one calibration with its baselines:         {cal_t:.4f} s")
+    print(f"  select, frames + offsets + {args.models} ({len(sel.candidates)} candidates), "
+          f"{args.folds}-fold: {sel_t:.4f} s (target <= 2 s), {sel_t / fit_t:.1f} x one fit")
+    print(f"  chosen: {sel.choice.label} ({sel.choice.unknowns} unknowns)")
+
+
+if __name__ == "__main__":
+    main()
