@@ -4,11 +4,22 @@ Two measurements:
 
 (a) **Rank.** The identification Jacobian of the model's pose with respect to its parameters
 (:mod:`kinmodels.identification`: the model's analytic Jacobian, else a complex step checked
-against central differences, else central differences; the report says which), stacked over random configurations, must have
-numerical rank ``C = 4R + 2P + 6`` for full-pose measurement and ``4R + 2P + 3`` for the
-position of a tool point off the joint axes. The parameters beyond the rank are named by a
-pivoted QR; a rank above ``C`` means parameters beyond lower-pair geometry (unconstrained POE
-twists carry a joint scale and a pitch).
+against central differences, else central differences; the report says which), stacked over
+random configurations, must have numerical rank ``C = 4R + 2P + 6`` for full-pose measurement
+and ``4R + 2P + 3`` for the position of a tool point off the joint axes. The parameters beyond
+the rank are named by a pivoted QR; a rank above ``C`` means parameters beyond lower-pair
+geometry (unconstrained POE twists carry a joint scale and a pitch).
+
+The rank is a :func:`~kinmodels.rank.rank_decision`, its weak columns found by moving the
+parameters a few ulps (so no choice of units moves it): where no gap in the singular values
+separates the count from round-off (a factor of :data:`~kinmodels.rank.RANK_MARGIN` either
+way of the tolerance), the decision is
+*ambiguous*, and a cell whose verdict it would decide (the low count short of ``C``, the high
+one not) fails, reported as ambiguous with both counts and the singular values near the
+tolerance: completeness that floating point cannot show is not credited. A model whose every
+nearby parameter vector is a lower-pair chain (its ``to_screw`` takes them all) cannot have
+a rank above ``C`` in exact arithmetic: such a count is a *numerical failure* of its
+Jacobian, and its cell fails saying so, never scored as a direction beyond lower pairs.
 
 (b) **Expression.** ``from_screw`` then ``forward`` reproduces the chain, and ``to_screw`` gives
 the same robot back: the model can express that robot.
@@ -23,7 +34,8 @@ import numpy as np
 from kinmodels.chain import forward_kinematics, same_robot
 from kinmodels.errors import KinmodelsError, ModelContractError
 from kinmodels.identification import (dependent_columns, identification_jacobian,
-                                      numerical_rank, parallel_columns, random_configurations)
+                                      length_scales, parallel_columns, random_configurations)
+from kinmodels.rank import perturbed_parameters, rank_decision
 from kinmodels.screw import pose_error
 from kinmodels.structure import complete_parameter_count
 
@@ -54,6 +66,20 @@ class RankReport:
     configurations: int
     duplicates: list = field(default_factory=list)  # groups of parameters with one column
     jacobian: dict = field(default_factory=dict)  # how it was differentiated (method, reason)
+    #: the rank decisions, ``{"pose": ..., "position": ...}`` (RankDecision.to_dict)
+    decisions: dict = field(default_factory=dict)
+    #: why a count is impossible for this model (a rank above C of a lower-pair model)
+    numerical_failure: str = ""
+
+    @property
+    def ambiguous(self) -> list[str]:
+        """The measurements whose completeness verdict the ambiguous rank would decide."""
+        out = []
+        for what, need in (("pose", self.required_pose), ("position", self.required_position)):
+            d = self.decisions.get(what)
+            if d and d["ambiguous"] and d["low"] < need <= d["high"]:
+                out.append(what)
+        return out
 
     @property
     def missing(self) -> int:
@@ -75,7 +101,7 @@ class RankReport:
 
     def to_dict(self) -> dict:
         return dict(asdict(self), missing=self.missing, beyond=self.beyond, minimal=self.minimal,
-                    complete=self.complete, summary=self.summary())
+                    complete=self.complete, ambiguous=self.ambiguous, summary=self.summary())
 
     def summary(self) -> str:
         if self.rank_pose > self.required_pose:
@@ -99,6 +125,13 @@ class RankReport:
                 "{" + ", ".join(group) + "}" for group in self.duplicates)
         if self.jacobian.get("method") == "central":  # not exact: say so, and why
             text += f"; Jacobian by central differences ({self.jacobian['reason']})"
+        for what in self.ambiguous:
+            d = self.decisions[what]
+            near = ", ".join(f"{v:.2g}" for v in d["near_tolerance"]) or "none"
+            text += (f"; {what} rank ambiguous: {d['low']} or {d['high']} (relative singular "
+                     f"values near the tolerance: {near})")
+        if self.numerical_failure:
+            text += f"; numerical failure: {self.numerical_failure}"
         return text
 
 
@@ -114,20 +147,59 @@ def rank_report(model, params, structure, length: float, rng: np.random.Generato
     q = random_configurations(kinds, n_conf, length, rng)
     jac, choice = identification_jacobian(model, params, q, structure, length=length,
                                           return_method=True)
-    rank, _ = numerical_rank(jac)
+    # the same Jacobian a few ulps away shows each column's round-off (kinmodels.rank)
+    moved = identification_jacobian(
+        model, perturbed_parameters(params, length_scales(model, structure, length), rng), q,
+        structure, length=length, method=choice.method)
+    pose = rank_decision(jac, moved)
+    rank = pose.rank
     # position of a tool point off the joint axes: the tool origin moved by TOOL_POINT * L
     # in the tool frame (a flange origin often lies on the wrist axes)
     rot = np.asarray(model.forward(params, q, structure))[:, :3, :3]
     arm = rot @ TOOL_POINT  # (N, 3), in units of L
-    j6 = jac.reshape(n_conf, 6, k)
-    jac_pos = (j6[:, :3] + np.cross(j6[:, 3:], arm[:, :, None], axisa=1, axisb=1, axisc=1))
-    rank_pos, _ = numerical_rank(jac_pos.reshape(-1, k))
+    position = rank_decision(_tool_point_rows(jac, arm), _tool_point_rows(moved, arm))
+    rank_pos = position.rank
     names = model.parameter_names(structure)
     redundant = [names[i] for i in dependent_columns(jac, rank)]
     duplicates = [[names[i] for i in group] for group in _groups(parallel_columns(jac))]
-    return RankReport(k, complete_parameter_count(kinds), rank,
-                      complete_parameter_count(kinds, measurement="position"), rank_pos,
-                      redundant, n_conf, duplicates, jacobian_choice(choice))
+    need, need_pos = (complete_parameter_count(kinds),
+                      complete_parameter_count(kinds, measurement="position"))
+    failure = ""
+    if (rank > need or rank_pos > need_pos) and _lower_pair_nearby(model, params, structure,
+                                                                    length, rng):
+        failure = (f"rank {rank} (position only {rank_pos}) exceeds the {need} ({need_pos}) a "
+                   "model of lower-pair chains can have: its Jacobian's round-off, or an "
+                   "inexact Jacobian, poses as directions")
+    return RankReport(k, need, rank, need_pos, rank_pos, redundant, n_conf, duplicates,
+                      jacobian_choice(choice), {"pose": pose.to_dict(),
+                                                "position": position.to_dict()}, failure)
+
+
+def _tool_point_rows(jac, arm):
+    """Position rows ``(N * 3, k)`` of a tool point at ``arm`` ``(N, 3)`` (tool frame offset
+    in the base frame, units of L) from pose rows ``(N * 6, k)``."""
+    j6 = jac.reshape(arm.shape[0], 6, -1)
+    return (j6[:, :3] + np.cross(j6[:, 3:], arm[:, :, None], axisa=1, axisb=1, axisc=1)
+            ).reshape(-1, jac.shape[1])
+
+
+#: The parameter moves of :func:`_lower_pair_nearby`: of the size of manufacturing errors.
+NEARBY_STEP = 1e-3
+
+
+def _lower_pair_nearby(model, params, structure, length, rng, tries: int = 3) -> bool:
+    """Whether ``model``'s parameters near ``params`` (moved by :data:`NEARBY_STEP`, of L for
+    lengths) are all lower-pair chains: its ``to_screw`` takes them. Then a rank above
+    ``C`` is impossible in exact arithmetic (unconstrained POE twists are not: they carry
+    pitches and scales no lower pair has)."""
+    scale = length_scales(model, structure, length)
+    for _ in range(tries):
+        try:
+            model.to_screw(params + rng.normal(scale=NEARBY_STEP, size=params.size) * scale,
+                           structure)
+        except KinmodelsError:
+            return False
+    return True
 
 
 def jacobian_choice(choice) -> dict:
@@ -205,6 +277,12 @@ def check_completeness(model, case, rng: np.random.Generator) -> Measurement:
     report = rank_report(model, params, structure, length, rng)
     details = {"rank": report.to_dict(), "expression_error": err,
                "jacobian": report.jacobian}
+    if report.numerical_failure or report.ambiguous:
+        details.update(parameters=values, **orientation)
+        why = ("numerical failure" if report.numerical_failure else
+               f"ambiguous rank ({', '.join(report.ambiguous)}): not shown complete")
+        return Measurement(False, float(max(report.missing, 1)), 0.0,
+                           f"{why}: {report.summary()}", case.description, details)
     if not report.complete:
         details.update(parameters=values, **orientation)
         return Measurement(False, float(report.missing), 0.0,

@@ -12,8 +12,11 @@ Rows and columns, so that numbers mean the same in metres and in millimetres:
 * Column ``j`` is the derivative with respect to parameter ``j``; a length parameter's column is
   multiplied by ``L`` (the derivative with respect to ``p_j / L``), so columns are
   dimensionless. For rank decisions the columns are further scaled to unit norm, except
-  columns that are zero to round-off (:data:`ZERO_COLUMN_RTOL`): those stay zero, so that
-  round-off never becomes a direction.
+  columns that are zero to round-off (:data:`ZERO_COLUMN_RTOL`, or a ``weak`` mask): those
+  stay zero, so that round-off never becomes a direction.
+
+Rank decisions that say how sure they are (a gap in the singular values, weak columns found
+by moving the parameters, so that no unit choice moves them) are :mod:`kinmodels.rank`'s.
 
 Small dense linear algebra (SVD, QR of a few hundred rows) runs single-threaded: on 2 cores a
 threaded BLAS spends far more time starting threads than computing (:func:`single_threaded`).
@@ -39,7 +42,10 @@ COMPLEX_STEP = 1e-30
 RANK_RTOL = 1e-9
 #: A column whose norm is below this fraction of the largest column norm is zero to round-off
 #: (an exact Jacobian's zero columns carry ~1e-16 relative; genuine columns of a length-scaled
-#: Jacobian are O(1)): it is not scaled to unit norm, so it cannot pose as a direction.
+#: Jacobian are O(1)): it is not scaled to unit norm, so it cannot pose as a direction. This
+#: judges by norm, in the model's units; a structural zero computed with cancellation can sit
+#: above it (Mooring's along the Kinova's axes, at 1.1e-11), which only the column's own
+#: round-off shows: pass ``weak`` from :func:`kinmodels.rank.round_off_columns` to exclude it.
 ZERO_COLUMN_RTOL = 1e-11
 #: Candidate pivots whose remaining norms are within this fraction of the largest are a tie;
 #: ties go to the column of lowest priority (by default the first parameter), so the chosen
@@ -210,33 +216,40 @@ def identification_jacobian(model, params, q, structure, *, length: float = 1.0,
     return (jac, choice) if return_method else jac
 
 
-def _zero_columns(norms: np.ndarray) -> np.ndarray:
+def zero_columns(norms: np.ndarray, floor: float = ZERO_COLUMN_RTOL) -> np.ndarray:
+    """Which columns of norms ``(k,)`` are at most ``floor`` of the largest: ``(k,)`` bool."""
     top = float(np.max(norms, initial=0.0))
-    return norms <= ZERO_COLUMN_RTOL * top
+    return norms <= floor * top
 
 
-def unit_columns(jac: np.ndarray) -> np.ndarray:
-    """Columns scaled to unit norm; columns zero to round-off (:data:`ZERO_COLUMN_RTOL` of the
-    largest column norm) become exactly zero. ``(m, k) -> (m, k)``."""
+def unit_columns(jac: np.ndarray, floor: float = ZERO_COLUMN_RTOL,
+                 weak: np.ndarray | None = None) -> np.ndarray:
+    """Columns scaled to unit norm; columns zero to round-off become exactly zero: those of
+    ``weak`` ``(k,)`` bool when given, else those within ``floor`` of the largest column norm
+    (:data:`ZERO_COLUMN_RTOL`). ``(m, k) -> (m, k)``."""
     jac = np.asarray(jac, dtype=float)
     norms = np.linalg.norm(jac, axis=0)
-    zero = _zero_columns(norms)
+    zero = zero_columns(norms, floor) if weak is None else (np.asarray(weak) | (norms == 0))
     return np.where(zero, 0.0, jac / np.where(zero, 1.0, norms))
 
 
-def singular_values(jac: np.ndarray) -> np.ndarray:
-    """Singular values (descending) of the unit-column Jacobian; ``(0,)`` for empty input."""
+def singular_values(jac: np.ndarray, floor: float = ZERO_COLUMN_RTOL,
+                    weak: np.ndarray | None = None) -> np.ndarray:
+    """Singular values (descending) of the unit-column Jacobian (:func:`unit_columns`);
+    ``(0,)`` for empty input."""
     jac = np.asarray(jac, dtype=float)
     if jac.size == 0:
         return np.zeros(0)
     with single_threaded():
-        return np.linalg.svd(unit_columns(jac), compute_uv=False)
+        return np.linalg.svd(unit_columns(jac, floor, weak), compute_uv=False)
 
 
-def numerical_rank(jac: np.ndarray, rtol: float = RANK_RTOL) -> tuple[int, np.ndarray]:
-    """Rank of the unit-column Jacobian and its singular values (descending). Empty input
-    (no rows or no columns) has rank 0 and no singular values."""
-    s = singular_values(jac)
+def numerical_rank(jac: np.ndarray, rtol: float = RANK_RTOL,
+                   weak: np.ndarray | None = None) -> tuple[int, np.ndarray]:
+    """Rank of the unit-column Jacobian (``weak`` as in :func:`unit_columns`) and its singular
+    values (descending). Empty input (no rows or no columns) has rank 0 and no singular
+    values."""
+    s = singular_values(jac, weak=weak)
     if s.size == 0 or s[0] == 0:
         return 0, s
     return int(np.sum(s > rtol * s[0])), s

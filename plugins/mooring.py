@@ -45,7 +45,6 @@ from kinmodels import twists as T
 from kinmodels.chain import Chain, Joint
 from kinmodels.hookspecs import hookimpl
 from kinmodels.model import Model, Parameter
-from kinmodels.screw import screw_matrix
 
 from ._frames import params_from_pose, pose_from_params, pose_parameters
 from ._link_frames import unit_or_error
@@ -94,41 +93,50 @@ class Mooring(Model):
         return S.link_product(consts, structure, q, signs=signs)
 
     def pose_jacobian(self, params, q, structure):
-        """Exact ``(N, 6, k)``. Moving joint ``i``'s line by the twist ``delta`` (rotation
-        ``w = u x du`` about the point ``r``, translation ``dr``: ``delta = (dr + r x w, w)``)
-        changes its screw matrix ``S`` by the left twist ``delta - Ad(S) delta`` (``S`` is
-        conjugate to a motion about the line); ``du`` is the derivative of ``u / |u|``. The
-        tool is a six-parameter pose. All carried to the tool through the prefix products."""
+        """Exact ``(N, 6, k)``: the product is ``M_0 J_1 M_1 ... J_n M_n`` with ``M_0 = F_1``,
+        ``M_i = F_i^-1 F_{i+1}``, ``M_n = F_n^-1 T0`` (:func:`kinmodels.serial.line_constants`,
+        ``F_i`` a frame on joint ``i``'s line). A left twist ``zeta`` of ``F_i`` in the base frame
+        (``(r x w, w)`` for a rotation rate ``w`` of ``u``, ``(e_k, 0)`` for ``r_k``) moves
+        ``M_{i-1}`` by ``Ad(F_{i-1}^-1) zeta`` and ``M_i`` by ``-Ad(F_i^-1) zeta`` in the frames
+        where they start; the tool pose's twists move ``M_n``. Carried to the tool by
+        :func:`kinmodels.twists.link_pose_jacobian`."""
         params = np.asarray(params, dtype=float)
         axes, tool = self._axes(params, structure)
-        nconf = q.shape[0]
-        zero_n = np.zeros(nconf)
-        entries, col = [], 0
-        acc = np.broadcast_to(np.eye(4), (nconf, 4, 4))
-        for i, (kind, u, r) in enumerate(axes):
-            raw = params[col:col + 3]
-            du = (np.eye(3) - np.outer(u, u)) / np.linalg.norm(raw)  # column k: d(u/|u|)/du_k
-            w = np.cross(u, du.T)  # (3, 3): row k is u x du_k
-            point = np.zeros(3) if r is None else r
-            delta = np.concatenate([np.cross(point, w), w], axis=1)
-            if kind == "R":
-                delta = np.concatenate([delta, np.hstack([np.eye(3), np.zeros((3, 3))])])
-                s_i = screw_matrix(u, r, q[:, i], zero_n)
-            else:
-                s_i = screw_matrix(u, np.zeros(3), zero_n, q[:, i])
-            rot, t = s_i[:, :3, :3], s_i[:, :3, 3]
-            wd = np.einsum("nij,mj->nmi", rot, delta[:, 3:])
-            vd = np.einsum("nij,mj->nmi", rot, delta[:, :3]) + np.cross(t[:, None], wd)
-            zeta = delta[None] - np.concatenate([vd, wd], axis=2)
-            entries.append((col + np.arange(len(delta)), zeta, acc))
-            col += len(delta)
-            acc = acc @ s_i
+        units = np.stack([u for _, u, _ in axes])
+        points = np.stack([np.zeros(3) if r is None else r for _, _, r in axes])
         pose, ptw = T.pose_with_twists(tool[None])
-        p_tool = (acc @ pose[0])[:, :3, 3]
-        jac = np.zeros((nconf, 6, params.size))
-        for idx, zeta, frame in entries + [(col + np.arange(6), ptw[0], acc)]:
-            T.carry_to_tool(jac, idx, zeta, frame[:, :3, :3], frame[:, :3, 3], p_tool)
-        return jac
+        consts, signs = S.line_constants(units, points, pose[0])
+        n, cols, joint_twists = len(axes), [], []
+        raw = np.stack([params[k:k + 3] for k in self._axis_columns(structure)])
+        rates = signs[:, None, None] * T.line_frame_rates(signs[:, None] * raw)  # d/d raw u
+        for i, (kind, _, r) in enumerate(axes):
+            start = self._axis_columns(structure)[i]
+            zeta = np.concatenate([np.cross(points[i], rates[i]), rates[i]], axis=1)
+            if kind == "R":
+                zeta = np.concatenate([zeta, np.hstack([np.eye(3), np.zeros((3, 3))])])
+            cols.append(start + np.arange(len(zeta)))
+            joint_twists.append(zeta)
+        frame = np.eye(4)
+        frames = []  # F_1 .. F_n
+        for c in consts[:n]:
+            frame = frame @ c
+            frames.append(frame)
+        derivs = [(cols[0], joint_twists[0])]
+        for i in range(1, n + 1):  # M_i = F_i^-1 (F_{i+1} or T0): 0-based F's i - 1 and i
+            back = T.adjoint(np.linalg.inv(frames[i - 1]))
+            nxt = (cols[i], joint_twists[i]) if i < n else (params.size - 6 + np.arange(6),
+                                                             ptw[0])
+            derivs.append((np.concatenate([cols[i - 1], nxt[0]]),
+                           np.concatenate([-joint_twists[i - 1], nxt[1]]) @ back.T))
+        return T.link_pose_jacobian(consts, structure, q, derivs, params.size, signs)
+
+    def _axis_columns(self, structure) -> list[int]:
+        """The first column of each joint's ``u``."""
+        out, k = [], 0
+        for kind in structure:
+            out.append(k)
+            k += 6 if kind == "R" else 3
+        return out
 
     def _to_screw(self, params, structure):
         axes, tool = self._axes(params, structure)

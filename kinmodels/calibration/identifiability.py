@@ -36,10 +36,12 @@ COEFFICIENT_RTOL = 1e-2
 SUM_RTOL = 1e-2
 
 
-def staged_pivots(jac: np.ndarray, stages: list[list[int]], rtol: float = PIVOT_RTOL) -> list[int]:
+def staged_pivots(jac: np.ndarray, stages: list[list[int]], rtol: float = PIVOT_RTOL,
+                  weak: np.ndarray | None = None) -> list[int]:
     """Columns chosen by a pivoted QR of the unit-column ``jac`` ``(m, p)``, stage by stage
-    (``stages``: lists of column indices; columns in no stage are never chosen)."""
-    unit = unit_columns(jac)
+    (``stages``: lists of column indices; columns in no stage, or ``weak`` ``(p,)`` bool, are
+    never chosen)."""
+    unit = unit_columns(jac, weak=weak)
     chosen: list[int] = []
     basis = np.zeros((unit.shape[0], 0))
     for stage in stages:
@@ -101,12 +103,13 @@ def held_combination(coef: np.ndarray, zero: bool, chosen: list[int], held: int,
            f"instead: {combos}{more}"
 
 
-def choose_unknowns(jac: np.ndarray, stages: list[list[int]],
-                    rtol: float = RANK_RTOL) -> tuple[list[int], int]:
-    """The chosen columns (sorted) and the numerical rank of the candidate columns."""
+def choose_unknowns(jac: np.ndarray, stages: list[list[int]], rtol: float = RANK_RTOL,
+                    weak: np.ndarray | None = None) -> tuple[list[int], int]:
+    """The chosen columns (sorted) and the numerical rank of the candidate columns; ``weak``
+    ``(p,)`` bool: columns zero to round-off (default: by norm, ZERO_COLUMN_RTOL)."""
     cand = sorted(i for s in stages for i in s)
-    rank, _ = numerical_rank(jac[:, cand], rtol)
-    chosen = staged_pivots(jac, stages)
+    rank, _ = numerical_rank(jac[:, cand], rtol, None if weak is None else weak[cand])
+    chosen = staged_pivots(jac, stages, weak=weak)
     if len(chosen) > rank:  # the stage threshold kept a direction the SVD calls round-off
         chosen = chosen[:rank]
     return sorted(chosen), rank

@@ -10,6 +10,7 @@ import numpy as np
 import scipy.optimize
 import scipy.stats
 
+from ..rank import round_off_columns, perturbed_parameters
 from .constraints import ExtraRows
 from .identifiability import choose_unknowns
 
@@ -95,6 +96,14 @@ def residual_variance(sol, unknowns: int) -> float:
     return max(2 * sol.cost / max(len(sol.fun) - unknowns, 1), 1e-300)
 
 
+def _choose(obj, x, jac, stages, scales):
+    """:func:`choose_unknowns` at ``x`` with the columns whose round-off a few-ulp move of
+    the unknowns shows (:func:`kinmodels.rank.round_off_columns`) held as zero: a structural zero
+    left at 1e-11 by cancellation is no direction to fit."""
+    moved = obj.full_jacobian(perturbed_parameters(x, scales, np.random.default_rng(0)))
+    return choose_unknowns(jac, stages, weak=round_off_columns(jac, moved))
+
+
 def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_iterations) -> Fit:
     """Choose the unknowns at ``start`` (the others held at their values there), solve, and
     choose again at the solution: if the rank grew there (a nominal robot with exactly
@@ -106,7 +115,7 @@ def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_iteration
     x = start.copy()
     columns = sorted(i for stage in stages for i in stage)
     obj = Objective(problem, x, [], scales[[]], extra, columns)
-    chosen, rank = choose_unknowns(obj.full_jacobian(x), stages)
+    chosen, rank = _choose(obj, x, obj.full_jacobian(x), stages, scales)
     for attempt in range(2):
         obj = Objective(problem, x, chosen, scales[chosen], extra, columns)
         sol = solve(obj, loss, f_scale, max_iterations)
@@ -117,7 +126,7 @@ def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_iteration
         # the unknowns chosen first are kept first, so a new rank only adds unknowns
         first = [[i for i in stage if i in chosen] for stage in stages]
         rest = [[i for i in stage if i not in chosen] for stage in stages]
-        again, rank_again = choose_unknowns(jac_end, first + rest)
+        again, rank_again = _choose(obj, x, jac_end, first + rest, scales)
         if rank_again <= rank or not [i for i in again if i not in chosen]:
             break
         chosen, rank = again, rank_again

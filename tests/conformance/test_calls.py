@@ -107,6 +107,6 @@ def test_a_bug_of_the_harness_is_not_converted(monkeypatch):
     def broken(*args, **kwargs):
         raise IndexError("harness bug")
 
-    monkeypatch.setattr(completeness, "numerical_rank", broken)
+    monkeypatch.setattr(completeness, "rank_decision", broken)
     with pytest.raises(IndexError, match="harness bug"):
         check_completeness(DH(), generic_case(), np.random.default_rng(0))

@@ -320,3 +320,43 @@ def test_check_completeness_at_the_nominal_puma(reg, name):
         assert not m.passed and m.value == 1.0 and "1 independent parameter(s) missing" in m.message
     else:
         assert m.passed and m.value == 0.0
+
+
+# ----------------------------------------------------------------------------- rank above C
+class _InexactJacobianMDH:
+    """MDH whose pose Jacobian carries a fixed error of 1e-6 of its columns (as a wrong
+    derivative would): deterministic, so a few-ulp move of the parameters does not show it
+    as round-off, and its directions count."""
+
+    ERROR = 1e-6
+
+    def __new__(cls, reg):
+        base = type(reg.model("mdh"))
+
+        class Inexact(base):
+            name = "mdh_inexact"
+
+            def pose_jacobian(self, params, q, structure):
+                exact = np.asarray(super().pose_jacobian(params, q, structure))
+                error = np.random.default_rng(0).standard_normal(exact.shape)
+                scale = np.linalg.norm(exact, axis=(0, 1))
+                return exact + cls.ERROR * error * scale / np.sqrt(exact.shape[0] * 6)
+
+        return Inexact()
+
+
+def test_a_lower_pair_rank_above_c_is_a_numerical_failure(reg):
+    """A lower-pair model (every nearby parameter vector is a chain its to_screw takes) whose
+    count exceeds C fails as a numerical failure, not as directions beyond lower pairs."""
+    model = _InexactJacobianMDH(reg)
+    chain = random_chain(np.random.default_rng(3), "RRRRRR")
+    case = Case(chain, "generic", "random 6R", {}, chain.characteristic_length())
+    m = check_completeness(model, case, np.random.default_rng(0))
+    rank = m.details["rank"]
+    assert rank["rank_pose"] > rank["required_pose"] == 30
+    assert not m.passed and m.message.startswith("numerical failure")
+    assert "exceeds the 30 (27) a model of lower-pair chains can have" in m.message
+    # POE's count above C is its twists' pitches and scales: reported, not a failure
+    poe = rank_report(reg.model("poe"), reg.model("poe").from_screw(chain), "RRRRRR",
+                      chain.characteristic_length(), np.random.default_rng(0))
+    assert poe.rank_pose == 42 and not poe.numerical_failure

@@ -41,15 +41,35 @@ def check_failing_details(model, case, m):
 
 
 def test_completeness_says_which_rank_is_short_by_how_much():
-    """Two intersecting axes 1e-8 rad from parallel: DH keeps the full-pose rank but the
-    position of a tool point misses one direction."""
+    """Two intersecting axes 1e-12 rad from parallel: DH's singular values for the tilt are
+    ~1e-13, clear of the tolerance; both ranks are short and the message says by how much."""
+    case, m = first_failing(
+        ks.near_parallel_cases(min_angle=1e-12, max_angle=1e-12, offset=False, structure="RR"),
+        lambda c: check_completeness(DH, c, np.random.default_rng(0)))
+    rank = m.details["rank"]
+    need, got = rank["required_pose"], rank["rank_pose"]
+    need_pos, got_pos = rank["required_position"], rank["rank_position"]
+    assert got < need and got_pos < need_pos and not rank["ambiguous"]
+    assert m.message.startswith(f"full-pose rank {got} is {need - got} short of {need} and "
+                                f"position-only rank {got_pos} is {need_pos - got_pos} short")
+    check_failing_details(DH, case, m)
+
+
+def test_completeness_reports_an_ambiguous_rank_with_both_counts():
+    """1e-8 rad from parallel: DH's tilt direction has singular values ~4e-9 relative, within
+    RANK_MARGIN of the tolerance. The cell fails as ambiguous, naming both counts and the
+    singular values, and the counts bracket the required one."""
     case, m = first_failing(
         ks.near_parallel_cases(min_angle=1e-8, max_angle=1e-8, offset=False, structure="RR"),
         lambda c: check_completeness(DH, c, np.random.default_rng(0)))
     rank = m.details["rank"]
-    need, got = rank["required_position"], rank["rank_position"]
-    assert got < need
-    assert m.message.startswith(f"position-only rank {got} is {need - got} short of {need}")
+    assert rank["ambiguous"]
+    assert m.message.startswith(f"ambiguous rank ({', '.join(rank['ambiguous'])})")
+    for what in rank["ambiguous"]:
+        d = rank["decisions"][what]
+        assert d["low"] < rank[f"required_{what}"] <= d["high"]
+        assert d["near_tolerance"] and all(1e-11 < v <= 1e-7 for v in d["near_tolerance"])
+        assert f"{what} rank ambiguous: {d['low']} or {d['high']}" in m.message
     check_failing_details(DH, case, m)
 
 
