@@ -55,30 +55,38 @@ def finite_option(ctx, param, value):
 
 
 def _values_with_units(text: str, units: list[dict], what: str) -> list[float]:
-    """Comma-separated quantities, the i-th in ``units[i]`` (a bare number in SI). A unit on
-    the last value of a group of one kind (the lengths, the angles) applies to that group's
-    bare values too: ``50,0,100mm`` is all in millimetres, ``0,0,90deg`` all in degrees."""
+    """Comma-separated quantities, the i-th in ``units[i]``, a bare number in SI (metres,
+    radians). Within a group of one kind (the lengths, the angles) either every nonzero value
+    carries its unit or none does: ``1.5,-0.8,400mm`` could mean metres or millimetres for
+    the bare ones, so it is refused, naming both readings."""
     parts = [v.strip() for v in str(text).split(",")]
     if len(parts) != len(units):
         raise KinmodelsCLIError(f"{what}: expected {len(units)} comma-separated values, got "
                                 f"{text!r}")
     out = [parse_quantity(v, u, what) for v, u in zip(parts, units)]
-    for group in (LENGTH_UNITS, ANGLE_UNITS):
+    for group, kind, si in ((LENGTH_UNITS, "length", "metres"), (ANGLE_UNITS, "angle",
+                                                                   "radians")):
         idx = [i for i, u in enumerate(units) if u is group]
-        if not idx:
-            continue
-        m = _QUANTITY.match(parts[idx[-1]])
-        unit = m.group(2) if m else ""
-        bare = [i for i in idx[:-1] if not _QUANTITY.match(parts[i]).group(2)]
-        if unit and len(bare) == len(idx) - 1:
-            for i in bare:
-                out[i] *= group[unit]
+        with_unit = [parts[i] for i in idx if _QUANTITY.match(parts[i]).group(2)]
+        bare = [parts[i] for i in idx if not _QUANTITY.match(parts[i]).group(2)
+                and out[i] != 0.0]
+        if with_unit and bare:
+            unit = _QUANTITY.match(with_unit[0]).group(2)
+            raise KinmodelsCLIError(
+                f"{what}: the {kind}s {', '.join(bare)} have no unit while "
+                f"{', '.join(with_unit)} has one: in {si} or in {unit}? Give every nonzero "
+                f"{kind} its unit, or none ({si})")
     return out
 
 
-POSE_HELP = ("x,y,z,rx,ry,rz: a translation and a rotation vector (axis times angle), each "
-             "value with an optional unit (1.2,0,400mm,0,0,90deg; bare numbers in metres and "
-             "radians)")
+def has_units(text: str) -> bool:
+    """Whether any comma-separated value of ``text`` carries a unit."""
+    return any(m and m.group(2) for m in (_QUANTITY.match(v) for v in str(text).split(",")))
+
+
+POSE_HELP = ("x,y,z,rx,ry,rz: a translation and a rotation vector (axis times angle); bare "
+             "numbers in metres and radians, or a unit on every nonzero length or angle "
+             "(1200mm,0,400mm,0,0,90deg)")
 
 
 def parse_pose(text, what: str):
@@ -98,8 +106,9 @@ def parse_pose(text, what: str):
 
 def parse_markers(entries) -> dict:
     """``ID=x,y,z`` or ``ID=x,y,z,rx,ry,rz`` (a marker's offset in the tool frame and, for
-    pose readings, its rotation vector; units per value, or one length unit for all three
-    offsets as ``ID=x,y,z[mm]``) as ``{id: (3,) or (6,)}`` in metres and radians."""
+    pose readings, its rotation vector; bare numbers in metres and radians, a unit on every
+    nonzero value of a kind, or one length unit for all three offsets as ``ID=x,y,z[mm]``) as
+    ``{id: (3,) or (6,)}`` in metres and radians."""
     out = {}
     for entry in entries:
         m = re.match(r"^([^=]+)=([^\[]+)(?:\[(\w+)\])?$", str(entry).strip())
@@ -109,6 +118,9 @@ def parse_markers(entries) -> dict:
             raise KinmodelsCLIError(f"--marker: expected ID=x,y,z or ID=x,y,z,rx,ry,rz (metres "
                                     f"and radians, or a unit per value: 50mm, 90deg; or "
                                     f"ID=x,y,z[mm]), got {entry!r}")
+        if unit and has_units(",".join(m.group(2).split(",")[:3])):
+            raise KinmodelsCLIError(f"--marker {entry!r}: [{unit}] and units on the values: "
+                                    f"give one or the other")
         units = [LENGTH_UNITS] * 3 + [ANGLE_UNITS] * (count - 3)
         values = np.array(_values_with_units(m.group(2), units, f"--marker {entry!r}"))
         if unit:

@@ -171,6 +171,16 @@ def _physical(value: float, factor: float, unit, key, source, line, col) -> None
                                line=line, column=col, column_name=key)
 
 
+def _angle_in_a_turn(value: float, unit, key: str, source, line: int, col: int) -> None:
+    """An orientation angle with no unit is in radians: beyond a turn either way it is no
+    angle of a pose in radians (every orientation has angles within one), most likely
+    degrees."""
+    if not unit and abs(value) > 2 * np.pi:
+        raise MeasurementFileError(
+            f"{key} = {value:.6g} rad is more than a turn: degrees? write {key}[deg]",
+            file=source, line=line, column=col, column_name=key)
+
+
 def _orientation(form, values, order, source, line_of, col):
     """Rotations ``(N, 3, 3)`` of the orientation cells ``values`` ``(N, 3 or 4)`` (SI)."""
     if form == "quaternion":
@@ -236,6 +246,8 @@ def measurements_from_table(names: list, rows: list[tuple[int, list]], *, source
             if key in joints or key in POSITION_COLUMNS:
                 _physical(table[r, c] / factors[i], factors[i], units[i], key, source, line,
                           i + 1)
+            elif form in ("rpy", "euler") and key in ORIENTATION_FORMS[form]:
+                _angle_in_a_turn(table[r, c], units[i], key, source, line, i + 1)
         for key, out in labels.items():
             i = col_of[key]
             text = str(cells[i]).strip() if cells[i] is not None else ""

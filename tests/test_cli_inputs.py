@@ -143,3 +143,46 @@ def test_configurations_with_a_bom_and_crlf(tmp_path):
     path = tmp_path / "plan.csv"
     path.write_bytes("q1,q2,q3\r\n0,1,2\r\n\r\n3,4,5\r\n\r\n".encode("utf-8-sig"))
     np.testing.assert_array_equal(read_configurations(path, 3), [[0, 1, 2], [3, 4, 5]])
+
+
+# ----------------------------------------------------------------------------- poses, markers
+@pytest.mark.parametrize("text, expected", [
+    ("1.5,-0.8,0.4,0,0,0", [1.5, -0.8, 0.4]),                 # bare: metres
+    ("1500mm,-800mm,400mm,0,0,0", [1.5, -0.8, 0.4]),          # every nonzero length united
+    ("0,60mm,50mm,0,0,0", [0.0, 0.06, 0.05]),                 # a bare zero is zero in any unit
+])
+def test_pose_lengths_are_si_or_each_united(text, expected):
+    from kinmodels.cli_inputs import parse_pose
+    np.testing.assert_allclose(parse_pose(text, "--frame")[:3, 3], expected, atol=1e-15)
+
+
+def test_pose_angles_are_radians_or_each_united():
+    from kinmodels.cli_inputs import parse_pose
+    a = parse_pose("0,0,0,0,0,90deg", "--frame")
+    b = parse_pose("0,0,0,0,0,1.5707963267948966", "--frame")
+    np.testing.assert_allclose(a, b, atol=1e-15)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("1.5,-0.8,400mm,0,0,0", "the lengths 1.5, -0.8 have no unit while 400mm has one: in "
+                             "metres or in mm?"),
+    ("0,0,0,0.3,-0.2,90deg", "the angles 0.3, -0.2 have no unit while 90deg has one: in "
+                             "radians or in deg?"),
+])
+def test_a_group_mixing_bare_and_united_values_is_refused(text, words):
+    from kinmodels.cli import KinmodelsCLIError
+    from kinmodels.cli_inputs import parse_pose
+    with pytest.raises(KinmodelsCLIError, match=re.escape(words)) as info:
+        parse_pose(text, "--frame")
+    assert str(info.value).startswith("--frame: ")
+
+
+def test_marker_group_unit_and_per_value_units_do_not_mix():
+    from kinmodels.cli import KinmodelsCLIError
+    from kinmodels.cli_inputs import parse_markers
+    np.testing.assert_allclose(parse_markers(["t=50,0,100[mm]"])["t"], [0.05, 0, 0.1])
+    np.testing.assert_allclose(parse_markers(["t=50mm,0,100mm"])["t"], [0.05, 0, 0.1])
+    with pytest.raises(KinmodelsCLIError, match=r"\[mm\] and units on the values"):
+        parse_markers(["t=50mm,0,100[mm]"])
+    with pytest.raises(KinmodelsCLIError, match="have no unit while"):
+        parse_markers(["cam=0,60,50mm,0,0,90deg"])

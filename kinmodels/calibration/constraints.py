@@ -9,12 +9,15 @@ to ``~TOL`` times the residual's pull on them.
 
 Readings that do not fix the robot's scale (plane contacts: a robot shrunk about any point,
 its planes with it, touches them all the closer, down to nothing) add the row
-``(S - S0) / (TOL S0)``, ``S`` the predicted marker positions' spread and ``S0`` the nominal
-robot's: the one length such a calibration must be given (M. Ikits and J. M. Hollerbach,
+``(S - S0) / (TOL S0)``, ``S`` the predicted marker positions' spread and ``S0`` that of the
+nominal robot with the markers and planes of the frames-only fit (a marker offset nobody
+stated is found there, at the nominal robot's scale): the one length such a calibration must be given (M. Ikits and J. M. Hollerbach,
 "Kinematic calibration using a plane constraint", ICRA 1997), the robot's overall size.
 """
 
 from __future__ import annotations
+
+import copy
 
 import re
 
@@ -63,6 +66,16 @@ class ExtraRows:
         self.length = length
         #: ``(problem, S0)`` of the size row (module docstring), or None
         self.spread = spread
+
+    def with_size_at(self, x: np.ndarray) -> "ExtraRows":
+        """These rows with the size row's ``S0`` taken at ``x`` (the frames-only fit: the
+        nominal robot with the markers and planes found for it); ``self`` without one."""
+        if self.spread is None:
+            return self
+        out = copy.copy(self)
+        problem = self.spread[0]
+        out.spread = (problem, problem.spread(x))
+        return out
 
     @property
     def count(self) -> int:

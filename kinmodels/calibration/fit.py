@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -28,8 +29,8 @@ from .frames import frames_start
 from .identifiability import held_notes
 from .levels import JointOffsets, level_label
 from .restart import restart_if_stuck
-from .result import CalibrationResult, Estimate, LevelFit, Outlier
-from .sanity import check_misfit, misfit_candidates
+from .result import CalibrationResult, Estimate, LevelFit, Outlier, reading_norms
+from .sanity import check_misfit, misfit_candidates, misfit_score, stray_readings
 from .setup import (LOSSES, MAX_EVALUATIONS, Setup, calibrated_chain, capacity_check,
                     prepare)
 from .solve import chi_square, fit_from
@@ -138,22 +139,40 @@ def _fit_level(s: Setup, level: str, start):
     return s.problem, fit, s.stages
 
 
+#: The robust loss's scale (in stated noise sigmas) of the frames-only fit that tells a few
+#: gross errors from readings of another robot: readings within it count fully.
+STRAY_SCALE = 10.0
+
+
 def _frames(s: Setup):
     """The frames-only fit, after the check that the nominal robot is near the readings."""
     free = {i for stage in s.frame_stages for i in stage}
     fit = fit_from(s.problem, frames_start(s.problem, s.x0, free), s.frame_stages, s.scales,
                    s.frame_extra, s.loss, s.f_scale, s.max_iterations)
-    rms = prediction(s.problem, fit.x)[0].position_rms
-    if "misfit" not in s.accept and rms > 0.1 * s.length and s.train.kind in ("point", "pose"):
-        best, why = rms, None
+    stats = prediction(s.problem, fit.x)[0]
+    score = misfit_score(stats.position_rms, stats.orientation_rms, s.length)
+    if "misfit" not in s.accept and score > 1 and s.train.kind in ("point", "pose"):
+        best, why = score, None
         for words, meas in misfit_candidates(s.train, s.kinds):
             p2 = s.problem.with_readings(meas)
             f2 = fit_from(p2, frames_start(p2, s.x0, free), s.frame_stages, s.scales,
                           s.frame_extra, s.loss, s.f_scale, s.max_iterations)
-            r2 = prediction(p2, f2.x)[0].position_rms
-            if r2 < best / 10:
-                best, why = r2, words
-        check_misfit(rms, s.length, s.train.source, why, s.accept)
+            st2 = prediction(p2, f2.x)[0]
+            score2 = misfit_score(st2.position_rms, st2.orientation_rms, s.length)
+            if score2 < best / 10:
+                best, why = score2, words
+        # a few gross errors pull a least-squares frame off every reading: judge the readings
+        # one by one from a robust fit (errors beyond STRAY_SCALE sigmas weigh as their root)
+        robust = fit_from(s.problem, fit.x, s.frame_stages, s.scales, s.frame_extra,
+                          "soft_l1", STRAY_SCALE, s.max_iterations)
+        err, mask, units = (s.problem.errors(robust.x), s.problem.mask(),
+                            s.problem.kind.row_units)
+        stray = stray_readings(reading_norms(err, mask, units),
+                               reading_norms(err, mask, units, "rad")
+                               if stats.orientation_rms is not None else None,
+                               s.train.lines, s.length)
+        check_misfit(stats.position_rms, stats.orientation_rms, s.length, s.train.source,
+                     why, s.accept, stray)
     return fit
 
 
@@ -204,6 +223,8 @@ def _calibrate(s: Setup) -> CalibrationResult:
         capacity_check(s)
         frames = _frames(s)
         start, moved = _start_after_frames(s, frames.x)
+        # the size a scale-free kind holds: the nominal robot's, with the markers found for it
+        s = dataclasses.replace(s, extra=s.extra.with_size_at(frames.x))
         if s.level == "frames":
             problem, fit, stages = s.problem, frames, s.frame_stages
         else:
@@ -288,8 +309,8 @@ def _calibrate(s: Setup) -> CalibrationResult:
     if s.extra.spread is not None and s.level == "geometric":
         first.append(f"{s.train.kind} readings do not fix the robot's scale (a robot shrunk "
                      "with its planes touches them all the closer): its size, the spread of "
-                     "the predicted marker positions, is held at the nominal robot's; no "
-                     "pilot restart runs")
+                     "the predicted marker positions, is held at the nominal robot's with "
+                     "the markers the frames-only fit found; no pilot restart runs")
     if s.held is not None and s.kfold:
         first.append(f"{s.kfold}-fold cross-validation was not run: the held-out readings "
                      f"({levels[-1].source}) validate this fit")
@@ -326,11 +347,7 @@ def _levels(s: Setup, frames, problem, fit, x, chosen, fold) -> list[LevelFit]:
 def _reading_errors(s: Setup, problem, x_before, x_after) -> dict:
     """Per reading the position error norm (m) before (frames only) and after, by set."""
     def norms(prob, xx):
-        err, mask = prob.errors(xx), prob.mask()
-        rows = np.asarray(prob.kind.row_units) == "m"
-        out = np.sqrt(np.sum(np.where(mask[:, rows], err[:, rows], 0) ** 2, axis=1))
-        out[~mask[:, rows].any(axis=1)] = np.nan
-        return out
+        return reading_norms(prob.errors(xx), prob.mask(), prob.kind.row_units)
 
     frames_problem = s.problem
     out = {"identification": (norms(frames_problem, x_before), norms(problem, x_after))}

@@ -268,13 +268,35 @@ class Problem:
 
     def spread_jacobian(self, x: np.ndarray, columns=None) -> np.ndarray:
         """The derivative of :meth:`spread` with respect to every unknown ``(size,)``:
-        ``sum_i (p_i - c) . dp_i / (N S)`` (the centre's own change sums to zero)."""
+        ``sum_i (p_i - c) . dp_i / (N S)`` (the centre's own change sums to zero); the
+        model's columns come from the Jacobian of the same point, computed once."""
         dp, _, _ = self.marker_derivatives(x, columns)
         p, _ = self.predict(x)
         d = p - p.mean(axis=0)
         out = np.zeros(self.size)
         out[:self.shared] = np.einsum("ni,nis->s", d, dp) / (len(p) * max(self.spread(x),
                                                                           1e-300))
+        return out
+
+    def _model_jacobian(self, params: np.ndarray):
+        """The model's pose Jacobian at the readings ``(N, 6, k)`` (unscaled: length 1) and
+        its method; the last one is kept, as :meth:`_poses`."""
+        last = self.__dict__.get("_last_model_jacobian")
+        if last is not None and np.array_equal(last[0], params):
+            return last[1]
+        from ..identification import identification_jacobian
+        from ..reading_inputs import bind_inputs
+
+        q, inverse = self._distinct()
+        # a model of per-reading inputs, with those of these readings
+        model = bind_inputs(self.model, self.structure, self.meas.inputs)
+        jm, method = identification_jacobian(model, params, q, self.structure, length=1.0,
+                                             measurement="pose", return_method=True)
+        jm = jm.reshape(len(q), 6, -1)
+        if inverse is not None:
+            jm = jm[inverse]
+        out = (jm, getattr(method, "method", str(method)))
+        object.__setattr__(self, "_last_model_jacobian", (params.copy(), out))
         return out
 
     def marker_derivatives(self, x: np.ndarray, columns=None):
@@ -315,19 +337,9 @@ class Problem:
 
     def _model_columns(self, params, r_w, arm, dp, w) -> str:
         """Fill the model's columns of ``dp`` and ``w`` ``(N, 3, shared)``; the method."""
-        from ..identification import identification_jacobian
-        from ..reading_inputs import bind_inputs
-
-        q, inverse = self._distinct()
-        # a model of per-reading inputs, with those of these readings
-        model = bind_inputs(self.model, self.structure, self.meas.inputs)
-        jm, method = identification_jacobian(model, params, q, self.structure, length=1.0,
-                                             measurement="pose", return_method=True)
-        jm = jm.reshape(len(q), 6, -1)
-        if inverse is not None:
-            jm = jm[inverse]
+        jm, method = self._model_jacobian(params)
         dt, wt = jm[:, :3], jm[:, 3:]
         k = self.k
         np.matmul(r_w, dt + _cross(wt, arm[:, :, None]), out=dp[:, :, :k])
         np.matmul(r_w, wt, out=w[:, :, :k])
-        return getattr(method, "method", str(method))
+        return method

@@ -34,6 +34,17 @@ class Estimate:
     label: str = ""
 
 
+def reading_norms(errors: np.ndarray, mask: np.ndarray, row_units, unit: str = "m"
+                  ) -> np.ndarray:
+    """Per reading the norm of its error rows in ``unit`` (``"m"`` or ``"rad"``) over the
+    rows it measured, from errors ``(N, r)``, ``mask`` ``(N, r)`` and ``row_units`` ``(r,)``:
+    ``(N,)``, ``nan`` for a reading that measured none of them."""
+    rows = np.asarray(row_units) == unit
+    out = np.sqrt(np.sum(np.where(mask[:, rows], errors[:, rows], 0) ** 2, axis=1))
+    out[~mask[:, rows].any(axis=1)] = np.nan
+    return out
+
+
 @dataclass(frozen=True)
 class ErrorStats:
     """Errors of predicted against measured readings: position in metres (of the error vector's
@@ -68,16 +79,14 @@ class ErrorStats:
         """From a reading kind's errors ``(N, r)`` (rows ``mask`` ``(N, r)`` measured; units
         ``row_units`` ``(r,)``, ``"m"`` or ``"rad"``) and, optionally, the same errors
         normalised by the noise."""
-        units = np.asarray(row_units)
         stats = {"count": len(errors)}
         for name, unit in (("position", "m"), ("orientation", "rad")):
-            rows = units == unit
-            have = mask[:, rows].any(axis=1) if rows.any() else np.zeros(len(errors), bool)
+            norms = reading_norms(errors, mask, row_units, unit)
+            have = np.isfinite(norms)
             if not have.any():
                 if name == "position":
                     stats.update(position_rms=float("nan"), position_max=float("nan"))
                 continue
-            norms = np.sqrt(np.sum(np.where(mask[:, rows], errors[:, rows], 0) ** 2, axis=1))
             stats[f"{name}_rms"] = float(np.sqrt(np.mean(norms[have] ** 2)))
             stats[f"{name}_max"] = float(np.max(norms[have]))
         if normalized is not None and mask.any():

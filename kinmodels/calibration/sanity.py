@@ -14,8 +14,9 @@ before the fit (a :class:`ImplausibleReadingsError`, exit code 2 from the comman
 * ``duplicates``: two rows with the same joint readings, marker and measurement;
 * ``constant``: a joint or coordinate column with one value in every row;
 * ``misfit``: readings that the nominal robot, with its instrument frame and markers fitted,
-  misses by more than :data:`MISFIT_LIMIT` of its size (:func:`check_misfit`), with the column
-  whose unit explains it where one does.
+  misses by more than :data:`MISFIT_LIMIT` of its size, or turns by more than
+  :data:`MISFIT_ANGLE` (:func:`check_misfit`), with the column whose unit explains it where
+  one does, or the lines of the few readings that alone miss.
 
 ``accept`` names the checks a caller knows to be wrong for its readings (a joint locked on
 purpose: ``accept=("constant",)``); the others still run.
@@ -44,6 +45,10 @@ SPREAD_RATIO = 3.0
 #: The nominal robot with its frames fitted misses real readings by manufacturing errors
 #: (millimetres, ~1% of its size): more than this fraction of its size is no such error.
 MISFIT_LIMIT = 0.1
+#: The same for orientations (rad): manufacturing errors tilt each axis by ~1e-3 rad, a tool
+#: by ~1e-2 rad after six joints, and the instrument's and the markers' rotations are fitted;
+#: a joint in degrees read as radians, or angles of another convention, turn it by radians.
+MISFIT_ANGLE = 0.1
 #: Unit names in the messages.
 UNIT_WORDS = {"m": "metres", "cm": "centimetres", "mm": "millimetres", "um": "micrometres",
               "in": "inches", "rad": "radians", "deg": "degrees", "mrad": "milliradians"}
@@ -204,19 +209,72 @@ def check_duplicates_and_constants(meas, accept=()) -> None:
                 "cells empty)", file=meas.source, check="constant", column_name=col)
 
 
-def check_misfit(rms: float, length: float, source: str, explained: str | None,
-                 accept=()) -> None:
-    """Refuse readings the nominal robot with its frames fitted misses by ``rms`` (m) beyond
-    :data:`MISFIT_LIMIT` of ``length``; ``explained`` names the column and unit that
-    explain it (from :func:`misfit_candidates` tried by the caller), if any."""
-    if "misfit" in accept or rms <= MISFIT_LIMIT * length:
+def misfit_score(position_rms: float, orientation_rms: float | None, length: float) -> float:
+    """How far readings are from the nominal robot, in units of the misfit limits: the larger
+    of ``position_rms / (MISFIT_LIMIT L)`` and ``orientation_rms / MISFIT_ANGLE``; above 1
+    :func:`check_misfit` refuses."""
+    score = position_rms / (MISFIT_LIMIT * length) if np.isfinite(position_rms) else 0.0
+    if orientation_rms is not None and np.isfinite(orientation_rms):
+        score = max(score, orientation_rms / MISFIT_ANGLE)
+    return float(score)
+
+
+def check_misfit(position_rms: float, orientation_rms: float | None, length: float,
+                 source: str, explained: str | None, accept=(), stray=()) -> None:
+    """Refuse readings the nominal robot with its frames fitted misses by ``position_rms``
+    (m) beyond :data:`MISFIT_LIMIT` of ``length``, or by ``orientation_rms`` (rad) beyond
+    :data:`MISFIT_ANGLE`. ``explained`` names the column and unit that explain it (from
+    :func:`misfit_candidates` tried by the caller), if any; ``stray``: ``(line, words)`` of
+    the few readings that alone miss by more than the limits, while the others do not."""
+    if "misfit" in accept or misfit_score(position_rms, orientation_rms, length) <= 1:
         return
-    why = (explained or "not this robot, joints in another order or sense, a marker far from "
-           "where it is stated, or a unit")
+    misses = []
+    if np.isfinite(position_rms) and position_rms > MISFIT_LIMIT * length:
+        misses.append(f"misses them by {position_rms * 1e3:.4g} mm RMS, "
+                      f"{position_rms / length:.2g} of its size ({_fmt(length)} m; "
+                      f"manufacturing errors are about 0.01)")
+    if orientation_rms is not None and orientation_rms > MISFIT_ANGLE:
+        misses.append(f"{'and' if misses else 'misses'} their orientations by "
+                      f"{orientation_rms:.3g} rad RMS (manufacturing errors tilt a tool by "
+                      "about 0.01 rad)")
+    if explained:
+        why = explained
+    elif stray:
+        shown = "; ".join(f"line {line}: {words}" for line, words in stray[:5])
+        more = f" and {len(stray) - 5} more" if len(stray) > 5 else ""
+        why = (f"the other readings fit, these do not ({shown}{more}): typing errors? correct "
+               "or remove them (or keep them with --accept misfit --exclude-outliers)")
+    else:
+        why = ("not this robot, joints in another order or sense, a marker far from where it "
+               "is stated, a unit, or an orientation convention (quaternions scalar first, "
+               "qw,qx,qy,qz; roll, pitch, yaw about fixed x, y, z)")
     raise ImplausibleReadingsError(
         f"the nominal robot, with the instrument frame and markers fitted to the readings, "
-        f"misses them by {rms * 1e3:.4g} mm RMS, {rms / length:.2g} of its size ({_fmt(length)}"
-        f" m; manufacturing errors are about 0.01): {why}", file=source, check="misfit")
+        f"{' '.join(misses)}: {why}", file=source, check="misfit")
+
+
+def stray_readings(position: np.ndarray, orientation: np.ndarray | None, lines, length: float
+                   ) -> list[tuple[int, str]]:
+    """The readings that alone miss the nominal robot beyond the misfit limits while most
+    (the median) do not: ``(line, words)``, worst first; empty when the median misses too.
+    ``position`` ``(N,)`` m and ``orientation`` ``(N,)`` rad per-reading errors (``nan``
+    where not measured), ``lines`` ``(N,)``."""
+    score = np.where(np.isfinite(position), position / (MISFIT_LIMIT * length), 0.0)
+    if orientation is not None:
+        score = np.maximum(score, np.where(np.isfinite(orientation),
+                                           orientation / MISFIT_ANGLE, 0.0))
+    if not score.size or np.median(score) > 0.5:
+        return []
+    out = []
+    for i in np.argsort(-score):
+        if score[i] <= 1:
+            break
+        words = (f"{position[i] * 1e3:.4g} mm off" if np.isfinite(position[i]) else "")
+        if orientation is not None and np.isfinite(orientation[i]) \
+                and orientation[i] > MISFIT_ANGLE:
+            words = ", ".join(w for w in (words, f"turned {orientation[i]:.3g} rad") if w)
+        out.append((int(lines[i]), words))
+    return out
 
 
 def misfit_candidates(meas, kinds: str):

@@ -296,7 +296,8 @@ def prepare(model, nominal_params, structure, measurements, *, validation, kfold
                                "a unit mistake? (a bare number is in radians)")
     for meas in [measurements] + ([validation] if validation is not None else []):
         check_joint_columns(meas, kinds, joint_limits, length, accept)
-    check_duplicates_and_constants(train, accept)
+    for meas in [train] + ([validation] if validation is not None else []):
+        check_duplicates_and_constants(meas, accept)
 
     ids = train.marker_ids
     known = {str(k): v for k, v in (markers or {}).items()}
@@ -312,6 +313,9 @@ def prepare(model, nominal_params, structure, measurements, *, validation, kfold
                    reading_kind)
     p_nominal, r_nominal = bare.predict(x0)
     check_position_spread(train, p_nominal, length, accept)
+    if validation is not None and validation.count > 1:  # a file of its own: its own units
+        check_position_spread(validation, bare.with_readings(validation).predict(x0)[0],
+                              length, accept)
     reading_kind = reading_kind.prepare(train, p_nominal, r_nominal)
     problem = Problem(model, structure, train, ids, float(sigma_position), float(sigma_r),
                       reading_kind)

@@ -49,7 +49,7 @@ def test_stated_frames_and_markers_are_read_with_units_and_held_on_request(camer
     res = CliRunner().invoke(main, ["calibrate", "cpc", "--robot", "ur10", "--measurements",
                                     str(meas), "--sigma-position", "2mm",
                                     "--sigma-orientation", "2mrad", "--frame", frame,
-                                    "--marker", "cam=0,60,50mm,0,0,90deg",
+                                    "--marker", "cam=0,60mm,50mm,0,0,90deg",
                                     "--fix", "markercam", "--json", str(rep)])
     assert res.exit_code == 0, res.output
     data = json.loads(rep.read_text())

@@ -58,6 +58,10 @@ def test_a_row_may_miss_some_coordinates_and_its_orientation(registry, fit):
     assert result.converged and result.residual_scale < 1.2
 
 
+#: Relative scale error allowed of a plane-contact calibration (see the test).
+SCALE_TOL = 5e-3
+
+
 def test_plane_contacts_calibrate_at_their_noise_with_the_scale_held(registry, fit):
     robot = registry.robot("ur10")
     sim = simulate(robot.chain(), count=300, test_count=100, position_noise=SIGMA,
@@ -80,6 +84,20 @@ def test_plane_contacts_calibrate_at_their_noise_with_the_scale_held(registry, f
     # the planes are located; what contacts cannot see of the base is named
     assert all(result.estimate(f"plane{k}_d").status == "identified" for k in "1234")
     assert "frame_x" in result.held
+    # the scale, with the marker never stated: distances between tip positions at other
+    # readings, fitted against true. The size row holds the nominal robot's size, itself off
+    # by its manufacturing errors (~1e-3; 0.12% here): SCALE_TOL is four times that, and five
+    # times below the 2.6% of a size taken with the marker at zero
+    q = np.random.default_rng(5).uniform(-2, 2, (200, 6))
+
+    def gaps(chain, marker):
+        t = forward_kinematics(chain, q)
+        p = t[:, :3, 3] + t[:, :3, :3] @ marker
+        return np.linalg.norm(p[::2] - p[1::2], axis=1)
+
+    fitted = gaps(result.chain, np.asarray(result.markers["tip"]))
+    scale = np.median(fitted / gaps(sim.true_chain, np.array([0, 0, 0.15])))
+    assert abs(scale - 1) < SCALE_TOL
 
 
 @pytest.mark.parametrize("form", ["rpy", "euler-ZYX", "euler-xyz"])
@@ -118,7 +136,7 @@ def test_a_third_party_reading_kind_is_a_plugin(registry, fixtures_dir, tmp_path
     res = CliRunner().invoke(main, ["--plugin", plugin, "calibrate", "cpc", "--robot",
                                     "puma560", "--measurements", str(path),
                                     "--sigma-position", "0.05mm", "--marker",
-                                    "1=50,0,100mm"])
+                                    "1=50mm,0,100mm"])
     assert res.exit_code == 0, res.output
     assert "confirm the fit" in res.output
     plugins = CliRunner().invoke(main, ["--plugin", plugin, "plugins"])

@@ -118,3 +118,52 @@ def test_the_command_line_exits_2_naming_the_unit_and_writes_nothing(camera_job,
                                     "--json", str(rep)])
     assert res.exit_code == 2 and "millimetres? write x[mm]" in res.output, res.output
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mm.csv"]
+
+
+def test_a_wrist_joint_in_degrees_shows_in_the_orientations(camera_job, fit):
+    """Small motions about zero (0.08 rad): q6 in degrees stays within its limits and barely
+    moves the camera's position, but turns its orientation by radians; the orientation
+    misfit names the column."""
+    q = np.random.default_rng(4).uniform(-0.08, 0.08, (50, 6))
+    robot, sim = camera_job(configurations=q, test_count=0)
+    with pytest.raises(ImplausibleReadingsError,
+                       match=r"misses their orientations by .* rad RMS .*column q6 in "
+                             r"degrees\? write q6\[deg\]") as info:
+        fit("cpc", robot, _scaled(sim.measurements, q6=180 / np.pi))
+    assert info.value.check == "misfit"
+
+
+def test_orientation_angles_in_degrees_without_a_unit_are_refused_on_reading():
+    text = "q1,q2,x,y,z,roll,pitch,yaw\n0,0,1,0,0,0.1,0.2,0.3\n0.1,0,1,0,0,96.7,-15.4,49\n"
+    with pytest.raises(Exception, match=r"line 3, column 6 \(roll\): roll = 96.7 rad is more "
+                                        r"than a turn: degrees\? write roll\[deg\]"):
+        measurements_from_csv(text, "job.csv")
+    read = measurements_from_csv(text.replace("roll,pitch,yaw", "roll[deg],pitch[deg],yaw[deg]"),
+                                 "job.csv")
+    assert read.count == 2
+
+
+def test_one_typing_error_is_named_by_its_line(camera_job, fit):
+    """One coordinate off by a metre among 25 good readings: the misfit names that line."""
+    robot, sim = camera_job()
+    meas = sim.measurements
+    pos = meas.positions.copy()
+    pos[6, 0] += 1.4
+    bad = replace(meas, positions=pos, lines=np.arange(2, meas.count + 2))
+    with pytest.raises(ImplausibleReadingsError,
+                       match=r"the other readings fit, these do not \(line 8: \d+(\.\d+)? mm "
+                             r"off\): typing errors\?"):
+        fit("cpc", robot, bad)
+
+
+def test_a_validation_file_is_checked_as_the_training_one(camera_job, fit):
+    robot, sim = camera_job()
+    other = camera_job(seed=9)[1].measurements
+    other = replace(_scaled(other, x=1e3, y=1e3, z=1e3), source="check.csv")
+    with pytest.raises(ImplausibleReadingsError, match=r"millimetres\? write x\[mm\]") as info:
+        fit("cpc", robot, sim.measurements, validation=other)
+    assert info.value.file == "check.csv"
+    twice = camera_job(seed=9)[1].measurements
+    twice = replace(twice.subset(np.r_[np.arange(twice.count), 0]), source="check.csv")
+    with pytest.raises(ImplausibleReadingsError, match="the same reading"):
+        fit("cpc", robot, sim.measurements, validation=twice)
