@@ -142,7 +142,8 @@ _UNIT_SHOWN = {"m": "mm", "rad": "deg", "1": "1"}
 
 def _stats_row(label, before, after, pose: bool):
     def mm(s, key):
-        return "-" if s is None else f"{getattr(s, key) * 1e3:.4g}"
+        v = None if s is None else getattr(s, key)
+        return "-" if v is None or not np.isfinite(v) else f"{v * 1e3:.4g}"
 
     def deg(s, key):
         v = None if s is None else getattr(s, key)
@@ -157,7 +158,8 @@ def _stats_row(label, before, after, pose: bool):
 
 def _level_rows(result) -> list[list[str]]:
     def mm(stats):
-        return "-" if stats is None else f"{stats.position_rms * 1e3:.4g}"
+        return "-" if stats is None or not np.isfinite(stats.position_rms) else \
+            f"{stats.position_rms * 1e3:.4g}"
 
     rows = []
     for lv in result.levels:
@@ -168,15 +170,26 @@ def _level_rows(result) -> list[list[str]]:
     return rows
 
 
-def report_blocks(result, *, model=None, measurements=None, validation=None) -> list[tuple]:
+def report_blocks(result, *, model=None, measurements=None, validation=None,
+                  gates=None) -> list[tuple]:
     """The report as blocks: ``("h", level, text)``, ``("p", text)``, ``("list", items)``,
     ``("table", header, rows)``, ``("figure", name, png_bytes, caption)``. ``measurements``
     (the training readings, with any ``test`` rows) adds the figure against the joints;
-    ``model`` and ``validation`` are accepted for callers of earlier versions, unused."""
+    ``gates`` (the gates asked for, ``{"failed": [message, ...], name: limit, ...}``) adds
+    their verdict first; ``model`` and ``validation`` are accepted for callers of earlier
+    versions, unused."""
     pose = result.validation_after is not None and \
         result.validation_after.orientation_rms is not None or \
         result.train_after.orientation_rms is not None
     blocks: list[tuple] = [("h", 1, f"Calibration of {result.model_name} ({result.structure})")]
+    asked = {k: v for k, v in (gates or {}).items() if k != "failed" and v is not None}
+    if asked:
+        limits = ", ".join(f"--max-error {v * 1e3:g} mm" if k == "max_error" else
+                           f"--{k.replace('_', '-')} {v:g}" for k, v in asked.items())
+        failed = list((gates or {}).get("failed") or [])
+        blocks += [("h", 2, "Gates: FAILED" if failed else "Gates: passed"),
+                   ("list", failed + ["the calibrated chain and URDF were not written"])
+                   if failed else ("p", f"Every gate asked for ({limits}) is met.")]
     state = "converged" if result.converged else "did NOT converge"
     blocks.append(("p", f"{result.kind} measurements; trust-region least squares "
                         f"({result.loss} loss) {state} after {result.iterations} evaluations ({result.message}); "
@@ -329,17 +342,17 @@ def render_html(blocks) -> str:
 
 
 def write_report(result, path: str | os.PathLike, *, model=None, measurements=None,
-                 validation=None) -> list[Path]:
+                 validation=None, gates=None) -> list[Path]:
     """Write the report to ``path`` (``.md`` or ``.html``/``.htm``), atomically; a Markdown
     report's figures go to ``<stem>_files/`` beside it. ``model``, ``measurements`` (the
     identification file, with any ``test`` rows) and ``validation`` (held-out readings) add
-    the per-reading figures. Returns the files written."""
+    the per-reading figures; ``gates`` as :func:`report_blocks`. Returns the files written."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".md", ".html", ".htm"):
         raise ReportError(f"{path}: a report is .md or .html, not {suffix or 'no suffix'!r}")
     blocks = report_blocks(result, model=model, measurements=measurements,
-                           validation=validation)
+                           validation=validation, gates=gates)
     if suffix != ".md":
         write_atomic(path, render_html(blocks))
         return [path]

@@ -189,12 +189,17 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
               exclude_outliers=opts.pop("exclude_outliers"))
     level = opts.pop("level")
     console = _console()
+    if select_level and click.get_current_context().get_parameter_source("level").name \
+            != "DEFAULT":
+        raise KinmodelsCLIError("--select chooses the level from the data: give it or "
+                                "--level, not both")
     if select_level:
         from .calibration.select import select
 
         selection = select([(model, nominal, structure)], meas, **kw)
         print_selection(selection, console)
         level = selection.choice.level
+        kw["cross_validation"] = True  # the chosen level reports its folds, as chosen
     if any(v is not None for v in gates.values()):
         kw["cross_validation"] = True  # a gate judges readings the fit did not use
     result = calibrate(model, nominal, structure, meas, level=level, **kw)
@@ -222,7 +227,8 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
     if report_path:  # first: it computes the most, so a failure leaves nothing written
         from .calibration_report import write_report
 
-        written += [str(p) for p in write_report(result, report_path, measurements=meas)]
+        written += [str(p) for p in write_report(result, report_path, measurements=meas,
+                                                 gates={"failed": failed, **gates})]
     write_all(outputs)
     written += [path for path, _ in outputs]
     for path in written:

@@ -41,9 +41,14 @@ def print_result(result, console) -> None:
             table.add_row(escape(e.name), f"{e.nominal:.6g}", f"{e.value:.9g}", f"{e.std:.2g}",
                           escape(e.label or e.unit))
     console.print(table)
-    for e in result.estimates:
-        if e.status != "identified" and e.kind == "model":
-            console.print(f"  {e.status}: {escape(e.note or e.name)}")
+    if result.extra.get("level") == "frames":
+        count = sum(e.kind == "model" for e in result.estimates)
+        console.print(f"  held: the model's {count} parameters, at nominal (level frames fits "
+                      "the instrument frame and the markers only)")
+    else:
+        for e in result.estimates:
+            if e.status != "identified" and e.kind == "model":
+                console.print(f"  {e.status}: {escape(e.note or e.name)}")
     if len(result.levels) > 1:
         source = result.levels[-1].source
         console.print(levels_table(result.levels, "levels on the same readings (held out: "
@@ -52,10 +57,14 @@ def print_result(result, console) -> None:
     def line(label, s):
         if s is None:
             return
-        rot = (f", orientation RMS {s.orientation_rms:.3g} rad (max {s.orientation_max:.3g})"
-               if s.orientation_rms is not None else "")
-        console.print(f"{label}: {s.count} readings, position RMS {s.position_rms * 1e3:.4g} mm "
-                      f"(max {s.position_max * 1e3:.4g}){rot}")
+        parts = []
+        if np.isfinite(s.position_rms):
+            parts.append(f"position RMS {s.position_rms * 1e3:.4g} mm (max "
+                         f"{s.position_max * 1e3:.4g})")
+        if s.orientation_rms is not None:
+            parts.append(f"orientation RMS {s.orientation_rms:.3g} rad (max "
+                         f"{s.orientation_max:.3g})")
+        console.print(f"{label}: {s.count} readings, " + ", ".join(parts))
 
     line("training, frames only", result.train_before)
     line("training, calibrated ", result.train_after)

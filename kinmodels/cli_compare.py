@@ -11,7 +11,7 @@ from .cli import KinmodelsCLIError, _console, _guard, _registry
 from .cli_calibration import nominal_model
 from .cli_calibration_text import print_selection
 from .cli_inputs import (POSE_HELP, angle_of, checked_outputs, length_of, parse_markers,
-                         parse_pose, write_all)
+                         parse_payload, parse_pose, torque_function, write_all)
 
 __all__ = ["compare_cmd"]
 
@@ -33,6 +33,8 @@ __all__ = ["compare_cmd"]
               help="Nominal pose of the robot's base in the instrument's frame, " + POSE_HELP)
 @click.option("--marker", "markers", multiple=True, metavar="ID=x,y,z[,rx,ry,rz]",
               help="Nominal marker pose in the tool frame (repeatable).")
+@click.option("--payload", help="Payload of readings whose file states none: MASS,x,y,z (kg; "
+                                "the centre of mass in the tool frame), for models of torques.")
 @click.option("--accept", "accept", multiple=True, type=click.Choice(CHECKS),
               help="Skip one check of the readings against the robot (repeatable).")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False),
@@ -40,7 +42,7 @@ __all__ = ["compare_cmd"]
 @click.pass_context
 @_guard
 def compare_cmd(ctx, model_names, robot, chain_file, urdf, tip, base, meas_file, kfold,
-                sigma_position, sigma_orientation, frame_text, markers, accept,
+                sigma_position, sigma_orientation, frame_text, markers, payload, accept,
                 json_path) -> None:
     """Fit frames only, joint offsets and each MODEL to the same readings, cross-validate
     them on the same folds, and name the fewest unknowns within one standard error of the
@@ -62,7 +64,14 @@ def compare_cmd(ctx, model_names, robot, chain_file, urdf, tip, base, meas_file,
         nominal, structure, limits = nominal_model(ctx, model, source, None, None,
                                                    meas.joint_count)
         models.append((model, nominal, structure))
-    selection = select(models, meas, folds=kfold,
+    torques = None
+    if any("torque" in m.required_inputs(s) for m, _, s in models):  # the robot's, for all
+        if base is not None:
+            raise KinmodelsCLIError("--base: joint torques come from a chain from the URDF's "
+                                    "root; a model of torques needs the chain from it")
+        torques = torque_function(ctx, robot, urdf, tip)
+    selection = select(models, meas, folds=kfold, torques=torques,
+                       payload=parse_payload(payload, "--payload"),
                        sigma_position=length_of(sigma_position, "--sigma-position"),
                        sigma_orientation=angle_of(sigma_orientation, "--sigma-orientation"),
                        markers=parse_markers(markers), frame=parse_pose(frame_text, "--frame"),

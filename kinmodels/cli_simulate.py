@@ -94,6 +94,14 @@ def simulate_cmd(ctx, robot, chain_file, urdf, tip, base, output, count, configu
                       else read_configurations(configurations_file, chain.n))
     limits, limits_source = joint_limits_for(ctx, robot, chain, urdf)
     marker_map = parse_markers(markers)
+    if kind != "pose" and any(len(v) == 6 for v in marker_map.values()):
+        raise KinmodelsCLIError(f"--marker: a marker's rotation is measured by pose readings "
+                                f"only, not by --kind {kind}: give ID=x,y,z")
+    if kind != "plane" and ctx.get_parameter_source("planes").name != "DEFAULT":
+        raise KinmodelsCLIError(f"--planes: the planes of --kind plane, not of --kind {kind}")
+    if Path(output).suffix.lower() not in (".csv", ".json"):
+        raise KinmodelsCLIError(f"-o: {output!r} must end in .csv or .json (the readings' "
+                                "format)")
     sizes = dict(length_error=length_of(length_error, "--length-error"),
                  angle_error=angle_of(angle_error, "--angle-error"),
                  position_noise=length_of(position_noise, "--position-noise"),

@@ -55,7 +55,14 @@ LABEL_COLUMNS = ("marker", "set", "plane")
 SETS = ("train", "test")
 _HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\[\s*([^\]]*?)\s*\])?\s*$")
 _JOINT = re.compile(r"^q([1-9][0-9]*)$")
+#: Three axes of x, y, z, lower case (fixed axes) or upper (moving ones), no axis twice in a
+#: row (a rotation about z then z again is one rotation: not three angles).
 _ORDER = re.compile(r"^(?:[xyz]{3}|[XYZ]{3})$")
+
+
+def _valid_order(order) -> bool:
+    return bool(order and _ORDER.match(order) and order[0].lower() != order[1].lower()
+                and order[1].lower() != order[2].lower())
 
 
 def _unit_factor(key: str, unit, kind_columns: dict, source, line, col) -> float:
@@ -162,11 +169,20 @@ def _physical(value: float, factor: float, unit, key, source, line, col) -> None
     si = value * factor
     if abs(si) <= PHYSICAL_LIMIT:
         return
-    what = "m" if key in POSITION_COLUMNS else "rad or m"
-    hint = next((f": {name}? write {key}[{u}]" for u, name in (("mm", "millimetres"),
-                 ("um", "micrometres")) if abs(si * LENGTH_UNITS[u]) <= PHYSICAL_LIMIT
-                 and unit in (None, "", "m")), "")
-    raise MeasurementFileError(f"value {value!r} is {abs(si):.3g} {what}, beyond any physical "
+    joint = key not in POSITION_COLUMNS
+    what = "rad or m" if joint else "m"
+    # a joint's column may be either kind (the file does not say which joint is prismatic)
+    scales = (("mm", "millimetres", "mrad", "milliradians"),
+              ("um", "micrometres", "urad", "microradians"))
+    hint = ""
+    if unit in (None, "", "m", "rad"):
+        for length_unit, length_name, angle_unit, angle_name in scales:
+            if abs(si * LENGTH_UNITS[length_unit]) <= PHYSICAL_LIMIT:
+                hint = (f": {length_name} or {angle_name}? write {key}[{length_unit}] (a "
+                        f"prismatic joint) or {key}[{angle_unit}] (a revolute one)" if joint
+                        else f": {length_name}? write {key}[{length_unit}]")
+                break
+    raise MeasurementFileError(f"value {value:.6g} is {abs(si):.3g} {what}, beyond any physical "
                                f"size (limit {PHYSICAL_LIMIT:g}){hint}", file=source,
                                line=line, column=col, column_name=key)
 
@@ -219,11 +235,13 @@ def measurements_from_table(names: list, rows: list[tuple[int, list]], *, source
     col_of = {k: i for i, k in enumerate(keys)}
     n = max(int(_JOINT.match(k).group(1)) for k in keys if _JOINT.match(k))
     form = next((f for f, cols in ORIENTATION_FORMS.items() if cols[0] in col_of), None)
-    if form == "euler" and (euler_order is None or not _ORDER.match(euler_order)):
+    if form == "euler" and not _valid_order(euler_order):
+        got = ("no '# euler:' line" if euler_order is None else
+               f"'# euler: {euler_order}'")
         raise MeasurementFileError(
             "euler1..euler3 need their order: a line '# euler: ORDER' before the header (three "
-            "of x, y, z: lower case about fixed axes, upper case about moving ones, as 'ZYX'), "
-            f"got {euler_order!r}", file=source, line=header_line)
+            "of x, y, z, no axis twice in a row: lower case about fixed axes, upper case about "
+            f"moving ones, as 'ZYX' or 'zyz'), got {got}", file=source, line=header_line)
     joints = [f"q{i}" for i in range(1, n + 1)]
     optional = [c for c in POSITION_COLUMNS if c in col_of] + list(
         ORIENTATION_FORMS[form] if form else ())

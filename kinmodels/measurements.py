@@ -181,13 +181,16 @@ class Measurements:
 _EULER = re.compile(r"^#\s*euler\s*[:=]\s*(\S+)\s*$", re.IGNORECASE)
 
 
-def _euler_order(comments) -> str | None:
-    """The order of a ``# euler: ORDER`` line among the comment lines ``(line, text)``."""
-    for _, text in comments:
-        m = _EULER.match(text.strip())
-        if m:
-            return m.group(1)
-    return None
+def _euler_order(comments, source: str = "<csv>") -> str | None:
+    """The order of the ``# euler: ORDER`` line among the comment lines ``(line, text)``;
+    two such lines are refused (which one would hold?)."""
+    found = [(line, m.group(1)) for line, text in comments
+             if (m := _EULER.match(text.strip()))]
+    if len(found) > 1:
+        raise MeasurementFileError(f"two '# euler:' lines (lines {found[0][0]} and "
+                                   f"{found[1][0]}): keep the one that holds", file=source,
+                                   line=found[1][0])
+    return found[0][1] if found else None
 
 
 def measurements_from_csv(text: str, source: str = "<csv>", *,
@@ -208,7 +211,8 @@ def measurements_from_csv(text: str, source: str = "<csv>", *,
                                  [(ln, [c.strip() for c in cells]) for ln, cells in rows],
                                  _inputs.metadata_columns(comments), source)
     return measurements_from_table(names, rows, source=source, header_line=header_line,
-                                   euler_order=_euler_order(comments), kind_columns=kind_columns)
+                                   euler_order=_euler_order(comments, source),
+                                   kind_columns=kind_columns)
 
 
 def _row_lines(text: str, count: int) -> list[int]:
@@ -265,7 +269,8 @@ def measurements_from_json(text: str, source: str = "<json>", *,
     entries = [(0, f"# {k}: {v}") for k, v in metadata.items()]
     names, table = _inputs.with_metadata(names, table, _inputs.metadata_columns(entries), source)
     return measurements_from_table(names, table, source=source, header_line=header_line,
-                                   euler_order=_euler_order(entries), kind_columns=kind_columns)
+                                   euler_order=_euler_order(entries, source),
+                                   kind_columns=kind_columns)
 
 
 def load_measurements(path: str | os.PathLike, *,

@@ -159,8 +159,28 @@ def simulate(chain: Chain, *, count: int = 100, test_count: int = 0, length_erro
     if count < 1 or test_count < 0:
         raise ParameterError(f"need count >= 1 and test_count >= 0, got {count}, {test_count}",
                              parameter="count")
+    if kind == "plane":  # contacts are solved for: options of readings cannot apply
+        given = [name for name, value in (
+            ("configurations", configurations), ("true_poses", true_poses),
+            ("compliance", compliance), ("backlash", backlash), ("torques", torques),
+            ("payload", payload), ("temperature", temperature)) if value is not None]
+        if given or expansion:
+            named = given + (["expansion"] if expansion else [])
+            raise ParameterError(f"plane contacts are simulated where the probe meets a "
+                                 f"plane (joint readings solved for, of a geometric robot): "
+                                 f"{', '.join(named)} cannot apply", parameter=named[0])
     check_sizes(length_error=length_error, angle_error=angle_error,
                 position_noise=position_noise, orientation_noise=orientation_noise)
+    size = chain.characteristic_length()
+    for name, value, bound, what in (
+            ("position_noise", position_noise, size, "m, the robot's size"),
+            ("length_error", length_error, size, "m, the robot's size"),
+            ("orientation_noise", orientation_noise, np.pi / 2, "rad, a quarter turn"),
+            ("angle_error", angle_error, np.pi / 2, "rad, a quarter turn")):
+        if value > bound:  # as calibrate refuses such a stated noise: a unit mistake
+            raise ParameterError(f"{name} {value:g} exceeds {bound:.3g} {what}: a unit "
+                                 "mistake? (bare numbers are metres and radians)",
+                                 parameter=name)
     rng = np.random.default_rng(seed)
     markers = {"1": np.zeros(6)} if not markers else {
         str(k): _marker_pose(v, k) for k, v in markers.items()}

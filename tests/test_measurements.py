@@ -3,6 +3,8 @@ column for every kind of bad input."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -208,3 +210,15 @@ def test_a_header_only_file_with_a_bom_names_the_header_line(tmp_path):
     path.write_bytes("q1,x,y,z\r\n\r\n".encode("utf-8-sig"))
     with pytest.raises(MeasurementFileError, match=r"line 1: no readings after the header"):
         load_measurements(path)
+
+
+@pytest.mark.parametrize("head, words", [
+    ("# euler: ZZX\n", "no axis twice in a row"),
+    ("# euler: abc\n", "got '# euler: abc'"),
+    ("", "got no '# euler:' line"),
+    ("# euler: ZYX\n# euler: xyz\n", "two '# euler:' lines (lines 1 and 2)"),
+])
+def test_euler_orders_that_are_no_order_are_refused_by_line(head, words):
+    text = head + "q1,x,y,z,euler1,euler2,euler3\n0,1,0,0,0.1,0.2,0.3\n"
+    with pytest.raises(MeasurementFileError, match=re.escape(words)):
+        measurements_from_csv(text, "job.csv")

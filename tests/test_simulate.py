@@ -109,3 +109,28 @@ def test_non_geometric_options_are_validated(puma):
         simulate(puma, count=3, backlash=np.full(5, 1e-4))
     with pytest.raises(ParameterError, match="payload"):
         simulate(puma, count=3, payload=(-1.0, np.zeros(3)))
+
+
+def test_options_that_cannot_apply_are_refused_not_dropped(tmp_path):
+    from click.testing import CliRunner
+
+    from kinmodels.cli import main
+    from kinmodels.errors import ParameterError
+    from kinmodels.registry import load_registry
+
+    chain = load_registry(strict=False).robot("ur10").chain()
+    with pytest.raises(ParameterError, match="plane contacts .*: compliance, torques cannot"):
+        simulate(chain, kind="plane", compliance=np.full(6, 1e-6), torques=lambda q: q)
+    with pytest.raises(ParameterError, match=r"position_noise 2 exceeds 1.22 m, the robot's "
+                                             r"size: a unit mistake"):
+        simulate(chain, position_noise=2.0)
+    runner = CliRunner()
+    base = ["simulate", "--robot", "ur10", "--count", "5"]
+    for extra, words in ((["-o", str(tmp_path / "a.txt")], "must end in .csv or .json"),
+                         (["-o", str(tmp_path / "a.csv"), "--planes", "4"],
+                          "--planes: the planes of --kind plane"),
+                         (["-o", str(tmp_path / "a.csv"), "--kind", "point", "--marker",
+                           "m=0,0,0.1,0,0,1"], "measured by pose readings only")):
+        res = runner.invoke(main, base + extra)
+        assert res.exit_code == 2 and words in res.output, (extra, res.output)
+    assert not list(tmp_path.iterdir())

@@ -14,8 +14,8 @@ CONDITION_LIMIT = 1e4
 #: A joint whose readings spread less than this (rad, or m for a prismatic joint, as a
 #: fraction of L) barely moves: its axis is hard to locate.
 MIN_SPREAD = 0.2
-#: Parameters moved from nominal by more than this many stated-error sizes (1 rad or 0.1 L)
-#: signal a start far from the truth.
+#: Parameters moved from nominal by more than these (rad; fraction of L), a hundred times
+#: manufacturing errors, signal a start far from the truth.
 FAR_ANGLE, FAR_LENGTH = 0.3, 0.1
 #: Residuals below this many times the stated noise (RMS) say the stated noise is too large:
 #: with 100 readings the RMS of unit normal residuals stays within 1 +- 0.1.
@@ -104,7 +104,7 @@ def diagnose(result, train, kinds: str, length: float) -> list[str]:
 
 
 def _mm(stats) -> str:
-    return f"{stats.position_rms * 1e3:.4g} mm"
+    return stats.rms_text()
 
 
 def verdicts(result, residual_variance: float, equations: int) -> list[str]:
@@ -134,19 +134,19 @@ def verdicts(result, residual_variance: float, equations: int) -> list[str]:
         out.append(f"held out ({mine.source}): {mine.label} predicts {_mm(held)} RMS, against "
                    f"{others} (frames only: the nominal robot with the instrument frame and "
                    "markers fitted)")
-    ratio = beyond_noise(held, held.rows or 0, residual_variance, mine.unknowns, equations)
-    simpler = [lv for lv in levels[:-1] if lv.held_out is not None and lv.unknowns
-               < mine.unknowns and _score(lv.held_out) < _score(held)]
-    best = min(simpler, key=lambda lv: _score(lv.held_out), default=None)
+    ratio = beyond_noise(held, held.rows or 0, residual_variance, mine.unknowns, equations,
+                         mine.folds)
+    best = _supported(levels)
     # the fit matches its own readings far better than others: by the F test above, or,
-    # where a simpler level predicts better, by the plain ratio of the two errors
+    # where a simpler level predicts as well, by the plain ratio of the two errors
     gap = (held.scale / mine.train.scale if held.scale and mine.train.scale else None)
     if ratio is None and best is not None and gap is not None and gap > PRACTICAL_RATIO:
         ratio = gap
     if ratio is not None:
-        what = (f"overfitting: {best.label} ({best.unknowns} unknowns) predicts them better, "
-                f"{_mm(best.held_out)}: calibrate at that level (--level {best.level}) or let "
-                "the data choose (kinmodels compare)" if best is not None else
+        what = (f"overfitting: {best.label} ({best.unknowns} unknowns) predicts them at least "
+                f"as well ({_compared(best, mine)}): calibrate at that level (--level "
+                f"{best.level}) "
+                "or let the data choose (kinmodels compare)" if best is not None else
                 "too few readings for its unknowns, readings that do not span the workspace, "
                 "or a model that cannot describe the robot")
         out.append(f"the held-out errors ({_mm(held)}, {held.scale:.3g} times the stated "
@@ -154,16 +154,45 @@ def verdicts(result, residual_variance: float, equations: int) -> list[str]:
                    f"and the noise explain for {mine.unknowns} unknowns: {what}")
     elif best is not None:
         out.append(f"{best.label} ({best.unknowns} unknowns) predicts the held-out readings "
-                   f"better than {mine.label} ({mine.unknowns} unknowns): {_mm(best.held_out)} "
-                   f"against {_mm(held)}; these readings support no more than {best.label} "
-                   "(kinmodels compare chooses by cross-validation)")
+                   f"at least as well as {mine.label} ({mine.unknowns} unknowns), within one "
+                   f"standard error ({_compared(best, mine)}); these readings support no more "
+                   f"than {best.label} (kinmodels compare chooses by cross-validation)")
     elif held.scale is not None and held.scale <= RESIDUAL_SCALE_LIMIT:
         out.append(f"the held-out readings confirm the fit: their errors are {held.scale:.3g} "
                    "times the stated noise")
     return out
 
 
-def _score(stats) -> float:
-    """A level's held-out error for comparing levels: the RMS of normalised residuals (the
-    position RMS where it is not known)."""
-    return stats.scale if stats.scale is not None else stats.position_rms
+def _level_score(level) -> tuple[float, float]:
+    """A level's held-out score and its standard error (:func:`~.validate.held_out_score`);
+    the plain mean square where the per-reading residuals are not kept."""
+    from .validate import held_out_score
+
+    stats = level.held_out
+    if level.held_out_sq is not None and stats.rows:
+        return held_out_score(level.held_out_sq, stats.rows)
+    return (stats.scale if stats.scale is not None else stats.position_rms) ** 2, 0.0
+
+
+def _supported(levels):
+    """The simpler level the held-out readings support by the one-standard-error rule (as
+    ``kinmodels compare``), or ``None`` when that is the last (the fit itself)."""
+    from .validate import one_standard_error_choice
+
+    judged = [lv for lv in levels if lv.held_out is not None]
+    if len(judged) < 2 or judged[-1] is not levels[-1]:
+        return None
+    j = one_standard_error_choice([_level_score(lv) for lv in judged],
+                                  [lv.unknowns for lv in judged])
+    return judged[j] if judged[j].unknowns < levels[-1].unknowns else None
+
+
+def _compared(simpler, mine) -> str:
+    """Two levels' held-out errors in the units they were judged in, then by kind."""
+    (a, se), (b, _) = _level_score(simpler), _level_score(mine)
+    text = (f"mean square of normalised errors {a:.3g} +- {se:.2g} against {b:.3g}; "
+            f"positions {_mm(simpler.held_out)} against {_mm(mine.held_out)}")
+    ra, rb = simpler.held_out.orientation_rms, mine.held_out.orientation_rms
+    if ra is not None and rb is not None:
+        text += f", orientations {ra * 1e3:.3g} mrad against {rb * 1e3:.3g} mrad"
+    return text

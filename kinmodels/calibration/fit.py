@@ -23,6 +23,7 @@ import numpy as np
 from ..errors import MeasurementFileError
 from ..identification import single_threaded
 from ..screw import pose_from_vector
+from .capacity import capacity_check
 from .constraints import project_lower_pair
 from .diagnosis import FAR_ANGLE, FAR_LENGTH, diagnose, verdicts
 from .frames import frames_start
@@ -31,8 +32,7 @@ from .levels import JointOffsets, level_label
 from .restart import restart_if_stuck
 from .result import CalibrationResult, Estimate, LevelFit, Outlier, reading_norms
 from .sanity import check_misfit, misfit_candidates, misfit_score, stray_readings
-from .setup import (LOSSES, MAX_EVALUATIONS, Setup, calibrated_chain, capacity_check,
-                    prepare)
+from .setup import LOSSES, MAX_EVALUATIONS, Setup, calibrated_chain, prepare
 from .solve import chi_square, fit_from
 from .uncertainty import spread
 from .validate import DEFAULT_FOLDS, cross_validate, needs_cross_validation, prediction
@@ -124,10 +124,7 @@ def _fit_level(s: Setup, level: str, start):
         return s.problem, fit_from(s.problem, start, s.frame_stages, s.scales, s.frame_extra,
                                    s.loss, s.f_scale, s.max_iterations), s.frame_stages
     if level == "offsets":
-        offsets = JointOffsets(s.chain0)
-        problem = s.problem.with_model(offsets, s.chain0.structure)
-        x = np.concatenate([np.zeros(problem.k), start[s.problem.k:]])
-        stages = s.shifted_stages(problem.k)
+        problem, x, stages = _offsets_level(s, start)
         return problem, fit_from(problem, x, stages, s.scales_for(problem), s.extra_for(problem),
                                  s.loss, s.f_scale, s.max_iterations), stages
     fit = fit_from(s.problem, start, s.stages, s.scales, s.extra, s.loss, s.f_scale,
@@ -142,6 +139,25 @@ def _fit_level(s: Setup, level: str, start):
 #: The robust loss's scale (in stated noise sigmas) of the frames-only fit that tells a few
 #: gross errors from readings of another robot: readings within it count fully.
 STRAY_SCALE = 10.0
+
+
+def _offsets_level(s: Setup, start):
+    """The joint-offset level's problem, start (no offsets, the frames of ``start``) and
+    stages."""
+    problem = s.problem.with_model(JointOffsets(s.chain0), s.chain0.structure)
+    x = np.concatenate([np.zeros(problem.k), start[s.problem.k:]])
+    return problem, x, s.shifted_stages(problem.k)
+
+
+def _capacity(s: Setup) -> None:
+    """Enough readings for the unknowns of the level asked for."""
+    if s.level == "frames":
+        capacity_check(s, s.problem, s.frame_stages, s.x0)
+    elif s.level == "offsets":
+        problem, x, stages = _offsets_level(s, s.x0)
+        capacity_check(s, problem, stages, x)
+    else:
+        capacity_check(s)
 
 
 def _frames(s: Setup):
@@ -220,7 +236,7 @@ def _held_out(s: Setup, problem, x, chosen, fold):
 def _calibrate(s: Setup) -> CalibrationResult:
     t_start = time.perf_counter()
     with single_threaded():
-        capacity_check(s)
+        _capacity(s)
         frames = _frames(s)
         start, moved = _start_after_frames(s, frames.x)
         # the size a scale-free kind holds: the nominal robot's, with the markers found for it
@@ -276,8 +292,11 @@ def _calibrate(s: Setup) -> CalibrationResult:
     estimates = []
     for i, name in enumerate(names):
         status = "identified" if i in chosen else "fixed" if i in fixed else "held"
+        note = notes.get(i, "")
+        if s.level == "frames" and roles[i] == "model":  # not fixed by the user: the level's
+            status, note = "held", f"{name} held at nominal (level frames fits the frames)"
         estimates.append(Estimate(name, units[i], roles[i], float(nominal[i]), float(x[i]),
-                                  float(std_full[i]), status, notes.get(i, ""), labels[i]))
+                                  float(std_full[i]), status, note, labels[i]))
     parts = problem.split(x)
     chain = calibrated_chain(problem.model, parts.params, problem.structure, s.train.q,
                              s.length)
@@ -297,7 +316,8 @@ def _calibrate(s: Setup) -> CalibrationResult:
         condition_number=sp.condition, residual_scale=float(np.sqrt(sp.variance)),
         sigma_position=problem.sigma_position, sigma_orientation=problem.sigma_orientation,
         loss=s.loss, converged=bool(sol.status > 0), iterations=int(sol.nfev),
-        message=str(sol.message), jacobian_method=fit.obj.method if problem.k else "none",
+        message=str(sol.message),
+        jacobian_method=fit.obj.method if problem.k and fit.obj.method != "?" else "none",
         train_before=train_before, train_after=levels[-1].train,
         validation_before=before, validation_after=held_stats,
         validation_source=levels[-1].source, outliers=outliers, diagnoses=[],
@@ -327,10 +347,11 @@ def _levels(s: Setup, frames, problem, fit, x, chosen, fold) -> list[LevelFit]:
         chi2 = chi_square(f.sol, prob.equations)
         dof = max(prob.equations - len(ch), 1)
         held, per = _held_out(s, prob, xx, ch, fold)
-        return LevelFit(level, label, len(ch), train, chi2, dof, held, source, per)
+        return LevelFit(level, label, len(ch), train, chi2, dof, held, source, per, folds)
 
+    folds = int(fold.max()) + 1 if s.held is None and fold is not None else None
     source = s.held_source if s.held is not None else (
-        f"{int(fold.max()) + 1}-fold" if fold is not None else None)
+        f"{folds}-fold" if folds is not None else None)
     if not s.baselines and s.level != "frames":
         return [record(s.level, level_label(s.level, s.model.name), problem, fit, x, chosen)]
     out = [record("frames", level_label("frames", ""), s.problem, frames, frames.x,

@@ -62,6 +62,15 @@ class ErrorStats:
     #: Number of residual rows (measured components) behind ``scale``.
     rows: int | None = None
 
+    def rms_text(self) -> str:
+        """The RMS error in words: ``"3.598 mm"``; ``"2.1 mrad"`` for readings of
+        orientation alone; ``"-"`` for neither."""
+        if np.isfinite(self.position_rms):
+            return f"{self.position_rms * 1e3:.4g} mm"
+        if self.orientation_rms is not None and np.isfinite(self.orientation_rms):
+            return f"{self.orientation_rms * 1e3:.4g} mrad"
+        return "-"
+
     @classmethod
     def of(cls, dpos: np.ndarray, drot: np.ndarray | None) -> "ErrorStats":
         e = np.linalg.norm(dpos, axis=1)
@@ -115,6 +124,8 @@ class LevelFit:
     #: Per reading not fitted, its sum of squared normalised residuals (for the standard error
     #: of a cross-validated score, :mod:`.select`).
     held_out_sq: np.ndarray | None = field(default=None, repr=False, compare=False)
+    #: The folds of a cross-validation behind ``held_out`` (``None``: readings of their own).
+    folds: int | None = None
 
     def to_dict(self) -> dict:
         return {"level": self.level, "label": self.label, "unknowns": self.unknowns,

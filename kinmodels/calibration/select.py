@@ -24,7 +24,7 @@ import scipy.stats
 
 from .fit import calibrate
 from .solve import SIGNIFICANCE
-from .validate import DEFAULT_FOLDS
+from .validate import DEFAULT_FOLDS, held_out_score, one_standard_error_choice
 
 
 @dataclass(frozen=True)
@@ -78,17 +78,8 @@ class Selection:
                 "chosen": self.choice.label, "notes": list(self.notes)}
 
 
-def _score(per_reading: np.ndarray, rows: int) -> tuple[float, float]:
-    """Mean square per row of the held-out residuals and its standard error."""
-    per = np.asarray(per_reading, float)
-    scale = per.size / max(rows, 1)  # readings per row: the score is per row
-    mean = float(np.mean(per) * scale)
-    se = float(np.std(per, ddof=1) * scale / np.sqrt(per.size)) if per.size > 1 else np.inf
-    return mean, se
-
-
 def _candidate(level, label, fit, complete=False) -> Candidate:
-    score, se = _score(fit.held_out_sq, fit.held_out.rows or 0)
+    score, se = held_out_score(fit.held_out_sq, fit.held_out.rows or 0)
     return Candidate(level, label, fit.unknowns, fit.train, fit.held_out, fit.chi2, fit.dof,
                      score, se, complete)
 
@@ -114,13 +105,13 @@ def select(models, measurements, *, folds: int = DEFAULT_FOLDS, **options) -> Se
             model.required_inputs(structure) or model.inapplicable_properties())
         candidates.append(_candidate("geometric", model.name, result.levels[-1], complete))
     best = min(range(len(candidates)), key=lambda j: candidates[j].score)
-    bound = candidates[best].score + candidates[best].se
-    chosen = min((j for j, c in enumerate(candidates) if c.score <= bound),
-                 key=lambda j: (candidates[j].unknowns, j))
+    chosen = one_standard_error_choice([(c.score, c.se) for c in candidates],
+                                       [c.unknowns for c in candidates])
+    top = candidates[best]
     notes = [f"chosen: {candidates[chosen].label} ({candidates[chosen].unknowns} unknowns), "
              f"the fewest unknowns within one standard error of the best cross-validated "
-             f"score ({candidates[best].label}: {candidates[best].score:.3g} +- "
-             f"{candidates[best].se:.3g})"]
+             f"score ({top.label}: mean square of normalised held-out errors {top.score:.3g} "
+             f"+- {top.se:.3g}, their RMS {np.sqrt(top.score):.3g} times the stated noise)"]
     complete = [c for c in candidates if c.complete]
     if len(complete) > 1:
         low = min(complete, key=lambda c: c.chi2)

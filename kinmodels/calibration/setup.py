@@ -10,11 +10,9 @@ import numpy as np
 
 from ..chain import SAME_ROBOT_TOLERANCE, forward_kinematics
 from ..errors import CalibrationError, KinmodelsError, MeasurementFileError
-from ..identification import random_configurations
-from ..measurements import Measurements, quaternion_from_rotation
+from ..measurements import Measurements
 from ..screw import vector_from_pose
 from .constraints import ExtraRows, twist_groups
-from .identifiability import choose_unknowns
 from .kinds import kind_for
 from .levels import LEVELS
 from .problem import Problem, unknown_scales
@@ -22,16 +20,23 @@ from .restart import certifiable
 from .sanity import (CHECKS, check_duplicates_and_constants, check_joint_columns,
                      check_position_spread)
 
-#: Default limit on the solver's residual evaluations. Levenberg-Marquardt on the
-#: ill-conditioned models of nearly parallel axes (DH/MDH on a UR arm's shoulder, 20-reading
-#: jobs) creeps: a UR10 point job needs ~135 evaluations and stops at 3x the noise when cut at
-#: 100. scipy's own default for ``lm`` is 100 (unknowns + 1); 2000 lets ~35 unknowns converge
-#: and costs a few seconds only on a job that would otherwise fail.
+#: Default limit on the solver's residual evaluations. On the ill-conditioned models of
+#: nearly parallel axes (DH/MDH on a UR arm's shoulder) a fit walks a long curved valley:
+#: from nominal, the UR10 point job of benchmarks/calibration_figures.py takes 98 to 313
+#: evaluations (seeds 1 and 4). 2000 lets every such job converge and costs seconds only on
+#: a job that would otherwise fail.
 MAX_EVALUATIONS = 2000
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
 #: Stated noise outside these bounds is no instrument's (m; rad): below a nanometre or a
 #: nano-radian, or above the robot's own size or a quarter turn, it is a unit mistake.
 SIGMA_POSITION_MIN, SIGMA_ORIENTATION_MIN, SIGMA_ORIENTATION_MAX = 1e-9, 1e-9, np.pi / 2
+
+
+#: A stated marker farther from the flange than this many times the robot's size is no
+#: marker of it (tools and probes are shorter than the arm): a unit mistake.
+MARKER_REACH = 2.0
+#: How far :meth:`Setup.generic_point` moves every parameter off its extracted value.
+GENERIC_MOVE = 1e-3
 
 
 @dataclass(eq=False)
@@ -140,8 +145,13 @@ class Setup:
             params = self.model.from_screw(near)
         except Exception:  # noqa: BLE001
             return x
+        # and every parameter a little off the values the extraction picks (the corrections
+        # of a higher-pair model are zero there, and directions its fit reaches once they
+        # are not stay hidden): 1e-3, of L for lengths, still a robot near the nominal
+        scale = np.where(np.asarray(self.problem.units()[:self.problem.k]) == "m",
+                         self.length, 1.0)
         out = x.copy()
-        out[:self.problem.k] = params
+        out[:self.problem.k] = params + GENERIC_MOVE * scale * rng.standard_normal(params.size)
         return out
 
     def marker_poses(self, parts) -> dict:
@@ -165,7 +175,8 @@ def _resolve(names, wanted, what: str) -> list[int]:
             close = difflib.get_close_matches(w, list(names), n=3)
             hint = f"; did you mean {', '.join(map(repr, close))}?" if close else ""
             raise CalibrationError(f"cannot {what} {w!r}: no such unknown{hint} (unknowns: "
-                                   f"{', '.join(names)}; groups: frame, markers, marker{{id}})")
+                                   f"{', '.join(names)}; groups: frame, markers, marker{{id}}, "
+                                   f"plane{{id}})")
     return out
 
 
@@ -285,6 +296,11 @@ def prepare(model, nominal_params, structure, measurements, *, validation, kfold
         length = chain0.characteristic_length()
     except KinmodelsError:  # a start no lower-pair chain holds (unconstrained POE twists)
         chain0, length = None, _reach(model, x_model, structure, n_joints)
+        if level == "offsets":
+            raise CalibrationError(
+                f"level 'offsets' moves the zeros of a nominal lower-pair chain, and "
+                f"{model.name!r}'s nominal parameters are none (its to_screw refuses them): "
+                "calibrate at level 'geometric', or start from a lower-pair chain") from None
     sigma_r = sigma_position / length if sigma_orientation is None else sigma_orientation
     if not (SIGMA_POSITION_MIN <= sigma_position <= length):
         raise CalibrationError(f"the stated position noise {sigma_position:g} m is outside "
@@ -305,6 +321,13 @@ def prepare(model, nominal_params, structure, measurements, *, validation, kfold
     if stray:  # a typo would otherwise leave the marker's offset at zero without a word
         raise CalibrationError(f"markers {stray} given, but the training readings measure "
                                f"marker(s) {list(ids)} only")
+    for mid, value in known.items():
+        offset = float(np.linalg.norm(np.asarray(value, dtype=float)[:3]))
+        if offset > MARKER_REACH * length:
+            raise CalibrationError(
+                f"marker {mid!r} is stated {offset:.4g} m from the flange, "
+                f"{offset / length:.3g} times the robot's size ({length:.3g} m): no tool "
+                "reaches that far; a unit mistake? (bare numbers are metres: write 60mm)")
     width = 6 if reading_kind.orientation else 3
     frame_vec = vector_from_pose(np.eye(4) if frame is None else np.asarray(frame, float))
     x0 = np.concatenate([x_model, frame_vec] + [_marker_vector(known.get(m, np.zeros(3)),
@@ -323,8 +346,13 @@ def prepare(model, nominal_params, structure, measurements, *, validation, kfold
     names, units = problem.names(), problem.units()
     fixed = set(_resolve(names, fix, "fix"))
     freed = [i for i in dict.fromkeys(_resolve(names, free, "free")) if i not in fixed]
-    prior_ix = {names.index(n): (float(m), float(sd))
-                for n, (m, sd) in (priors or {}).items() if _resolve(names, [n], "set a prior on")}
+    prior_ix = {}
+    for n, (m, sd) in (priors or {}).items():
+        where = _resolve(names, [n], "set a prior on")
+        if n not in names:  # a group: one mean and deviation cannot fit metres and radians
+            raise CalibrationError(f"a prior is set on one unknown, not on the group {n!r} "
+                                   f"(its unknowns: {', '.join(names[i] for i in where)})")
+        prior_ix[names.index(n)] = (float(m), float(sd))
     if any(not sd > 0 for _, sd in prior_ix.values()):
         raise CalibrationError("prior standard deviations must be positive")
     k = problem.k
@@ -360,53 +388,3 @@ def prepare(model, nominal_params, structure, measurements, *, validation, kfold
                  twists, prior_ix, chain0, length, loss, f_scale, int(max_iterations), kfold,
                  cross_validation, accept, level, certify, bool(baselines), labels=labels,
                  frame_extra=frame_extra)
-
-
-def capacity_check(s: Setup) -> None:
-    """Refuse too few readings for the unknowns, saying how many are needed."""
-    problem, size = s.problem, s.problem.size
-    rows = max(int(problem.mask().sum(axis=1).max()), 1)
-    if problem.equations > size:
-        return
-    if s.train.kind in ("point", "pose"):
-        x = s.generic_point(s.x0)  # what a real robot's readings identify: its generic rank
-        probe = _synthetic(problem, x, 2 * (size // (rows * len(problem.marker_ids))) + 4,
-                           s.length)
-        _, capacity = choose_unknowns(probe.jacobian(x)[0], s.stages)
-    else:
-        capacity = size
-    needed = capacity // rows + 1
-    if s.train.count < needed or problem.equations <= capacity:
-        raise MeasurementFileError(
-            f"{s.train.count} training readings; {s.model.name!r} with these unknowns has "
-            f"{capacity} identifiable from {s.train.kind} measurements, which need at least "
-            f"{needed} readings ({rows} equations each, more equations than unknowns)",
-            file=s.measurements.source)
-
-
-def _synthetic(problem: Problem, x0: np.ndarray, count: int, length: float) -> Problem:
-    """The same unknowns on ``count`` random configurations per marker, measured exactly as
-    predicted at ``x0`` (every coordinate of each): a yardstick of what the model can
-    identify from such data."""
-    kinds = problem.model.joint_kinds(problem.structure)
-    q = random_configurations(kinds, count, length, np.random.default_rng(0))
-    ids = problem.marker_ids
-    q = np.repeat(q, len(ids), axis=0)
-    markers = np.array(list(ids) * count, dtype=object)
-    n = len(q)
-    # per-reading inputs (torques, directions, ...) drawn from those of the real readings
-    rows = np.random.default_rng(1).integers(0, problem.meas.count, size=count)
-    inputs = {k: np.repeat(np.asarray(v)[rows], len(ids), axis=0)
-              for k, v in problem.meas.inputs.items()}
-    pose = problem.meas.kind == "pose"
-    stub = Measurements(q=q, kind=problem.meas.kind, positions=np.zeros((n, 3)),
-                        quaternions=np.tile([1.0, 0, 0, 0], (n, 1)) if pose else None,
-                        markers=markers, weights=np.ones(n),
-                        sets=np.array(["train"] * n, object), lines=np.zeros(n, int),
-                        inputs=inputs)
-    pos, rot = problem.with_readings(stub).predict(x0)
-    meas = Measurements(q=q, kind=problem.meas.kind, positions=pos,
-                        quaternions=quaternion_from_rotation(rot) if pose else None,
-                        markers=markers, weights=np.ones(n), sets=stub.sets, lines=stub.lines,
-                        inputs=inputs)
-    return problem.with_readings(meas)

@@ -2,17 +2,20 @@
 they say of the fit.
 
 **When cross-validation runs by itself.** A least-squares fit of ``p`` unknowns to ``m``
-equations leaves residuals smaller than the noise, ``E[RSS/m] = sigma^2 (1 - p/m)``, and
-predicts new readings worse than it, ``sigma^2 (1 + p/m)`` (linear least squares, readings
-alike). Below :data:`EQUATIONS_PER_UNKNOWN` equations per unknown the fit's own residual
-understates the error of prediction by more than 10% of its RMS, so with no held-out readings
-``calibrate`` cross-validates (:data:`DEFAULT_FOLDS` folds): what a fit of few readings says
-of the robot is then measured, not assumed.
+equations leaves raw residuals smaller than the noise, ``E[RSS/m] = sigma^2 (1 - p/m)``, and
+predicts the same configurations' new readings worse than it, ``sigma^2 (1 + p/m)`` (linear
+least squares, fixed design). The ratio of the two RMS is ``sqrt((1 + p/m) / (1 - p/m))``:
+at ``m/p`` = :data:`EQUATIONS_PER_UNKNOWN` = 10, 1.106, so below that the raw residual
+understates the error of prediction by more than 10% (the reported residual scale divides
+by ``m - p`` and understates it by ``sqrt(1 + p/m)``, 4.9% there). With no held-out readings
+``calibrate`` then cross-validates (:data:`DEFAULT_FOLDS` folds): what a fit of few readings
+says of the robot is measured, not assumed.
 
-**Overfitting.** Under the model and the stated noise, the held-out mean square of normalised
-residuals is about ``s^2 (1 + p/m)`` (``s^2`` the fit's residual variance). A held-out mean
-square beyond the :data:`~.solve.SIGNIFICANCE` quantile of the F distribution of (held-out
-rows, the fit's degrees of freedom) is more than the noise explains (:func:`beyond_noise`).
+**Overfitting.** :func:`beyond_noise` compares the held-out mean square of normalised
+residuals with the one expected at new configurations, ``s^2 (1 + p/(m - p - 1))`` (``s^2``
+the fit's residual variance; ``m`` the equations of each fit, fewer in a cross-validation),
+beyond the :data:`~.solve.SIGNIFICANCE` quantile of the F distribution of (held-out rows,
+the fit's degrees of freedom), an approximate test (see there).
 """
 
 from __future__ import annotations
@@ -24,8 +27,8 @@ from .result import ErrorStats
 from .solve import SIGNIFICANCE, Objective, solve
 
 #: With no held-out readings, fits of fewer equations than this per identified unknown are
-#: cross-validated (module docstring: the residual then understates the prediction error by
-#: more than 10% of its RMS, sqrt((1 + 1/10) / (1 - 1/10)) = 1.106).
+#: cross-validated (module docstring: the raw residual then understates the prediction error
+#: by more than 10% of its RMS, sqrt((1 + 1/10) / (1 - 1/10)) = 1.106).
 EQUATIONS_PER_UNKNOWN = 10
 #: Folds of the automatic cross-validation: 80% of the readings in each fit.
 DEFAULT_FOLDS = 5
@@ -98,19 +101,51 @@ def cross_validate(problem, x, chosen, scales, extra, folds, loss, f_scale, max_
 
 
 def beyond_noise(held: ErrorStats, held_rows: int, residual_variance: float, unknowns: int,
-                 equations: int) -> float | None:
+                 equations: int, folds: int | None = None) -> float | None:
     """How many times the held-out mean square of normalised residuals exceeds the one the
-    fit predicts, ``s^2 (1 + p/m)``, when it does so beyond the F quantile of
-    :data:`SIGNIFICANCE` and by :data:`PRACTICAL_RATIO`; ``None`` otherwise (the held-out
-    errors are what the noise explains)."""
+    fit predicts, when it does so beyond the F quantile of :data:`SIGNIFICANCE` and by
+    :data:`PRACTICAL_RATIO`; ``None`` otherwise (the held-out errors are what the noise
+    explains).
+
+    The prediction error expected at new configurations of a linearised least-squares fit of
+    ``p`` unknowns to ``m`` equations, the configurations drawn like the fitted ones, is
+    ``s^2 (1 + p / (m - p - 1))`` (random design; the fixed-design ``1 + p/m`` holds only at
+    the fitted configurations themselves); in a ``folds``-fold cross-validation each fit sees
+    ``m (1 - 1/folds)`` equations. The test is approximate: cross-validated errors and ``s^2``
+    come from the same readings, so they are not independent, and the F quantile is a guide,
+    not an exact null; the practical ratio keeps it from firing on small excesses."""
     import scipy.stats
 
     if held is None or held.scale is None or held_rows == 0:
         return None
     dof = max(equations - unknowns, 1)
-    expected = max(residual_variance, 1e-300) * (1 + unknowns / max(equations, 1))
+    fitted = equations * (1 - 1 / folds) if folds else equations
+    if fitted - unknowns - 1 <= 0:
+        return None  # as many unknowns as equations per fit: no prediction is expected
+    expected = max(residual_variance, 1e-300) * (1 + unknowns / (fitted - unknowns - 1))
     ratio = held.scale ** 2 / expected
     if ratio > scipy.stats.f.ppf(1 - SIGNIFICANCE, held_rows, dof) and \
             ratio > PRACTICAL_RATIO ** 2:
         return float(np.sqrt(ratio))
     return None
+
+
+def held_out_score(per_reading, rows: int) -> tuple[float, float]:
+    """The mean square per row of held-out normalised residuals, from each reading's sum of
+    squares ``per_reading`` ``(N,)`` over ``rows`` rows in all, and its standard error (that
+    of the mean over the readings; ``inf`` for one reading)."""
+    per = np.asarray(per_reading, float)
+    scale = per.size / max(rows, 1)  # readings per row: the score is per row
+    mean = float(np.mean(per) * scale)
+    se = float(np.std(per, ddof=1) * scale / np.sqrt(per.size)) if per.size > 1 else np.inf
+    return mean, se
+
+
+def one_standard_error_choice(scores: list[tuple[float, float]], unknowns: list[int]) -> int:
+    """The index of the fewest unknowns whose score is within one standard error of the best
+    one's (``scores``: ``(score, se)`` per candidate, lower better; ties to the first)."""
+    best = min(range(len(scores)), key=lambda j: scores[j][0])
+    bound = scores[best][0] + scores[best][1]
+    return min((j for j, (score, _) in enumerate(scores) if score <= bound),
+               key=lambda j: (unknowns[j], j))
+

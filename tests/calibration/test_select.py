@@ -85,3 +85,20 @@ def test_compare_and_select_on_the_command_line(camera_job, tmp_path):
     bad = runner.invoke(main, ["compare", "cpc", "cpc", "--robot", "ur10", "--measurements",
                                str(meas)])
     assert bad.exit_code == 2 and "each MODEL once" in bad.output
+    both = runner.invoke(main, ["calibrate", "cpc", "--robot", "ur10", "--measurements",
+                                str(meas), "--select", "--level", "frames"])
+    assert both.exit_code == 2 and "give it or --level, not both" in both.output
+
+
+def test_compare_computes_the_torques_a_model_of_compliance_needs(registry, tmp_path):
+    """The robot's URDF gives every model its joint torques, as calibrate does."""
+    robot = registry.robot("ur5")
+    sim = simulate(robot.chain(), count=20, test_count=0, position_noise=1e-4,
+                   orientation_noise=1e-4, seed=2, limits=robot.joint_limits())
+    meas = tmp_path / "ur5.csv"
+    meas.write_text(measurements_to_csv(sim.measurements))
+    res = CliRunner().invoke(main, ["compare", "mdh", "mdh+compliance", "--robot", "ur5",
+                                    "--measurements", str(meas), "--sigma-position", "0.1mm",
+                                    "--sigma-orientation", "0.1mrad", "--kfold", "3"])
+    assert res.exit_code == 0, res.output
+    assert "mdh+com" in res.output and "chosen: " in res.output

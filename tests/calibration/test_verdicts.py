@@ -50,7 +50,7 @@ def test_few_readings_for_many_unknowns_are_called_overfit_with_the_better_level
     assert offsets.label == "joint offsets"
     assert offsets.held_out.position_rms < result.validation_after.position_rms
     verdict = next(d for d in result.diagnoses if "overfitting" in d)
-    assert "joint offsets (14 unknowns) predicts them better" in verdict
+    assert "joint offsets (14 unknowns) predicts them at least as well" in verdict
     assert "--level offsets" in verdict
     # the fit's own residuals (below the noise) are never called the noise reached
     assert result.residual_scale < 1
@@ -65,7 +65,7 @@ def test_without_held_out_readings_few_readings_are_cross_validated(mocap, fit):
     assert result.validation_source == "5-fold"
     assert all(lv.source == "5-fold" for lv in result.levels)
     verdict = next(d for d in result.diagnoses if "overfitting" in d)
-    assert "joint offsets (14 unknowns) predicts them better" in verdict
+    assert "joint offsets (14 unknowns) predicts them at least as well" in verdict
     many = fit("poe", robot, simulate(robot.chain(), seed=3, limits=robot.joint_limits(),
                                       **(MOCAP | {"count": 200})).measurements,
                sigma_position=MOCAP_SIGMA, sigma_orientation=None)
@@ -104,14 +104,22 @@ def test_gates_exit_1_and_keep_the_evidence_not_the_robot(camera_job, tmp_path):
             "--sigma-position", "2mm", "--sigma-orientation", "2mrad", "-o", str(out),
             "--json", str(rep)]
     runner = CliRunner()
-    ok = runner.invoke(main, base + ["--fail-above", "1.5", "--max-error", "10mm"])
+    report = tmp_path / "r.md"
+    ok = runner.invoke(main, base + ["--fail-above", "1.5", "--max-error", "10mm", "--report",
+                                     str(report)])
     assert ok.exit_code == 0 and out.exists(), ok.output
+    assert "## Gates: passed" in report.read_text()
+    assert "(--fail-above 1.5, --max-error 10 mm) is met" in report.read_text()
     out.unlink()
     # the stated noise is 2 mm; held-out errors of ~1.1 times it fail a gate of 0.5
-    failed = runner.invoke(main, base + ["--fail-above", "0.5"])
+    failed = runner.invoke(main, base + ["--fail-above", "0.5", "--report", str(report)])
     assert failed.exit_code == 1, failed.output
     assert "--fail-above 0.5: the held-out errors" in failed.output
     assert "not written" in failed.output and not out.exists()
+    text = report.read_text()  # the report says why, first
+    assert text.index("## Gates: FAILED") < text.index("## Levels")
+    assert "--fail-above 0.5: the held-out errors" in text
+    assert "the calibrated chain and URDF were not written" in text
     data = _strict(rep.read_text())
     assert data["gates"]["failed"] and data["gates"]["fail_above"] == 0.5
     small = runner.invoke(main, base + ["--max-error", "0.5mm"])
