@@ -90,6 +90,16 @@ def _unit_factor(key: str, unit, kind_columns: dict, source, line, col) -> float
     return allowed[unit]
 
 
+def builtin_column(name: str) -> bool:
+    """Whether ``name`` is a column this module or the readings' inputs already read (a
+    reading kind's own columns must be others): joints, coordinates, orientations, labels,
+    weights, inputs."""
+    known = (POSITION_COLUMNS + QUATERNION_COLUMNS + RPY_COLUMNS + EULER_COLUMNS
+             + LABEL_COLUMNS + ("weight",))
+    return (name in known or _JOINT.match(name) is not None
+            or _inputs.is_input_column(name))
+
+
 def parse_header(names: list, source: str, line: int, kind_columns: dict | None = None):
     """Column keys, their factors to SI and their units as written; validates names, units,
     duplicates and which columns come together."""

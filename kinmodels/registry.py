@@ -318,12 +318,15 @@ class Registry:
                 t not in ("length", "angle", "number", "label") for t in columns.values()):
             raise PluginError(f"reading kind {name!r}: columns must be a non-empty "
                               "{name: 'length' | 'angle' | 'number' | 'label'}")
-        taken = self.kind_columns()
-        from .measurement_table import LABEL_COLUMNS, POSITION_COLUMNS
+        from .measurement_table import builtin_column
 
-        clash = [c for c in columns if c in taken or c in POSITION_COLUMNS + LABEL_COLUMNS]
+        taken = self.kind_columns()
+        # headers are read in lower case: a column named otherwise could never be read
+        clash = [c for c in columns if not isinstance(c, str) or c != c.lower() or c in taken
+                 or builtin_column(c)]
         if clash:
-            raise PluginError(f"reading kind {name!r}: column(s) {clash} are taken")
+            raise PluginError(f"reading kind {name!r}: column(s) {clash} are taken, or not "
+                              "lower-case names")
 
     def _withdraw(self, info: PluginInfo) -> None:
         for names, table, owner in ((info.models, self.models, self.model_plugin),

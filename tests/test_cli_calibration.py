@@ -63,7 +63,9 @@ def test_calibrate_writes_chain_and_json_report(job, tmp_path):
     test = test.subset(test.sets == "test")
     frame = np.array(data["frame"])
     pose = frame @ forward_kinematics(calibrated, test.q)
-    predicted = pose[:, :3, 3] + pose[:, :3, :3] @ np.array(data["markers"]["t"])
+    marker = np.array(data["markers"]["t"])  # its offset, then its rotation (pose readings)
+    assert marker.shape == (6,)
+    predicted = pose[:, :3, 3] + pose[:, :3, :3] @ marker[:3]
     rms = np.sqrt(np.mean(np.sum((predicted - test.positions) ** 2, axis=1)))
     assert rms < NOISE_MARGIN * np.sqrt(3) * SIGMA
 

@@ -218,3 +218,23 @@ def test_a_huge_plugin_name_gives_a_short_failure():
     (failure,) = [f for f in reg.failures if f.source == "module"]
     assert len(str(failure)) < 1000 and "(100000 characters)" in str(failure)
     assert "q" * 10**5 in failure.detail
+
+
+@pytest.mark.parametrize("column", ["tau1", "qw", "roll", "weight", "Range", "q7"])
+def test_a_reading_kind_cannot_take_a_column_that_is_read_already(tmp_path, column):
+    plugin = tmp_path / "clash_kind.py"
+    plugin.write_text(
+        "import kinmodels\nfrom kinmodels.calibration.kinds import ReadingKind\n\n"
+        "class Clash(ReadingKind):\n    name = 'clash'\n    rows = ('d',)\n"
+        "    row_units = ('m',)\n"
+        f"    columns = {{{column!r}: 'length'}}\n\n"
+        "    def errors(self, meas, p, rot, own):\n        return p[:, :1]\n\n"
+        "    def jacobian(self, meas, p, rot, dp, w, own, errors):\n"
+        "        return dp[:, :1], dp[:, :1, :0]\n\n"
+        "@kinmodels.hookimpl\ndef register_reading_kinds(register):\n"
+        "    register(Clash())\n")
+    reg = load_registry(extra=[str(plugin)], strict=False)
+    (failure,) = reg.failures
+    assert failure.name == "clash_kind" and failure.stage == "register_reading_kinds"
+    assert f"column(s) [{column!r}] are taken" in failure.error
+    assert "clash" not in reg.reading_kinds and "dh" in reg.models

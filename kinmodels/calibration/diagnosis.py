@@ -56,8 +56,7 @@ def diagnose(result, train, kinds: str, length: float) -> list[str]:
     if result.residual_scale > RESIDUAL_SCALE_LIMIT:
         why = []
         if result.outliers:
-            why.append(f"{len(result.outliers)} outlying reading(s) (lines "
-                       + ", ".join(str(o.line) for o in result.outliers[:10]) + ")")
+            why.append(f"{len(result.outliers)} outlying reading(s) ({_where(result.outliers)})")
         # the model's parameters only: an instrument frame never stated moves as far as it is
         far = [e.name for e in result.estimates if e.status == "identified"
                and e.kind == "model" and _far(e, length)]
@@ -70,8 +69,9 @@ def diagnose(result, train, kinds: str, length: float) -> list[str]:
                    + "; or ".join(why))
     elif result.outliers:
         out.append(f"{len(result.outliers)} outlying reading(s) beyond the chi-square bound: "
-                   "lines " + ", ".join(str(o.line) for o in result.outliers[:10])
-                   + ("" if result.loss != "linear" else "; consider loss='soft_l1'"))
+                   + _where(result.outliers)
+                   + ("" if result.loss != "linear" else "; consider a robust loss (--loss "
+                      "soft_l1) or leaving them out (--exclude-outliers SIGMAS)"))
     if result.residual_scale <= RESIDUAL_SCALE_LIMIT:
         far = [f"{e.name} {change(e):+.3g} {e.unit}" for e in result.estimates
                if e.status == "identified" and e.kind == "model" and _far(e, length)]
@@ -101,6 +101,15 @@ def diagnose(result, train, kinds: str, length: float) -> list[str]:
         out.append("joints barely moving across the readings (range): " + ", ".join(narrow)
                    + ": their axes are poorly located; spread the poses")
     return out
+
+
+def _where(outliers) -> str:
+    """Where outlying readings are: their lines in the file, or, for readings not from a file,
+    their indices among the training readings."""
+    shown = outliers[:10]
+    if all(o.line for o in shown):
+        return "lines " + ", ".join(str(o.line) for o in shown)
+    return "training readings " + ", ".join(str(o.index) for o in shown)
 
 
 def _mm(stats) -> str:

@@ -195,6 +195,9 @@ def _frames(s: Setup):
 #: How a held frame or marker unknown whose stated value the frames-only fit moved far is
 #: described.
 FRAMES_HELD = "the frames-only fit's value (the stated one is far from it)"
+#: How a held unknown of the reading kind (a plane), which starts where the frames-only fit
+#: put it, is described.
+FRAMES_FITTED = "the frames-only fit's value"
 
 
 def _start_after_frames(s: Setup, x_frames) -> tuple[np.ndarray, list[int]]:
@@ -221,16 +224,18 @@ def _start_after_frames(s: Setup, x_frames) -> tuple[np.ndarray, list[int]]:
     return start, moved
 
 
-def _held_out(s: Setup, problem, x, chosen, fold):
-    """Errors of a level on readings it did not fit, the held-out readings or the folds, and
-    per such reading its sum of squared normalised residuals; ``(None, None)`` without."""
+def _held_out(s: Setup, level: str, problem, x, chosen, fold):
+    """Errors of a ``level`` on readings it did not fit, the held-out readings or the folds
+    (each fold fitted with the level's own prior and constraint rows), and per such reading
+    its sum of squared normalised residuals; ``(None, None)`` without."""
     if s.held is not None:
         return prediction(problem.with_readings(s.held), x)
     if fold is None:
         return None, None
     folds = int(fold.max()) + 1
-    return cross_validate(problem, x, chosen, s.scales_for(problem), s.extra_for(problem),
-                          folds, s.loss, s.f_scale, s.max_iterations, fold)
+    extra = s.frame_extra if level == "frames" else s.extra_for(problem)
+    return cross_validate(problem, x, chosen, s.scales_for(problem), extra, folds, s.loss,
+                          s.f_scale, s.max_iterations, fold)
 
 
 def _calibrate(s: Setup) -> CalibrationResult:
@@ -255,8 +260,10 @@ def _calibrate(s: Setup) -> CalibrationResult:
                 file=s.measurements.source)
         if s.twists and problem is s.problem:
             x = project_lower_pair(x, s.twists)
+        shift = problem.k - s.problem.k
+        own = [i for i, r in enumerate(problem.roles()) if r == "kind"]  # from the frames fit
         held_at = ("the value of the pilot fit" if s.restart else
-                   {i + problem.k - s.problem.k: FRAMES_HELD for i in moved})
+                   {i + shift: FRAMES_HELD for i in moved} | {i: FRAMES_FITTED for i in own})
         notes = held_notes(fit.jac_end, stages, chosen, s.names_for(problem),
                            s.units_for(problem), held_at)
         sp = spread(problem, x, sol, fit.jac_end, chosen, s.loss)
@@ -346,7 +353,7 @@ def _levels(s: Setup, frames, problem, fit, x, chosen, fold) -> list[LevelFit]:
         train, _ = prediction(prob, xx)
         chi2 = chi_square(f.sol, prob.equations)
         dof = max(prob.equations - len(ch), 1)
-        held, per = _held_out(s, prob, xx, ch, fold)
+        held, per = _held_out(s, level, prob, xx, ch, fold)
         return LevelFit(level, label, len(ch), train, chi2, dof, held, source, per, folds)
 
     folds = int(fold.max()) + 1 if s.held is None and fold is not None else None

@@ -140,7 +140,9 @@ class Outlier:
     ``marker`` and ``sigmas``, how far out it is as the normal deviate of the same tail
     probability (its chi-square of as many degrees of freedom as it has rows, in units of the
     robust residual variance: a reading "at 4 sigma" is as rare as a normal value beyond 4).
-    ``excluded``: left out of the fit (``exclude_outliers``)."""
+    ``excluded``: left out of the fit (``exclude_outliers``); its ``index`` is then among the
+    training readings of the first fit, the one that found it (the others' among those of
+    the fit that reports them)."""
 
     line: int
     index: int
@@ -156,7 +158,8 @@ class CalibrationResult:
     ``params`` ``(k,)`` are the calibrated parameters of ``model_name`` (structure
     ``structure``), ``nominal_params`` the start; ``chain`` the calibrated canonical chain;
     ``frame`` ``(4, 4)`` the pose of the robot's base in the instrument's frame; ``markers``
-    ``{id: (3,)}`` the marker offsets in the tool frame. ``estimates`` lists every unknown;
+    ``{id: (3,) or (6,)}`` each marker's offset in the tool frame, then, for pose readings,
+    its rotation vector. ``estimates`` lists every unknown;
     ``identified`` the names of those fitted, with ``covariance``/``correlation``
     ``(p, p)`` in that order (SI units). ``residual_scale`` is the RMS normalised residual
     (1 when the stated noise is right); ``condition_number`` that of the unit-column

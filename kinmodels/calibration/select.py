@@ -123,4 +123,5 @@ def select(models, measurements, *, folds: int = DEFAULT_FOLDS, **options) -> Se
                              f"robots, yet {c.label} ends at chi-square {c.chi2:.6g} and "
                              f"{low.label} at {low.chi2:.6g}: {c.label} stopped in a local "
                              "minimum or at a singularity of its parameters")
-    return Selection(candidates, chosen, folds, notes, results)
+    used = next(iter(results.values())).levels[-1].folds or folds  # at most one per reading
+    return Selection(candidates, chosen, used, notes, results)

@@ -155,7 +155,11 @@ class Setup:
         return out
 
     def marker_poses(self, parts) -> dict:
-        return {m: parts.offsets[j].copy() for j, m in enumerate(self.problem.marker_ids)}
+        """Each marker's offset ``(3,)`` in the tool frame, followed by its rotation vector
+        ``(6,)`` where pose readings measure one."""
+        return {m: (parts.offsets[j].copy() if parts.rotations is None else
+                    np.concatenate([parts.offsets[j], parts.rotations[j]]))
+                for j, m in enumerate(self.problem.marker_ids)}
 
 
 def _resolve(names, wanted, what: str) -> list[int]:
