@@ -252,12 +252,15 @@ def test_the_docs_worked_example_runs_and_shows_its_figures():
     scope: dict = {}
     exec(compile(code, "docs/calibration.md", "exec"), scope)  # noqa: S102 - our own page
     result = scope["result"]
-    # the page states 4.0 mm for frames only, 3.1 mm with joint offsets and 0.0905 mm after
-    # on held-out readings
-    assert round(result.validation_before.position_rms * 1e3, 1) == 4.0
+    # the page states 4.18 mm for frames only, 3.56 mm with joint offsets and 0.0901 mm
+    # after on held-out readings, the figures its commands print
+    for figure in ("4.18 mm for the nominal robot", "3.56 mm with the joint offsets",
+                   "0.0901 mm after"):
+        assert figure in " ".join(page.split())
+    assert round(result.validation_before.position_rms * 1e3, 2) == 4.18
     assert [lv.label for lv in result.levels] == ["frames only", "joint offsets", "mdh"]
-    assert round(result.levels[1].held_out.position_rms * 1e3, 1) == 3.1
-    assert round(result.validation_after.position_rms * 1e3, 4) == 0.0905
+    assert round(result.levels[1].held_out.position_rms * 1e3, 2) == 3.56
+    assert round(result.validation_after.position_rms * 1e3, 4) == 0.0901
     assert "base_rz + theta1 only as a sum" in result.held["theta1"]
 
 
