@@ -26,27 +26,11 @@ import numpy as np
 
 from kinmodels.calibration import calibrate
 from kinmodels.calibration.select import select
-from kinmodels.dh_table import screw_from_dh
 from kinmodels.registry import load_registry
-from kinmodels.robots import PUMA560_DH
-from kinmodels.simulate import simulate
 
 from _timing import median_times_interleaved
-
-SIGMA = 5e-5
-MARKER = {"t": [0.05, 0.0, 0.1]}
-
-
-def timing_job():
-    """The nominal and the readings of the PUMA timing job (seeded as calibration_figures)."""
-    rng = np.random.default_rng(7)
-    rows = [(t + rng.choice([-1, 1]) * np.deg2rad(0.1), d + rng.choice([-1, 1]) * 1e-3,
-             a + rng.choice([-1, 1]) * 1e-3, al + rng.choice([-1, 1]) * np.deg2rad(0.1), k)
-            for t, d, a, al, k in PUMA560_DH]
-    nominal, true = screw_from_dh(PUMA560_DH), screw_from_dh(rows)
-    sim = simulate(nominal, count=100, test_count=100, position_noise=SIGMA, kind="point",
-                   markers=MARKER, true_chain=true, seed=1)
-    return nominal, sim.measurements
+from calibration_figures import ONE as MARKER
+from calibration_figures import SIGMA, puma_timing_readings
 
 
 def main() -> None:
@@ -56,7 +40,8 @@ def main() -> None:
     parser.add_argument("--folds", type=int, default=5)
     args = parser.parse_args()
     registry = load_registry()
-    nominal, meas = timing_job()
+    nominal, sim = puma_timing_readings()
+    meas = sim.measurements
     models = [(m, m.from_screw(nominal), m.structure_for(nominal))
               for m in (registry.model(n) for n in args.models.split(","))]
     dh = models[0]

@@ -105,7 +105,9 @@ def summary(table: dict) -> None:
                   f"{len(a):<3d}{a[:, 1].mean():7.3f}{a[:, 2].max():7.2f}")
 
 
-def timing_job(registry) -> None:
+def puma_timing_readings():
+    """The nominal PUMA 560 and the readings of its timing job: DH-parameter errors of 1 mm
+    and 0.1 deg of random sign, one tool point, 100 + 100 point readings at SIGMA."""
     from kinmodels.dh_table import screw_from_dh
     from kinmodels.robots import PUMA560_DH
 
@@ -116,6 +118,11 @@ def timing_job(registry) -> None:
     nominal, true = screw_from_dh(PUMA560_DH), screw_from_dh(rows)
     sim = simulate(nominal, count=100, test_count=100, position_noise=SIGMA, kind="point",
                    markers=ONE, true_chain=true, seed=1)
+    return nominal, sim
+
+
+def timing_job(registry) -> None:
+    nominal, sim = puma_timing_readings()
     model = registry.model("dh")
     structure = model.structure_for(nominal)
     p0 = model.from_screw(nominal)

@@ -129,7 +129,11 @@ class RankReport:
             d = self.decisions[what]
             near = ", ".join(f"{v:.2g}" for v in d["near_tolerance"]) or "none"
             text += (f"; {what} rank ambiguous: {d['low']} or {d['high']} (relative singular "
-                     f"values near the tolerance: {near})")
+                     f"values near the tolerance: {near}")
+            if d.get("columns_near_bound"):
+                text += (f"; columns whose round-off is near its bound: "
+                         f"{', '.join(d['columns_near_bound'])}")
+            text += ")"
         if self.numerical_failure:
             text += f"; numerical failure: {self.numerical_failure}"
         return text
@@ -147,6 +151,9 @@ def rank_report(model, params, structure, length: float, rng: np.random.Generato
     q = random_configurations(kinds, n_conf, length, rng)
     jac, choice = identification_jacobian(model, params, q, structure, length=length,
                                           return_method=True)
+    if not np.all(np.isfinite(jac)):
+        raise ModelContractError(f"model {model.name!r}: its identification Jacobian ("
+                                 f"{choice.method}) has non-finite entries")
     # the same Jacobian a few ulps away shows each column's round-off (kinmodels.rank)
     moved = identification_jacobian(
         model, perturbed_parameters(params, length_scales(model, structure, length), rng), q,
@@ -160,8 +167,10 @@ def rank_report(model, params, structure, length: float, rng: np.random.Generato
     position = rank_decision(_tool_point_rows(jac, arm), _tool_point_rows(moved, arm))
     rank_pos = position.rank
     names = model.parameter_names(structure)
-    redundant = [names[i] for i in dependent_columns(jac, rank)]
-    duplicates = [[names[i] for i in group] for group in _groups(parallel_columns(jac))]
+    weak = np.isin(np.arange(k), pose.weak)  # round-off: neither redundant nor a duplicate
+    redundant = [names[i] for i in dependent_columns(jac, rank, weak=weak)]
+    duplicates = [[names[i] for i in group]
+                  for group in _groups(parallel_columns(jac, weak=weak))]
     need, need_pos = (complete_parameter_count(kinds),
                       complete_parameter_count(kinds, measurement="position"))
     failure = ""
@@ -170,9 +179,15 @@ def rank_report(model, params, structure, length: float, rng: np.random.Generato
         failure = (f"rank {rank} (position only {rank_pos}) exceeds the {need} ({need_pos}) a "
                    "model of lower-pair chains can have: its Jacobian's round-off, or an "
                    "inexact Jacobian, poses as directions")
+    def named(decision):  # columns by their parameters' names
+        out = decision.to_dict()
+        for key in ("weak_columns", "columns_near_bound"):
+            out[key] = [names[i] for i in out[key]]
+        return out
+
     return RankReport(k, need, rank, need_pos, rank_pos, redundant, n_conf, duplicates,
-                      jacobian_choice(choice), {"pose": pose.to_dict(),
-                                                "position": position.to_dict()}, failure)
+                      jacobian_choice(choice), {"pose": named(pose),
+                                                "position": named(position)}, failure)
 
 
 def _tool_point_rows(jac, arm):

@@ -175,20 +175,24 @@ def report_blocks(result, *, model=None, measurements=None, validation=None,
     """The report as blocks: ``("h", level, text)``, ``("p", text)``, ``("list", items)``,
     ``("table", header, rows)``, ``("figure", name, png_bytes, caption)``. ``measurements``
     (the training readings, with any ``test`` rows) adds the figure against the joints;
-    ``gates`` (the gates asked for, ``{"failed": [message, ...], name: limit, ...}``) adds
-    their verdict first; ``model`` and ``validation`` are accepted for callers of earlier
+    ``gates`` (the gates asked for: ``{"fail_above": ..., "max_error": ..., "failed":
+    [message, ...], "not_written": [path, ...]}``) adds their verdict first; ``model`` and ``validation`` are accepted for callers of earlier
     versions, unused."""
     pose = result.validation_after is not None and \
         result.validation_after.orientation_rms is not None or \
         result.train_after.orientation_rms is not None
     blocks: list[tuple] = [("h", 1, f"Calibration of {result.model_name} ({result.structure})")]
-    asked = {k: v for k, v in (gates or {}).items() if k != "failed" and v is not None}
+    gates = gates or {}
+    asked = {k: v for k, v in gates.items() if k in ("fail_above", "max_error")
+             and v is not None}
     if asked:
         limits = ", ".join(f"--max-error {v * 1e3:g} mm" if k == "max_error" else
-                           f"--{k.replace('_', '-')} {v:g}" for k, v in asked.items())
-        failed = list((gates or {}).get("failed") or [])
+                           f"--fail-above {v:g}" for k, v in asked.items())
+        failed = list(gates.get("failed") or [])
+        skipped = list(gates.get("not_written") or [])
         blocks += [("h", 2, "Gates: FAILED" if failed else "Gates: passed"),
-                   ("list", failed + ["the calibrated chain and URDF were not written"])
+                   ("list", failed + ([f"not written: {', '.join(skipped)}"] if skipped
+                                      else []))
                    if failed else ("p", f"Every gate asked for ({limits}) is met.")]
     state = "converged" if result.converged else "did NOT converge"
     blocks.append(("p", f"{result.kind} measurements; trust-region least squares "

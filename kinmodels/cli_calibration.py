@@ -22,7 +22,7 @@ from .cli_calibration_text import gates_failed, print_result, print_selection
 from .cli_inputs import (POSE_HELP, angle_of, checked_outputs, length_of, nominal_chain,
                          parse_markers, parse_payload, parse_pose, parse_quantity,
                          parsed_structure, stated_joint_limits, structure_from_names,
-                         torque_function, write_all)
+                         torques_if_needed, write_all)
 from .numbers import ascii_float
 
 __all__ = ["calibrate_cmd", "parse_quantity"]
@@ -170,11 +170,7 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
                   if validate_file else None)
     nominal, structure, limits = nominal_model(ctx, model, source, opts.pop("params_file"),
                                                opts.pop("structure"), meas.joint_count)
-    if source["base"] is not None and "torque" in model.required_inputs(structure):
-        raise KinmodelsCLIError("--base: joint torques come from a chain from the URDF's root; "
-                                "a model of compliance needs one")
-    torques = (torque_function(ctx, source["robot"], source["urdf"], source["tip"])
-               if "torque" in model.required_inputs(structure) else None)
+    torques = torques_if_needed(ctx, "torque" in model.required_inputs(structure), source)
     payload = parse_payload(opts.pop("payload"), "--payload")
     kw = dict(validation=validation, kfold=opts.pop("kfold"),
               sigma_position=length_of(opts.pop("sigma_position"), "--sigma-position"),
@@ -227,8 +223,10 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
     if report_path:  # first: it computes the most, so a failure leaves nothing written
         from .calibration_report import write_report
 
+        skipped = [p for p in (output, urdf_out) if p] if failed else []
         written += [str(p) for p in write_report(result, report_path, measurements=meas,
-                                                 gates={"failed": failed, **gates})]
+                                                 gates={"failed": failed, **gates,
+                                                        "not_written": skipped})]
     write_all(outputs)
     written += [path for path, _ in outputs]
     for path in written:

@@ -11,7 +11,7 @@ from .cli import KinmodelsCLIError, _console, _guard, _registry
 from .cli_calibration import nominal_model
 from .cli_calibration_text import print_selection
 from .cli_inputs import (POSE_HELP, angle_of, checked_outputs, length_of, parse_markers,
-                         parse_payload, parse_pose, torque_function, write_all)
+                         parse_payload, parse_pose, torques_if_needed, write_all)
 
 __all__ = ["compare_cmd"]
 
@@ -64,12 +64,8 @@ def compare_cmd(ctx, model_names, robot, chain_file, urdf, tip, base, meas_file,
         nominal, structure, limits = nominal_model(ctx, model, source, None, None,
                                                    meas.joint_count)
         models.append((model, nominal, structure))
-    torques = None
-    if any("torque" in m.required_inputs(s) for m, _, s in models):  # the robot's, for all
-        if base is not None:
-            raise KinmodelsCLIError("--base: joint torques come from a chain from the URDF's "
-                                    "root; a model of torques needs the chain from it")
-        torques = torque_function(ctx, robot, urdf, tip)
+    torques = torques_if_needed(ctx, any("torque" in m.required_inputs(s)  # the robot's
+                                         for m, _, s in models), source)
     selection = select(models, meas, folds=kfold, torques=torques,
                        payload=parse_payload(payload, "--payload"),
                        sigma_position=length_of(sigma_position, "--sigma-position"),

@@ -260,6 +260,17 @@ def torque_function(ctx, robot, urdf, tip):
     return robot_torque_function(_registry(ctx).robot(robot)) if robot else None
 
 
+def torques_if_needed(ctx, needed: bool, source: dict):
+    """The robot's joint torques (:func:`torque_function`) when a model ``needed`` them;
+    refused with ``--base``: they come from the chain from the URDF's root."""
+    if not needed:
+        return None
+    if source["base"] is not None:
+        raise KinmodelsCLIError("--base: joint torques come from the chain from the URDF's "
+                                "root, and a model of torques needs that chain")
+    return torque_function(ctx, source["robot"], source["urdf"], source["tip"])
+
+
 def read_configurations(path, n: int) -> np.ndarray:
     """Joint readings ``(k, n)`` from a CSV whose header names ``q1 ... qn`` (what ``kinmodels
     plan`` writes; radians or metres; other columns ignored, so a measurement file serves too).

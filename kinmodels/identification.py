@@ -255,15 +255,16 @@ def numerical_rank(jac: np.ndarray, rtol: float = RANK_RTOL,
     return int(np.sum(s > rtol * s[0])), s
 
 
-def independent_columns(jac: np.ndarray, rank: int, priority=None) -> list[int]:
+def independent_columns(jac: np.ndarray, rank: int, priority=None,
+                        weak: np.ndarray | None = None) -> list[int]:
     """The ``rank`` columns a pivoted QR of the unit-column Jacobian picks, in pivot order.
 
-    Zero-to-round-off columns are never picked. Among candidates whose remaining norms tie
+    Zero-to-round-off columns (``weak`` as in :func:`unit_columns`) are never picked. Among candidates whose remaining norms tie
     (within :data:`PIVOT_TIE_RTOL`) the one of lowest ``priority`` (``(k,)``, default the
     column index) wins, so the subset does not depend on memory layout or round-off; pass the
     priorities of the parameters to make it independent of column order too."""
     with single_threaded():
-        return _pivots(np.array(unit_columns(jac), dtype=float), rank, priority)
+        return _pivots(np.array(unit_columns(jac, weak=weak), dtype=float), rank, priority)
 
 
 def _pivots(unit, rank, priority):
@@ -290,12 +291,13 @@ def _pivots(unit, rank, priority):
     return chosen
 
 
-def dependent_columns(jac: np.ndarray, rank: int, priority=None) -> list[int]:
+def dependent_columns(jac: np.ndarray, rank: int, priority=None,
+                      weak: np.ndarray | None = None) -> list[int]:
     """Indices (sorted) of the columns a pivoted QR of the unit-column Jacobian leaves after
     the first ``rank`` pivots: each is a combination of the others (a redundant parameter).
-    See :func:`independent_columns` for ties and ``priority``."""
+    See :func:`independent_columns` for ties, ``priority`` and ``weak``."""
     k = np.shape(jac)[1]
-    keep = set(independent_columns(jac, rank, priority))
+    keep = set(independent_columns(jac, rank, priority, weak))
     return sorted(i for i in range(k) if i not in keep)
 
 
@@ -304,10 +306,12 @@ def dependent_columns(jac: np.ndarray, rank: int, priority=None) -> list[int]:
 PARALLEL_COLUMNS_TOL = 1e-10
 
 
-def parallel_columns(jac: np.ndarray, tol: float = PARALLEL_COLUMNS_TOL) -> list[tuple[int, int]]:
-    """Pairs ``(i, j)``, ``i < j``, of non-zero columns that are parallel: parameter ``j``
-    moves the pose exactly as parameter ``i`` does (up to scale)."""
-    unit = unit_columns(jac)
+def parallel_columns(jac: np.ndarray, tol: float = PARALLEL_COLUMNS_TOL,
+                     weak: np.ndarray | None = None) -> list[tuple[int, int]]:
+    """Pairs ``(i, j)``, ``i < j``, of non-zero columns (``weak`` ones are zero, as in
+    :func:`unit_columns`) that are parallel: parameter ``j`` moves the pose exactly as
+    parameter ``i`` does (up to scale)."""
+    unit = unit_columns(jac, weak=weak)
     nonzero = np.linalg.norm(unit, axis=0) > 0
     gram = np.abs(unit.T @ unit)
     i, j = np.nonzero(np.triu(gram > 1 - tol, k=1) & nonzero[:, None] & nonzero[None, :])

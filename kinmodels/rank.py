@@ -8,13 +8,15 @@ of the largest. Two things can move that count without any change of geometry:
   is a structural zero computed with cancellation (Mooring's along the Kinova's axes, whose
   1e-12-level components leave columns of 1e-11) carries round-off of 1e-5 of itself after
   scaling: a spurious direction. Which columns are weak is decided from the columns' own
-  round-off, seen by moving the parameters by :data:`PERTURBATION` (relative; the same move
-  whatever the units): the *noise* of column ``j`` is ``|J_j(p') - J_j(p)| / |J_j(p)|``.
-  Genuine columns of exact Jacobians move by ~1e-14 of themselves, of fourth-order central
-  differences by ~1e-12 (measured over the catalogue); structural zeros by 1e-4 and more. A
+  round-off, seen by moving each parameter by :data:`PERTURBATION` of ``max(|p_j|, scale_j)``
+  (the scale L for lengths, 1 otherwise): the *noise* of column ``j`` is ``|J_j(p') -
+  J_j(p)| / |J_j(p)|``. Genuine columns of exact Jacobians move by ~1e-14 of themselves, of
+  fourth-order central differences by ~1e-12 (measured over the catalogue); structural zeros
+  left at 1e-11 by 1e-4 and more; the SO-100's near-zeros of 5e-6 by 2e-10 (exact) to 2e-8
+  (central), kept, and adding no rank. A
   column whose noise exceeds :data:`COLUMN_NOISE_RTOL` is zero for the decision. Rescaling a
-  column (a parameter's unit) scales its noise's numerator and denominator alike, so the
-  decision does not depend on units. Columns below
+  column (a parameter's unit) for the same physical move scales its noise's numerator and
+  denominator alike, so the decision does not depend on units. Columns below
   :data:`~kinmodels.identification.ZERO_COLUMN_RTOL` of the largest norm are zero too
   (round-off of the data moves with no parameter); that bound is eleven decades below the
   catalogue's genuine columns, so no unit change within eight decades reaches it. Without a
@@ -43,8 +45,9 @@ RANK_MARGIN = 100.0
 #: exceeds this is weak. Round-off of e in a unit column can surface as a singular value of
 #: ~e; at this bound such a value is at the top of the ambiguity window (RANK_RTOL *
 #: RANK_MARGIN), so it is either reported ambiguous or exceeds the window's reach as a column
-#: set to zero. Genuine columns' noise (<= 1e-12) is five decades below, structural zeros'
-#: (>= 1e-4) three above.
+#: set to zero. Genuine columns' noise (<= 1e-12) is five decades below, the structural zeros
+#: left at 1e-11 (>= 7e-5) three above; near-zeros in between (the SO-100's, 2e-10 to 2e-8)
+#: are kept and decided by the singular values.
 COLUMN_NOISE_RTOL = RANK_RTOL * RANK_MARGIN
 #: The relative parameter move that shows a column's round-off: a few units in the last
 #: place, far below any geometry (1e-15 L).
@@ -67,6 +70,8 @@ def column_noise(jac: np.ndarray, moved: np.ndarray) -> np.ndarray:
     jac, moved = np.asarray(jac, dtype=float), np.asarray(moved, dtype=float)
     if jac.shape != moved.shape:
         raise ValueError(f"Jacobians of shapes {jac.shape} and {moved.shape} do not compare")
+    if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(moved))):
+        raise ValueError("a Jacobian with non-finite entries has no rank to decide")
     norms = np.linalg.norm(jac, axis=0)
     change = np.linalg.norm(moved - jac, axis=0)
     out = np.full(norms.shape, np.inf)
@@ -98,6 +103,9 @@ class RankDecision:
     singular_values: np.ndarray
     weak: tuple[int, ...]
     noise: float = float("nan")
+    #: the columns whose noise (or norm) lies within RANK_MARGIN of its bound: set to zero
+    #: or kept depending on the margin, they too can make a decision ambiguous
+    near_bound: tuple[int, ...] = ()
 
     @property
     def ambiguous(self) -> bool:
@@ -111,7 +119,7 @@ class RankDecision:
     def to_dict(self) -> dict:
         return {"rank": self.rank, "low": self.low, "high": self.high,
                 "ambiguous": self.ambiguous, "near_tolerance": self.near_tolerance(),
-                "weak_columns": list(self.weak),
+                "weak_columns": list(self.weak), "columns_near_bound": list(self.near_bound),
                 "column_noise": None if np.isnan(self.noise) else self.noise}
 
 
@@ -151,4 +159,5 @@ def rank_decision(jac: np.ndarray, moved: np.ndarray | None = None, rtol: float 
     high, _ = count(1.0 / margin)
     rel = s / s[0] if s[0] > 0 else s
     weak = tuple(int(i) for i in np.flatnonzero(weak_at(1.0)))
-    return RankDecision(rank, min(low, rank), max(high, rank), rel, weak, noise)
+    near = tuple(int(i) for i in np.flatnonzero(weak_at(margin) & ~weak_at(1.0 / margin)))
+    return RankDecision(rank, min(low, rank), max(high, rank), rel, weak, noise, near)

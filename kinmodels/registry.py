@@ -283,7 +283,9 @@ class Registry:
             "robot": (self.robots, self.robot_plugin, info.robots),
             "kind": (self.reading_kinds, self.kind_plugin, info.kinds)}[kind]
         if kind == "kind":
-            self._check_kind(item)
+            from .calibration.kinds import check_reading_kind
+
+            check_reading_kind(item, self.kind_columns())
         if kind == "model":
             if inspect.isclass(item) and issubclass(item, Model):
                 item = item()
@@ -302,31 +304,6 @@ class Registry:
         table[name] = item
         owner[name] = info.name
         names.append(name)
-
-    def _check_kind(self, item) -> None:
-        """A reading kind must be a ReadingKind instance whose name and columns are free."""
-        from .calibration.kinds import BUILTIN_KINDS, ReadingKind
-
-        if not isinstance(item, ReadingKind):
-            raise PluginError(f"register() was given {item!r}, not a "
-                              "kinmodels.calibration.kinds.ReadingKind instance")
-        name = getattr(item, "name", None)
-        if name in {k.name for k in BUILTIN_KINDS}:
-            raise PluginError(f"reading kind name {name!r} is built in")
-        columns = getattr(item, "columns", None)
-        if not isinstance(columns, dict) or not columns or any(
-                t not in ("length", "angle", "number", "label") for t in columns.values()):
-            raise PluginError(f"reading kind {name!r}: columns must be a non-empty "
-                              "{name: 'length' | 'angle' | 'number' | 'label'}")
-        from .measurement_table import builtin_column
-
-        taken = self.kind_columns()
-        # headers are read in lower case: a column named otherwise could never be read
-        clash = [c for c in columns if not isinstance(c, str) or c != c.lower() or c in taken
-                 or builtin_column(c)]
-        if clash:
-            raise PluginError(f"reading kind {name!r}: column(s) {clash} are taken, or not "
-                              "lower-case names")
 
     def _withdraw(self, info: PluginInfo) -> None:
         for names, table, owner in ((info.models, self.models, self.model_plugin),

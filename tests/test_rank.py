@@ -48,13 +48,14 @@ def test_a_clear_gap_is_decided():
 @pytest.mark.parametrize("value", [3e-9, 3e-10])
 def test_a_singular_value_near_the_tolerance_is_ambiguous(value):
     """Orthogonal unit columns, one tilted into another's direction by ``value``: its singular
-    value is ~value/sqrt(2), within RANK_MARGIN of RANK_RTOL, so low and high differ."""
+    value relative to the largest is ~value/2, within RANK_MARGIN of RANK_RTOL, so low and
+    high differ."""
     a = np.zeros((8, 5))
     a[:4, :4] = np.eye(4)
     a[0, 4], a[4, 4] = 1.0, value
     d = rank_decision(a)
     assert d.ambiguous and (d.low, d.high) == (4, 5)
-    assert d.rank == (5 if value / np.sqrt(2) > RANK_RTOL else 4)
+    assert d.rank == (5 if value / 2 > RANK_RTOL else 4)
     (near,) = d.near_tolerance()
     assert near == pytest.approx(value / 2, rel=0.05)  # relative to the largest, sqrt(2)
     assert d.to_dict()["ambiguous"] is True
@@ -75,8 +76,32 @@ def test_a_noisy_column_is_weak_whatever_its_norm():
     assert d.weak == (4,) and d.rank == 4 and not d.ambiguous
     # without the moved Jacobian only the norms decide: both count
     assert rank_decision(a).rank == 5 and rank_decision(a).weak == ()
-    a[:, 2] *= 1e-12  # below ZERO_COLUMN_RTOL: zero whatever its noise
+    a[:, 2] *= 1e-12  # below ZERO_COLUMN_RTOL: zero by its norm, though it does not move
+    moved[:, 2] *= 1e-12
+    assert column_noise(a, moved)[2] == 0
     assert 2 in rank_decision(a, moved).weak and 2 in rank_decision(a).weak
+
+
+def test_a_column_near_the_noise_bound_is_named_and_makes_the_decision_ambiguous():
+    """A near-copy column (a direction of its own, singular value ~1e-3) whose noise is
+    2e-8, within RANK_MARGIN of COLUMN_NOISE_RTOL: kept at the bound, zero at the low count:
+    ambiguous, and the column named, though no singular value is near the tolerance."""
+    rng = np.random.default_rng(2)
+    a = rng.standard_normal((40, 4))
+    a[:, 3] = a[:, 0] + 1e-3 * rng.standard_normal(40)
+    moved = a.copy()
+    moved[:, 3] *= 1 + 2e-8
+    d = rank_decision(a, moved)
+    assert (d.rank, d.low, d.high) == (4, 3, 4) and d.ambiguous
+    assert d.near_bound == (3,) and d.near_tolerance() == []
+
+
+def test_a_jacobian_with_nan_has_no_rank():
+    a = np.eye(3)
+    bad = a.copy()
+    bad[1, 1] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        rank_decision(bad, a)
 
 
 def test_a_zero_column_is_weak_and_empty_input_is_rank_zero():
@@ -190,6 +215,7 @@ def test_rank_is_invariant(name, robot):
     k = jac.shape[1]
     perm = rng.permutation(k)
     decisions["permuted"] = rank_decision(jac[:, perm], moved[:, perm])
+    # the same physical move in other units: every column, and its change, rescaled alike
     units = 10.0 ** rng.uniform(-UNIT_DECADES, UNIT_DECADES, k)
     decisions["units"] = rank_decision(jac * units, moved * units)
     p = model.from_screw(chain)

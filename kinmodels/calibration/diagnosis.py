@@ -145,27 +145,30 @@ def verdicts(result, residual_variance: float, equations: int) -> list[str]:
                    "markers fitted)")
     ratio = beyond_noise(held, held.rows or 0, residual_variance, mine.unknowns, equations,
                          mine.folds)
-    best = _supported(levels)
-    # the fit matches its own readings far better than others: by the F test above, or,
-    # where a simpler level predicts as well, by the plain ratio of the two errors
+    best, bound = _supported(levels)
+    # the fit matches its own readings far better than others, where a simpler level
+    # predicts as well: the plain ratio of its held-out to its own residuals
     gap = (held.scale / mine.train.scale if held.scale and mine.train.scale else None)
-    if ratio is None and best is not None and gap is not None and gap > PRACTICAL_RATIO:
-        ratio = gap
-    if ratio is not None:
+    gapped = ratio is None and best is not None and gap is not None and gap > PRACTICAL_RATIO
+    if ratio is not None or gapped:
         what = (f"overfitting: {best.label} ({best.unknowns} unknowns) predicts them at least "
-                f"as well ({_compared(best, mine)}): calibrate at that level (--level "
-                f"{best.level}) "
-                "or let the data choose (kinmodels compare)" if best is not None else
-                "too few readings for its unknowns, readings that do not span the workspace, "
-                "or a model that cannot describe the robot")
+                f"as well ({_compared(best, mine, bound)}): calibrate at that level (--level "
+                f"{best.level}) or let the data choose (kinmodels compare)" if best is not None
+                else "too few readings for its unknowns, readings that do not span the "
+                "workspace, or a model that cannot describe the robot")
+        excess = (f"{ratio:.3g} times what the fit's residuals ({_mm(mine.train)}) and the "
+                  f"noise explain at new configurations for {mine.unknowns} unknowns"
+                  if ratio is not None else
+                  f"{gap:.3g} times the fit's own residuals ({_mm(mine.train)}, "
+                  f"{mine.train.scale:.3g} times the noise)")
         out.append(f"the held-out errors ({_mm(held)}, {held.scale:.3g} times the stated "
-                   f"noise) are {ratio:.3g} times what the fit's residuals ({_mm(mine.train)}) "
-                   f"and the noise explain for {mine.unknowns} unknowns: {what}")
+                   f"noise) are {excess}: {what}")
     elif best is not None:
         out.append(f"{best.label} ({best.unknowns} unknowns) predicts the held-out readings "
                    f"at least as well as {mine.label} ({mine.unknowns} unknowns), within one "
-                   f"standard error ({_compared(best, mine)}); these readings support no more "
-                   f"than {best.label} (kinmodels compare chooses by cross-validation)")
+                   f"standard error of the best ({_compared(best, mine, bound)}); these "
+                   f"readings support no more than {best.label} (kinmodels compare chooses by "
+                   "cross-validation)")
     elif held.scale is not None and held.scale <= RESIDUAL_SCALE_LIMIT:
         out.append(f"the held-out readings confirm the fit: their errors are {held.scale:.3g} "
                    "times the stated noise")
@@ -185,21 +188,28 @@ def _level_score(level) -> tuple[float, float]:
 
 def _supported(levels):
     """The simpler level the held-out readings support by the one-standard-error rule (as
-    ``kinmodels compare``), or ``None`` when that is the last (the fit itself)."""
+    ``kinmodels compare``) and the bound it met (the best score plus its standard error);
+    ``(None, None)`` when that is the fit itself, or when the best score's standard error is
+    unknown (one held-out reading: the rule could then tell no level from another)."""
     from .validate import one_standard_error_choice
 
     judged = [lv for lv in levels if lv.held_out is not None]
     if len(judged) < 2 or judged[-1] is not levels[-1]:
-        return None
-    j = one_standard_error_choice([_level_score(lv) for lv in judged],
-                                  [lv.unknowns for lv in judged])
-    return judged[j] if judged[j].unknowns < levels[-1].unknowns else None
+        return None, None
+    scores = [_level_score(lv) for lv in judged]
+    best = min(scores, key=lambda t: t[0])
+    if not np.isfinite(best[1]):
+        return None, None
+    j = one_standard_error_choice(scores, [lv.unknowns for lv in judged])
+    if judged[j].unknowns >= levels[-1].unknowns:
+        return None, None
+    return judged[j], best[0] + best[1]
 
 
-def _compared(simpler, mine) -> str:
+def _compared(simpler, mine, bound) -> str:
     """Two levels' held-out errors in the units they were judged in, then by kind."""
-    (a, se), (b, _) = _level_score(simpler), _level_score(mine)
-    text = (f"mean square of normalised errors {a:.3g} +- {se:.2g} against {b:.3g}; "
+    a, b = _level_score(simpler)[0], _level_score(mine)[0]
+    text = (f"mean square of normalised errors {a:.3g} against {b:.3g}, the bound {bound:.3g}; "
             f"positions {_mm(simpler.held_out)} against {_mm(mine.held_out)}")
     ra, rb = simpler.held_out.orientation_rms, mine.held_out.orientation_rms
     if ra is not None and rb is not None:

@@ -219,3 +219,29 @@ def kind_for(meas, kinds=()) -> ReadingKind:
     known = ", ".join(k.name for k in (*kinds, *BUILTIN_KINDS))
     raise MeasurementFileError(f"no reading kind {meas.kind!r} is registered (known: {known})",
                                file=meas.source)
+
+
+def check_reading_kind(item, taken: dict) -> None:
+    """Refuse (:class:`~kinmodels.errors.PluginError`) a registered reading kind that is no
+    :class:`ReadingKind`, takes a built-in kind's name, or declares columns that are no
+    ``{name: 'length' | 'angle' | 'number' | 'label'}``, are already read (``taken``: the
+    other kinds' columns; the readings' own) or are not lower case (headers are read so)."""
+    from ..errors import PluginError
+    from ..measurement_table import builtin_column
+
+    if not isinstance(item, ReadingKind):
+        raise PluginError(f"register() was given {item!r}, not a "
+                          "kinmodels.calibration.kinds.ReadingKind instance")
+    name = getattr(item, "name", None)
+    if name in {k.name for k in BUILTIN_KINDS}:
+        raise PluginError(f"reading kind name {name!r} is built in")
+    columns = getattr(item, "columns", None)
+    if not isinstance(columns, dict) or not columns or any(
+            t not in ("length", "angle", "number", "label") for t in columns.values()):
+        raise PluginError(f"reading kind {name!r}: columns must be a non-empty "
+                          "{name: 'length' | 'angle' | 'number' | 'label'}")
+    clash = [c for c in columns if not isinstance(c, str) or c != c.lower() or c in taken
+             or builtin_column(c)]
+    if clash:
+        raise PluginError(f"reading kind {name!r}: column(s) {clash} are taken, or not "
+                          "lower-case names")

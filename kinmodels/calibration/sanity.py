@@ -224,7 +224,7 @@ def check_misfit(position_rms: float, orientation_rms: float | None, length: flo
     """Refuse readings the nominal robot with its frames fitted misses by ``position_rms``
     (m) beyond :data:`MISFIT_LIMIT` of ``length``, or by ``orientation_rms`` (rad) beyond
     :data:`MISFIT_ANGLE`. ``explained`` names the column and unit that explain it (from
-    :func:`misfit_candidates` tried by the caller), if any; ``stray``: ``(line, words)`` of
+    :func:`misfit_candidates` tried by the caller), if any; ``stray``: ``(where, words)`` of
     the few readings that alone miss by more than the limits, while the others do not."""
     if "misfit" in accept or misfit_score(position_rms, orientation_rms, length) <= 1:
         return
@@ -240,10 +240,11 @@ def check_misfit(position_rms: float, orientation_rms: float | None, length: flo
     if explained:
         why = explained
     elif stray:
-        shown = "; ".join(f"line {line}: {words}" for line, words in stray[:5])
+        shown = "; ".join(f"{where}: {words}" for where, words in stray[:5])
         more = f" and {len(stray) - 5} more" if len(stray) > 5 else ""
         why = (f"the other readings fit, these do not ({shown}{more}): typing errors? correct "
-               "or remove them (or keep them with --accept misfit --exclude-outliers)")
+               "or remove them, or accept this check and let the fit leave outliers out "
+               "(exclude_outliers, --exclude-outliers SIGMAS)")
     else:
         why = ("not this robot, joints in another order or sense, a marker far from where it "
                "is stated, a unit, or an orientation convention (quaternions scalar first, "
@@ -256,7 +257,8 @@ def check_misfit(position_rms: float, orientation_rms: float | None, length: flo
 def stray_readings(position: np.ndarray, orientation: np.ndarray | None, lines, length: float
                    ) -> list[tuple[int, str]]:
     """The readings that alone miss the nominal robot beyond the misfit limits while most
-    (the median) do not: ``(line, words)``, worst first; empty when the median misses too.
+    (the median) do not: ``(where, words)`` (``"line 7"``, or ``"reading 6"`` for readings
+    not from a file), worst first; empty when the median misses too.
     ``position`` ``(N,)`` m and ``orientation`` ``(N,)`` rad per-reading errors (``nan``
     where not measured), ``lines`` ``(N,)``."""
     score = np.where(np.isfinite(position), position / (MISFIT_LIMIT * length), 0.0)
@@ -273,7 +275,8 @@ def stray_readings(position: np.ndarray, orientation: np.ndarray | None, lines, 
         if orientation is not None and np.isfinite(orientation[i]) \
                 and orientation[i] > MISFIT_ANGLE:
             words = ", ".join(w for w in (words, f"turned {orientation[i]:.3g} rad") if w)
-        out.append((int(lines[i]), words))
+        where = f"line {int(lines[i])}" if lines[i] else f"reading {int(i)}"
+        out.append((where, words))
     return out
 
 

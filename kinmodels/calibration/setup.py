@@ -316,8 +316,9 @@ def prepare(model, nominal_params, structure, measurements, *, validation, kfold
                                "a unit mistake? (a bare number is in radians)")
     for meas in [measurements] + ([validation] if validation is not None else []):
         check_joint_columns(meas, kinds, joint_limits, length, accept)
-    for meas in [train] + ([validation] if validation is not None else []):
-        check_duplicates_and_constants(meas, accept)
+    check_duplicates_and_constants(train, accept)
+    if validation is not None:  # a joint held still in a check file is no fault of it
+        check_duplicates_and_constants(validation, tuple(accept) + ("constant",))
 
     ids = train.marker_ids
     known = {str(k): v for k, v in (markers or {}).items()}

@@ -154,6 +154,18 @@ def test_one_typing_error_is_named_by_its_line(camera_job, fit):
                        match=r"the other readings fit, these do not \(line 8: \d+(\.\d+)? mm "
                              r"off\): typing errors\?"):
         fit("cpc", robot, bad)
+    # readings not from a file: named by their index
+    with pytest.raises(ImplausibleReadingsError, match=r"do not \(reading 6: "):
+        fit("cpc", robot, replace(meas, positions=pos))
+
+
+def test_a_validation_file_may_hold_a_joint_still(camera_job, fit):
+    robot, sim = camera_job()
+    q = np.tile([0.3, -1.0, 1.2, 0.25, 0.4, 0.25], (10, 1))
+    q[:, [0, 1, 2, 4, 5]] += np.linspace(-0.5, 0.5, 10)[:, None]  # q4 stays at 0.25
+    still = camera_job(seed=9, configurations=q, test_count=0)[1].measurements
+    result = fit("cpc", robot, sim.measurements, validation=replace(still, source="v.csv"))
+    assert result.validation_after is not None
 
 
 def test_a_validation_file_is_checked_as_the_training_one(camera_job, fit):

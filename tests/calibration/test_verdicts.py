@@ -119,7 +119,7 @@ def test_gates_exit_1_and_keep_the_evidence_not_the_robot(camera_job, tmp_path):
     text = report.read_text()  # the report says why, first
     assert text.index("## Gates: FAILED") < text.index("## Levels")
     assert "--fail-above 0.5: the held-out errors" in text
-    assert "the calibrated chain and URDF were not written" in text
+    assert f"not written: {out}" in text
     data = _strict(rep.read_text())
     assert data["gates"]["failed"] and data["gates"]["fail_above"] == 0.5
     small = runner.invoke(main, base + ["--max-error", "0.5mm"])
@@ -142,3 +142,12 @@ def test_a_gate_without_held_out_readings_cross_validates(camera_job, tmp_path):
     data = _strict(rep.read_text())
     assert data["validation"]["source"] == "5-fold"
     assert np.isfinite(data["held_out_scale"]) and data["held_out_scale"] < 2
+
+
+def test_one_held_out_reading_supports_no_simpler_level(camera_job, fit):
+    """One held-out reading gives no standard error: no level is called as good as another
+    on it (the frames alone are twice as far from it as the calibration here)."""
+    robot, sim = camera_job(count=60, test_count=1)
+    result = fit("cpc", robot, sim.measurements)
+    assert result.validation_after.count == 1
+    assert not any("at least as well" in d for d in result.diagnoses), result.diagnoses
