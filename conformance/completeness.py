@@ -35,7 +35,7 @@ from kinmodels.chain import forward_kinematics, same_robot
 from kinmodels.errors import KinmodelsError, ModelContractError
 from kinmodels.identification import (dependent_columns, identification_jacobian,
                                       length_scales, parallel_columns, random_configurations)
-from kinmodels.rank import perturbed_parameters, rank_decision
+from kinmodels.rank import needs_moved_jacobian, perturbed_parameters, rank_decision
 from kinmodels.screw import pose_error
 from kinmodels.structure import complete_parameter_count
 
@@ -154,10 +154,11 @@ def rank_report(model, params, structure, length: float, rng: np.random.Generato
     if not np.all(np.isfinite(jac)):
         raise ModelContractError(f"model {model.name!r}: its identification Jacobian ("
                                  f"{choice.method}) has non-finite entries")
-    # the same Jacobian a few ulps away shows each column's round-off (kinmodels.rank)
+    # the same Jacobian a few ulps away shows each column's round-off (kinmodels.rank), where
+    # a column is small enough for it to matter
     moved = identification_jacobian(
         model, perturbed_parameters(params, length_scales(model, structure, length), rng), q,
-        structure, length=length, method=choice.method)
+        structure, length=length, method=choice.method) if needs_moved_jacobian(jac) else jac
     pose = rank_decision(jac, moved)
     rank = pose.rank
     # position of a tool point off the joint axes: the tool origin moved by TOOL_POINT * L

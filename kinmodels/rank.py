@@ -54,6 +54,23 @@ COLUMN_NOISE_RTOL = RANK_RTOL * RANK_MARGIN
 PERTURBATION = 1e-15
 
 
+#: Columns at least this fraction of the largest carry round-off of at most ~eps / 1e-3 =
+#: 2e-13 of themselves (an exact Jacobian's round-off is ~eps of the largest column; fourth-
+#: order central differences' ~eps / h = 2e-13 of it, so 2e-10 of such a column), below the
+#: noise window's low edge (COLUMN_NOISE_RTOL / RANK_MARGIN = 1e-9): only smaller columns
+#: need the moved Jacobian to show their round-off (:func:`needs_moved_jacobian`).
+SUSPECT_COLUMN_RTOL = 1e-3
+
+
+def needs_moved_jacobian(jac: np.ndarray) -> bool:
+    """Whether some non-zero column of ``jac`` ``(m, k)`` is small enough
+    (:data:`SUSPECT_COLUMN_RTOL` of the largest) for its round-off to matter; where none is,
+    ``jac`` itself may stand for the moved Jacobian (no column then counts as noisy)."""
+    norms = np.linalg.norm(np.asarray(jac, dtype=float), axis=0)
+    top = float(np.max(norms, initial=0.0))
+    return bool(np.any((norms > 0) & (norms < SUSPECT_COLUMN_RTOL * top)))
+
+
 def perturbed_parameters(params: np.ndarray, scales: np.ndarray,
                          rng: np.random.Generator, size: float = PERTURBATION) -> np.ndarray:
     """``params`` ``(k,)`` moved by ``size`` of ``max(|p_j|, scales_j)`` with random signs
@@ -132,16 +149,17 @@ def rank_decision(jac: np.ndarray, moved: np.ndarray | None = None, rtol: float 
     k = jac.shape[1] if jac.ndim == 2 else 0
     if jac.size == 0:
         return RankDecision(0, 0, 0, np.zeros(0), tuple(range(k)))
+    norms = np.linalg.norm(jac, axis=0)
     if moved is None:
-        norms = np.linalg.norm(jac, axis=0)
-
         def weak_at(factor):
             return zero_columns(norms, ZERO_COLUMN_RTOL * factor)
         noise = float("nan")
     else:
-        def weak_at(factor):
-            return round_off_columns(jac, moved, COLUMN_NOISE_RTOL / factor)
         col_noise = column_noise(jac, moved)
+        zero = zero_columns(norms)  # as round_off_columns, computed once
+
+        def weak_at(factor):
+            return (col_noise > COLUMN_NOISE_RTOL / factor) | zero
         kept = col_noise[~weak_at(1.0)]
         noise = float(kept.max()) if kept.size else float("nan")
 

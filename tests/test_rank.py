@@ -12,8 +12,8 @@ import pytest
 
 from kinmodels.identification import (RANK_RTOL, identification_jacobian, length_scales,
                                       numerical_rank, random_configurations)
-from kinmodels.rank import (COLUMN_NOISE_RTOL, column_noise, perturbed_parameters,
-                            rank_decision, round_off_columns)
+from kinmodels.rank import (COLUMN_NOISE_RTOL, column_noise, needs_moved_jacobian,
+                            perturbed_parameters, rank_decision, round_off_columns)
 from kinmodels.reading_inputs import bind_inputs
 from kinmodels.registry import load_registry
 from kinmodels.structure import complete_parameter_count
@@ -94,6 +94,15 @@ def test_a_column_near_the_noise_bound_is_named_and_makes_the_decision_ambiguous
     d = rank_decision(a, moved)
     assert (d.rank, d.low, d.high) == (4, 3, 4) and d.ambiguous
     assert d.near_bound == (3,) and d.near_tolerance() == []
+
+
+def test_only_small_columns_need_the_moved_jacobian():
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal((30, 4))
+    a[:, 3] = 0.0  # an exact zero is zero: no round-off to show
+    assert not needs_moved_jacobian(a)
+    a[:, 2] *= 1e-4
+    assert needs_moved_jacobian(a)
 
 
 def test_a_jacobian_with_nan_has_no_rank():
@@ -234,6 +243,10 @@ def test_rank_is_invariant(name, robot):
         kinds = model.joint_kinds(structure)
         beyond = 2 * kinds.count("R") + 4 * kinds.count("P") if name == "poe" else 0
         assert base.rank <= complete_parameter_count(kinds) + beyond
+    # where no column is small, the Jacobian itself stands for the moved one (as the harness
+    # and calibration do): the same decision
+    if not needs_moved_jacobian(jac):
+        assert rank_decision(jac, jac).rank == base.rank
     # the weak columns are the same whatever the units or the column order
     auto = rank_decision(jac, moved)
     assert decisions["units"].weak == auto.weak

@@ -10,7 +10,7 @@ import numpy as np
 import scipy.optimize
 import scipy.stats
 
-from ..rank import round_off_columns, perturbed_parameters
+from ..rank import needs_moved_jacobian, perturbed_parameters, round_off_columns
 from .constraints import ExtraRows
 from .identifiability import choose_unknowns
 
@@ -100,7 +100,8 @@ def _choose(obj, x, jac, stages, scales):
     """:func:`choose_unknowns` at ``x`` with the columns whose round-off a few-ulp move of
     the unknowns shows (:func:`kinmodels.rank.round_off_columns`) held as zero: a structural zero
     left at 1e-11 by cancellation is no direction to fit."""
-    moved = obj.full_jacobian(perturbed_parameters(x, scales, np.random.default_rng(0)))
+    moved = (obj.full_jacobian(perturbed_parameters(x, scales, np.random.default_rng(0)))
+             if needs_moved_jacobian(jac) else jac)
     return choose_unknowns(jac, stages, weak=round_off_columns(jac, moved))
 
 
