@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .calibration.diagnosis import change
+from .calibration.result import position_mm
 from .chain_io import write_atomic
 from .errors import KinmodelsError
 
@@ -157,16 +158,12 @@ def _stats_row(label, before, after, pose: bool):
 
 
 def _level_rows(result) -> list[list[str]]:
-    def mm(stats):
-        return "-" if stats is None or not np.isfinite(stats.position_rms) else \
-            f"{stats.position_rms * 1e3:.4g}"
-
     rows = []
     for lv in result.levels:
         scale = "-" if lv.held_out is None or lv.held_out.scale is None else \
             f"{lv.held_out.scale:.3g}"
-        rows.append([lv.label, lv.level, str(lv.unknowns), mm(lv.train), mm(lv.held_out),
-                     scale, f"{lv.chi2:.5g} / {lv.dof}"])
+        rows.append([lv.label, lv.level, str(lv.unknowns), position_mm(lv.train),
+                     position_mm(lv.held_out), scale, f"{lv.chi2:.5g} / {lv.dof}"])
     return rows
 
 

@@ -7,10 +7,7 @@ import numpy as np
 from rich.markup import escape
 from rich.table import Table
 
-
-def _mm(stats) -> str:
-    return "-" if stats is None or not np.isfinite(stats.position_rms) else \
-        f"{stats.position_rms * 1e3:.4g}"
+from .calibration.result import position_mm
 
 
 def _scale(stats) -> str:
@@ -25,7 +22,7 @@ def levels_table(levels, title: str) -> Table:
                 "held-out / noise", "chi-square / dof"):
         table.add_column(col, justify="left" if col in ("level", "model") else "right")
     for lv in levels:
-        table.add_row(lv.level, lv.label, str(lv.unknowns), _mm(lv.train), _mm(lv.held_out),
+        table.add_row(lv.level, lv.label, str(lv.unknowns), position_mm(lv.train), position_mm(lv.held_out),
                       _scale(lv.held_out), f"{lv.chi2:.5g} / {lv.dof}")
     return table
 

@@ -93,3 +93,12 @@ def signed_angle(a, b, axis) -> float:
     (both perpendicular to ``axis``)."""
     a, b, axis = (np.asarray(x, dtype=float) for x in (a, b, axis))
     return math.atan2(dot3(cross3(a, b), axis), dot3(a, b))
+
+
+def rms_spread(points) -> float:
+    """The RMS distance of points ``(N, 3)`` from their centre (0 for none): the size of a
+    cloud of positions, whatever frame it is in."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    if not len(p):
+        return 0.0
+    return float(np.sqrt(np.mean(np.sum((p - p.mean(axis=0)) ** 2, axis=1))))

@@ -131,12 +131,6 @@ class Measurements:
         """The distinct marker ids, in order of first appearance."""
         return tuple(dict.fromkeys(self.markers.tolist()))
 
-    @property
-    def rows_per_reading(self) -> int:
-        """Scalar equations of a complete reading: 3 for a point, 6 for a pose (partial
-        readings and other kinds: :mod:`kinmodels.calibration.kinds`)."""
-        return 6 if self.kind == "pose" else 3
-
     def position_measured(self) -> np.ndarray:
         """The coordinates measured ``(N, 3)`` bool (none for kinds other than point and
         pose)."""

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .validate import (PRACTICAL_RATIO, beyond_noise, held_out_score,
+                       one_standard_error_choice)
+
 #: The residuals are "at the noise" when their RMS, in units of the stated noise, is below
 #: this: with 100 readings the RMS of unit normal residuals stays within 1 +- 0.1, so 1.5 is a
 #: misfit, not chance.
@@ -120,8 +123,6 @@ def verdicts(result, residual_variance: float, equations: int) -> list[str]:
     """What the lower levels and the readings not fitted say of ``result``: the improvement
     over the frames-only baseline, overfitting (:func:`~.validate.beyond_noise`) with the
     simpler level that predicts better, and whether held-out readings confirm the noise."""
-    from .validate import PRACTICAL_RATIO, beyond_noise
-
     levels = result.levels
     if not levels:
         return []
@@ -178,8 +179,6 @@ def verdicts(result, residual_variance: float, equations: int) -> list[str]:
 def _level_score(level) -> tuple[float, float]:
     """A level's held-out score and its standard error (:func:`~.validate.held_out_score`);
     the plain mean square where the per-reading residuals are not kept."""
-    from .validate import held_out_score
-
     stats = level.held_out
     if level.held_out_sq is not None and stats.rows:
         return held_out_score(level.held_out_sq, stats.rows)
@@ -191,8 +190,6 @@ def _supported(levels):
     ``kinmodels compare``) and the bound it met (the best score plus its standard error);
     ``(None, None)`` when that is the fit itself, or when the best score's standard error is
     unknown (one held-out reading: the rule could then tell no level from another)."""
-    from .validate import one_standard_error_choice
-
     judged = [lv for lv in levels if lv.held_out is not None]
     if len(judged) < 2 or judged[-1] is not levels[-1]:
         return None, None

@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from ..errors import MeasurementFileError
+from ..errors import CalibrationError, MeasurementFileError
 from ..identification import single_threaded
 from ..screw import pose_from_vector
 from .capacity import capacity_check
@@ -93,8 +93,6 @@ def calibrate(model, nominal_params, structure, measurements, *, validation=None
     if exclude_outliers is None:
         return _calibrate(prepare(model, nominal_params, structure, measurements, **options))
     if not (np.isfinite(exclude_outliers) and exclude_outliers > 0):
-        from ..errors import CalibrationError
-
         raise CalibrationError(f"exclude_outliers is a number of sigmas > 0, got "
                                f"{exclude_outliers!r}")
     first = _calibrate(prepare(model, nominal_params, structure, measurements, **options))

@@ -30,6 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..geometry import rms_spread
 from ..measurements import Measurements
 from .kinds import ReadingKind, kind_for
 from .rotations import frame_left_jacobian, frame_rotation, left_jacobian
@@ -263,8 +264,7 @@ class Problem:
     def spread(self, x: np.ndarray) -> float:
         """The predicted marker positions' RMS distance from their centre (m): the size of
         what the robot does across these readings, whatever the instrument frame."""
-        p, _ = self.predict(x)
-        return float(np.sqrt(np.mean(np.sum((p - p.mean(axis=0)) ** 2, axis=1))))
+        return rms_spread(self.predict(x)[0])
 
     def spread_jacobian(self, x: np.ndarray, columns=None) -> np.ndarray:
         """The derivative of :meth:`spread` with respect to every unknown ``(size,)``:

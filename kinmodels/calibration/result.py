@@ -45,6 +45,13 @@ def reading_norms(errors: np.ndarray, mask: np.ndarray, row_units, unit: str = "
     return out
 
 
+def position_mm(stats) -> str:
+    """A table cell: the position RMS of ``stats`` in millimetres, ``"-"`` for no stats or no
+    positions."""
+    return "-" if stats is None or not np.isfinite(stats.position_rms) else \
+        f"{stats.position_rms * 1e3:.4g}"
+
+
 @dataclass(frozen=True)
 class ErrorStats:
     """Errors of predicted against measured readings: position in metres (of the error vector's

@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ImplausibleReadingsError
+from ..geometry import rms_spread
 from ..measurement_table import ANGLE_UNITS, LENGTH_UNITS, POSITION_COLUMNS
 
 CHECKS = ("units", "duplicates", "constant", "misfit")
@@ -124,7 +125,7 @@ def check_position_spread(meas, predicted: np.ndarray, length: float, accept=())
     mask = meas.position_measured()
     full = mask.all(axis=1)
     ref = predicted[full] if full.sum() >= 3 else predicted
-    spread_ref = float(np.sqrt(np.mean(np.sum((ref - ref.mean(0)) ** 2, 1)))) if len(ref) else 0
+    spread_ref = rms_spread(ref)
     if spread_ref < 1e-3 * length:  # the robot hardly moved: no scale to compare against
         return
     units = meas.column_units
@@ -151,7 +152,7 @@ def check_position_spread(meas, predicted: np.ndarray, length: float, accept=())
                 column_name=col)
     if full.sum() >= 3:
         pts = meas.positions[full]
-        spread = float(np.sqrt(np.mean(np.sum((pts - pts.mean(0)) ** 2, 1))))
+        spread = rms_spread(pts)
         ratio = spread / spread_ref
         cols = [c for c, a in zip(POSITION_COLUMNS, range(3)) if mask[:, a].any()]
         if ratio > SPREAD_RATIO or ratio < 1 / SPREAD_RATIO:

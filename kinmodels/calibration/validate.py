@@ -55,10 +55,7 @@ def fold_of(count: int, folds: int) -> np.ndarray:
 def prediction(problem, x) -> tuple[ErrorStats, np.ndarray]:
     """Errors of ``x`` on ``problem``'s readings, and per reading its sum of squared
     normalised residuals ``(N,)``."""
-    mask = problem.mask()
-    normalized = problem.normalized_errors(x)
-    stats = ErrorStats.of_rows(problem.errors(x), mask, problem.kind.row_units, normalized)
-    return stats, np.sum(normalized ** 2, axis=1)
+    return pooled([(problem, x)])
 
 
 def pooled(parts: list) -> tuple[ErrorStats, np.ndarray]:
