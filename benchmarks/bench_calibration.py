@@ -37,9 +37,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-
-from calibration_job import (ANGLE_ERROR, COUNT, LENGTH_ERROR, NOISE, PUMA_DH, TOOL_POINT,
-                             make_job)
+from calibration_job import ANGLE_ERROR, COUNT, LENGTH_ERROR, NOISE, PUMA_DH, TOOL_POINT, make_job
 
 PEERS = ("pybotics", "robotkinecal", "figaroh")
 
@@ -52,9 +50,9 @@ def peer_python(name: str) -> Path:
 # --------------------------------------------------------------------------- kinmodels
 def nominal_urdf() -> str:
     """The nominal PUMA 560 with the tool point as its ``tool`` link, as a URDF (for FIGAROH,
-    which reads robots from URDF), written by kinmodels.urdf_out."""
+    which reads robots from URDF), written by kinmodels.io.urdf_out."""
+    from kinmodels.io.urdf_out import urdf_from_chain
     from kinmodels.robots import BY_NAME
-    from kinmodels.urdf_out import urdf_from_chain
 
     chain = BY_NAME["puma560"].chain()
     tool = np.array(chain.tool)
@@ -65,8 +63,8 @@ def nominal_urdf() -> str:
 
 def run_kinmodels(job: dict, repeats: int) -> dict:
     from kinmodels.calibration import calibrate
-    from kinmodels.measurements import Measurements
-    from kinmodels.registry import load_registry
+    from kinmodels.io.measurements import Measurements
+    from kinmodels.model.registry import load_registry
     from kinmodels.robots import PUMA560_DH
 
     assert np.allclose(np.array([r[:4] for r in PUMA560_DH]), PUMA_DH)
@@ -100,17 +98,17 @@ def run_kinmodels(job: dict, repeats: int) -> dict:
 
 
 def plan_study(seeds: int, k: int, candidates: int) -> None:
-    """Does planning pay? Per seed: a true PUMA (kinmodels.simulate's errors: 1 mm / 0.1 deg
+    """Does planning pay? Per seed: a true PUMA (kinmodels.calibration.simulate's errors: 1 mm / 0.1 deg
     on every axis line, direction, offset and the tool), ``candidates`` configurations, ``k``
     of them chosen at random and ``k`` by ``plan_configurations`` (O1); each set measured
     (one tool point, 0.05 mm noise) and calibrated; the RMS against the truth on 200 other
     configurations, and the predicted mean standard deviation, for both."""
     from kinmodels.calibration import calibrate
-    from kinmodels.chain import forward_kinematics
-    from kinmodels.measurements import Measurements
-    from kinmodels.planning import candidate_configurations, plan_configurations
-    from kinmodels.registry import load_registry
-    from kinmodels.simulate import perturbed_chain
+    from kinmodels.calibration.planning import candidate_configurations, plan_configurations
+    from kinmodels.calibration.simulate import perturbed_chain
+    from kinmodels.io.measurements import Measurements
+    from kinmodels.kinematics.chain import forward_kinematics
+    from kinmodels.model.registry import load_registry
 
     reg = load_registry()
     model, chain = reg.model("dh"), reg.robot("puma560").chain()

@@ -17,11 +17,10 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-
-from kinmodels.chain_io import chain_to_dict, load_chain
-from kinmodels.sampling import random_chain
-
 from _timing import best_time
+
+from kinmodels.io.chain_io import chain_to_dict, load_chain
+from kinmodels.kinematics.sampling import random_chain
 
 #: The largest size at which the quadratic check is timed.
 QUADRATIC_CHECK_MAX = 10_000

@@ -18,7 +18,8 @@ from dataclasses import replace
 from kinmodels.conformance import partner_memo
 from kinmodels.conformance.cells import Options, equivalence_partners, measure_cell
 from kinmodels.conformance.pool import available_cores, plan_cells, run_local
-from kinmodels.registry import load_registry
+
+from kinmodels.model.registry import load_registry
 
 #: A draw budget no failing cell reaches: shrinking as it was before the bound.
 UNBOUNDED_DRAWS = 10**9

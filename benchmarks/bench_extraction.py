@@ -12,13 +12,13 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _timing import best_time  # noqa: E402
-
-import kinmodels.geometry as G  # noqa: E402
 import kinmodels.plugins._dh_frames as DF  # noqa: E402
 import kinmodels.plugins._link_frames as LF  # noqa: E402
-from kinmodels.registry import load_registry  # noqa: E402
-from kinmodels.sampling import random_chain  # noqa: E402
+from _timing import best_time  # noqa: E402
+
+import kinmodels.kinematics.geometry as G  # noqa: E402
+from kinmodels.kinematics.sampling import random_chain  # noqa: E402
+from kinmodels.model.registry import load_registry  # noqa: E402
 
 MODULES = (G, DF, LF)
 COMPONENTS = {name: getattr(G, name) for name in ("cross3", "dot3", "norm3")}

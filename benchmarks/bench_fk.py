@@ -5,7 +5,7 @@ Pinocchio, in the same run; and the fixed cost of one small call.
 
 Pinocchio's ``forwardKinematics`` + ``updateFramePlacement`` (the tool frame) is called once per
 configuration on the same chain and readings; each convention's ``Model.forward`` (parameters
-from ``from_screw``) and ``kinmodels.chain.forward_kinematics`` take all configurations at
+from ``from_screw``) and ``kinmodels.kinematics.chain.forward_kinematics`` take all configurations at
 once. Printed: best-of-``repeats`` times and the ratio to Pinocchio (targets: at most 0.5 for
 the conventions, 0.3 for the canonical chain). Then the fixed cost: ``dh.forward`` at 8
 configurations (target at most 60 us) against Pinocchio including building its model from the
@@ -18,12 +18,11 @@ import argparse
 
 import numpy as np
 import pinocchio as pin
-
-from kinmodels.chain import forward_kinematics
-from kinmodels.pinocchio_bridge import model_from_chain
-from kinmodels.registry import load_registry
-
 from _timing import best_time
+
+from kinmodels.io.pinocchio_bridge import model_from_chain
+from kinmodels.kinematics.chain import forward_kinematics
+from kinmodels.model.registry import load_registry
 
 BUILTIN = ("dh", "mdh", "dh5", "hsu_everett", "hayati", "stone", "sheth_uicker", "cpc",
            "mooring", "poe")

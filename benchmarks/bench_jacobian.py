@@ -18,7 +18,7 @@ coefficients drawn at 1e-3 so that the corrections are not the identity). It sto
 and the complex-step Jacobians differ beyond 1e-12 (relative to max(1, max |J|)).
 
 Then the SVD of a 300 x 36 matrix (a Jacobian's size) with the BLAS threads the machine
-gives against one thread (``kinmodels.identification.single_threaded``).
+gives against one thread (``kinmodels.calibration.identification.single_threaded``).
 """
 
 from __future__ import annotations
@@ -27,12 +27,15 @@ import argparse
 
 import numpy as np
 import threadpoolctl
-
-from kinmodels.identification import (identification_jacobian, length_scales, pose_rows,
-                                      single_threaded)
-from kinmodels.registry import load_registry
-
 from _timing import best_time, best_times_interleaved
+
+from kinmodels.calibration.identification import (
+    identification_jacobian,
+    length_scales,
+    pose_rows,
+    single_threaded,
+)
+from kinmodels.model.registry import load_registry
 
 #: Exact against complex step, relative to max(1, max |J|): both exact to round-off.
 EXACT_AGREEMENT = 1e-12

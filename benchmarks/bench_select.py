@@ -23,14 +23,13 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-
-from kinmodels.calibration import calibrate
-from kinmodels.calibration.select import select
-from kinmodels.registry import load_registry
-
 from _timing import median_times_interleaved
 from calibration_figures import ONE as MARKER
 from calibration_figures import SIGMA, puma_timing_readings
+
+from kinmodels.calibration import calibrate
+from kinmodels.calibration.select import select
+from kinmodels.model.registry import load_registry
 
 
 def main() -> None:

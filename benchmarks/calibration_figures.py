@@ -40,8 +40,8 @@ import numpy as np
 
 from kinmodels.calibration import calibrate
 from kinmodels.calibration.problem import Problem
-from kinmodels.registry import load_registry
-from kinmodels.simulate import simulate
+from kinmodels.calibration.simulate import simulate
+from kinmodels.model.registry import load_registry
 
 SIGMA = 5e-5
 #: "poe-lp" is poe held to lower-pair twists (unit rotation, no pitch).
@@ -108,7 +108,7 @@ def summary(table: dict) -> None:
 def puma_timing_readings():
     """The nominal PUMA 560 and the readings of its timing job: DH-parameter errors of 1 mm
     and 0.1 deg of random sign, one tool point, 100 + 100 point readings at SIGMA."""
-    from kinmodels.dh_table import screw_from_dh
+    from kinmodels.kinematics.dh_table import screw_from_dh
     from kinmodels.robots import PUMA560_DH
 
     rng = np.random.default_rng(7)
@@ -151,7 +151,7 @@ def _drawn(sim, clean) -> float:
 
 
 def nongeometric_jobs(registry, seeds, base: str = "mdh") -> None:
-    from kinmodels.reading_inputs import robot_torque_function
+    from kinmodels.model.inputs import robot_torque_function
 
     robot = registry.robot("ur10")
     chain, torques = robot.chain(), robot_torque_function(robot)

@@ -15,7 +15,6 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-
 from calibration_job import COUNT, best_of, scores
 
 
@@ -112,7 +111,7 @@ def peer_robotkinecal(job: dict, repeats: int) -> dict:
 def peer_figaroh(job: dict, repeats: int) -> dict:
     """FIGAROH's BaseCalibration (``full_params``: six placement errors per joint, reduced to
     the identifiable base set by its QR analysis; the tool point as unknown ``pEE``) on a URDF
-    of the nominal robot written by kinmodels.urdf_out, its unified YAML configuration and its
+    of the nominal robot written by kinmodels.io.urdf_out, its unified YAML configuration and its
     CSV layout; the cost is the plain position residual, the base frame known (identity)."""
     import contextlib
     import io

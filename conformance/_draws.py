@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 from hypothesis.errors import InvalidArgument
 
 from kinmodels.errors import StructureError
-from kinmodels.sampling import perpendicular_basis
-from kinmodels.screw import pose_from_vector
-from kinmodels.structure import MAX_JOINTS, check_structure
+from kinmodels.kinematics.sampling import perpendicular_basis
+from kinmodels.kinematics.screw import pose_from_vector
+from kinmodels.kinematics.structure import MAX_JOINTS, check_structure
 
 #: Distance of the tool origin from the base origin (units of L): it keeps the chain's
 #: characteristic length at least L/2 even when every point shrinks to the origin.
@@ -88,7 +88,7 @@ _sampled = functools.lru_cache(maxsize=512)(st.sampled_from)  # of tuples or str
 
 @functools.lru_cache(maxsize=1)
 def _default_registry():
-    from kinmodels.registry import load_registry  # loaded once, on first use
+    from kinmodels.model.registry import load_registry  # loaded once, on first use
 
     return load_registry()
 

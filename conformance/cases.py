@@ -10,9 +10,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from kinmodels.chain import Chain
-from kinmodels.sampling import perpendicular_basis
-from kinmodels.screw import rot_z, rotation_from_vector
+from kinmodels.kinematics.chain import Chain
+from kinmodels.kinematics.sampling import perpendicular_basis
+from kinmodels.kinematics.screw import rot_z, rotation_from_vector
 
 from .describe import line_distance, relations, tool_gimbal_clearance
 
@@ -130,7 +130,7 @@ def _candidates(v, bound: float):
 
 def break_designed_relations(nominal: Chain, tilts, shifts, angle_bound: float,
                              length_bound: float):
-    """Tilts and shifts ``(n, 2)`` (as :func:`kinmodels.sampling.displace_chain` takes them)
+    """Tilts and shifts ``(n, 2)`` (as :func:`kinmodels.kinematics.sampling.displace_chain` takes them)
     that break every designed relation between consecutive axes of ``nominal`` by at least
     :data:`BROKEN_FRACTION` of its bound (``angle_bound`` rad, ``length_bound`` a length).
 

@@ -28,10 +28,10 @@ import numpy as np
 from hypothesis import strategies as st
 from hypothesis.errors import InvalidArgument
 
-from kinmodels import model as model_module
-from kinmodels.chain_io import chain_to_json
 from kinmodels.errors import KinmodelsError
-from kinmodels.screw import vector_from_rotation
+from kinmodels.io.chain_io import chain_to_json
+from kinmodels.kinematics.screw import vector_from_rotation
+from kinmodels.model import contract as model_module
 
 from . import strategies
 from .cases import Case

@@ -18,17 +18,30 @@ from pathlib import Path
 
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                           TimeElapsedColumn, TimeRemainingColumn)
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
-from kinmodels.chain_io import load_chain, write_atomic
 from kinmodels.errors import KinmodelsError, PluginError
-from kinmodels.registry import load_registry
-from kinmodels.structure import check_structure
+from kinmodels.io.chain_io import load_chain, write_atomic
+from kinmodels.kinematics.structure import check_structure
+from kinmodels.model.registry import load_registry
 
-from . import report
-from .cells import (CHAIN_FAMILY, DEFAULT_CHECK_TIMEOUT, DEFAULT_SAMPLES, Options,
-                    equivalence_partners, is_joint_error_model, replay_command)
+from . import outputs, report
+from .cells import (
+    CHAIN_FAMILY,
+    DEFAULT_CHECK_TIMEOUT,
+    DEFAULT_SAMPLES,
+    Options,
+    equivalence_partners,
+    is_joint_error_model,
+    replay_command,
+)
 from .junit import write_junit
 from .outputs import Output, check_outputs
 from .pool import available_cores, plan_cells, run_dask, run_local
@@ -316,7 +329,7 @@ def _report_and_gate(request, console, registry, names, scores, seconds) -> int:
     if request.junitxml:
         write_junit(request.junitxml, scores, failed_cells(scores, failures), seconds)
     if request.markdown:
-        report.update_markdown(request.markdown, report.markdown_table(scores, request.command))
+        outputs.update_markdown(request.markdown, report.markdown_table(scores, request.command))
     if request.plot:
         from .plot import write_plot
 

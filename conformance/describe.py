@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinmodels.chain import Chain
-from kinmodels.screw import vector_from_rotation
+from kinmodels.kinematics.chain import Chain
+from kinmodels.kinematics.screw import vector_from_rotation
 
 #: Relations closer than this (rad, or fraction of L) are called exact.
 EXACT = 1e-9

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinmodels.calibration.identification import random_configurations
 from kinmodels.errors import KinmodelsError
-from kinmodels.identification import random_configurations
-from kinmodels.pinocchio_bridge import pinocchio_forward
-from kinmodels.screw import pose_error
+from kinmodels.io.pinocchio_bridge import pinocchio_forward
+from kinmodels.kinematics.screw import pose_error
 
 from . import partner_memo
 from .calls import guarded

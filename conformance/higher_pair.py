@@ -23,10 +23,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinmodels.calibration.identification import (
+    dependent_columns,
+    identification_jacobian,
+    numerical_rank,
+    random_configurations,
+    single_threaded,
+)
 from kinmodels.errors import KinmodelsError
-from kinmodels.identification import (dependent_columns, identification_jacobian,
-                                      numerical_rank, random_configurations, single_threaded)
-from kinmodels.screw import pose_error
+from kinmodels.kinematics.screw import pose_error
 
 from .calls import guarded, unguarded
 from .describe import named_values, tool_orientation
@@ -107,7 +112,7 @@ def check_higher_pair(model, case, rng: np.random.Generator) -> Measurement:
 def dependence_finding(model, case, rng: np.random.Generator) -> dict:
     """Check (c) on one geometry: with the nominal axis parameters and the constant terms all
     free, which columns are dependent and which to fix (JSON-ready)."""
-    from kinmodels.dependence import dependent_corrections
+    from kinmodels.calibration.dependence import dependent_corrections
 
     chain, length = case.chain, case.length
     model = guarded(model)

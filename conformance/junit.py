@@ -11,7 +11,7 @@ from __future__ import annotations
 import re
 import xml.etree.ElementTree as ET
 
-from kinmodels.chain_io import write_atomic
+from kinmodels.io.chain_io import write_atomic
 
 from .report import strict_dumps
 from .scoring import ModelScore

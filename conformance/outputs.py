@@ -5,13 +5,18 @@ of the same run."""
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from kinmodels.chain_io import unwritable_reason
 from kinmodels.errors import KinmodelsError
+from kinmodels.io.chain_io import unwritable_reason, write_atomic
 
-from .report import MARK_END, MARK_START
+#: The generated section of a Markdown file that ``conform --markdown`` replaces.
+MARK_START = "<!-- kinmodels conform --all --markdown: start (generated, do not edit) -->"
+MARK_END = "<!-- kinmodels conform --all --markdown: end -->"
+
+
 
 MARKDOWN_SUFFIXES = (".md", ".markdown")
 
@@ -103,3 +108,18 @@ def check_outputs(outputs: list[Output], inputs: list[str] = ()) -> None:
                 raise OutputPathError(
                     f"--plot {out.path}: unsupported picture format {suffix or '(none)'!r}; "
                     f"one of {', '.join(sorted(formats))}")
+
+
+def update_markdown(path, table_md: str) -> None:
+    """Put ``table_md`` between the generated-section markers of ``path`` (appending the
+    section if the file has none), keeping everything else of the file as it is."""
+    check_markdown_target(path)  # markers that do not pair up: refused, nothing lost
+    path = Path(path)
+    text = path.read_text(encoding="utf-8") if path.exists() else ""
+    block = f"{MARK_START}\n{table_md}{MARK_END}"
+    pattern = re.compile(re.escape(MARK_START) + r".*?" + re.escape(MARK_END), re.S)
+    if pattern.search(text):
+        text = pattern.sub(lambda _: block, text)
+    else:
+        text = (text.rstrip() + "\n\n" if text else "") + block + "\n"
+    write_atomic(path, text)

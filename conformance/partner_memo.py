@@ -100,9 +100,9 @@ class PartnerMemo:
                                lambda: partner_side(other, chain, q))
 
     def perturbed(self, chain, direction, size: float):
-        """:func:`kinmodels.sampling.perturb_chain` (harness-side work: every model's
+        """:func:`kinmodels.kinematics.sampling.perturb_chain` (harness-side work: every model's
         proportionality cell perturbs the same geometries along the same directions)."""
-        from kinmodels.sampling import perturb_chain
+        from kinmodels.kinematics.sampling import perturb_chain
 
         key = (*chain_bytes(chain), *_array_bytes(direction), np.float64(size).tobytes())
         return self.remembered("perturbed", key, lambda: perturb_chain(chain, direction, size))

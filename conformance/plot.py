@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from kinmodels.chain import Chain
-from kinmodels.chain_io import write_atomic
 from kinmodels.errors import KinmodelsError
-from kinmodels.screw import rotation_about_axis
+from kinmodels.io.chain_io import write_atomic
+from kinmodels.kinematics.chain import Chain
+from kinmodels.kinematics.screw import rotation_about_axis
 
 #: Misalignment angles of the sweep (rad).
 MISALIGNMENTS = np.logspace(-10, -2, 33)

@@ -261,7 +261,7 @@ _REMOTE: dict = {}  # setup -> (registry, options), per Dask worker process
 def _remote_context(plugins: tuple, options: cells.Options):
     key = (plugins, pickle.dumps(options))
     if key not in _REMOTE:
-        from kinmodels.registry import load_registry
+        from kinmodels.model.registry import load_registry
 
         registry = load_registry(extra=list(plugins), strict=False)
         _REMOTE[key] = (registry, replace(options,

@@ -17,12 +17,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinmodels.calibration.identification import (
+    condition_number,
+    dependent_columns,
+    identification_jacobian,
+    numerical_rank,
+    random_configurations,
+)
 from kinmodels.errors import KinmodelsError
-from kinmodels.identification import (condition_number, dependent_columns,
-                                      identification_jacobian, numerical_rank,
-                                      random_configurations)
-from kinmodels.screw import pose_error, pose_from_vector
-from kinmodels.structure import complete_parameter_count
+from kinmodels.kinematics.screw import pose_error, pose_from_vector
+from kinmodels.kinematics.structure import complete_parameter_count
+
 from . import partner_memo
 from .calls import guarded
 from .describe import named_values, tool_orientation

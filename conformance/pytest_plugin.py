@@ -86,7 +86,7 @@ class _Collector:
             if self.failures and session.exitstatus == pytest.ExitCode.OK:
                 session.exitstatus = pytest.ExitCode.TESTS_FAILED
         if self.path:
-            from kinmodels.chain_io import write_atomic
+            from kinmodels.io.chain_io import write_atomic
 
             from .report import strict_dumps
 
@@ -165,10 +165,10 @@ def _context(config):
     if ctx is None:
         from kinmodels.conformance.cells import DEFAULT_SAMPLES, Options, equivalence_partners
         from kinmodels.conformance.strategies import FAMILIES
-        from kinmodels.registry import load_registry
 
         from kinmodels.errors import StructureError
-        from kinmodels.structure import check_structure
+        from kinmodels.kinematics.structure import check_structure
+        from kinmodels.model.registry import load_registry
 
         structure = config.getoption("--kinmodels-structure")
         if structure is not None:

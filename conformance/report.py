@@ -10,14 +10,11 @@ list, as that string.
 
 from __future__ import annotations
 
-import re
-from pathlib import Path
-
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from kinmodels.chain_io import write_atomic
+from kinmodels.io.chain_io import write_atomic
 from kinmodels.strict_json import strict_dumps
 
 from .results import PROPERTIES
@@ -25,8 +22,6 @@ from .scoring import ModelScore
 
 REPORT_SCHEMA = "kinmodels.conformance.report"
 REPORT_VERSION = 1
-MARK_START = "<!-- kinmodels conform --all --markdown: start (generated, do not edit) -->"
-MARK_END = "<!-- kinmodels conform --all --markdown: end -->"
 
 
 def _pct(v) -> str:
@@ -165,20 +160,3 @@ def _cell_md(c) -> str:
     if c.status in ("crashed", "harness-error"):
         return c.status
     return f"{c.passed}/{c.total}"
-
-
-def update_markdown(path, table_md: str) -> None:
-    """Put ``table_md`` between the generated-section markers of ``path`` (appending the
-    section if the file has none), keeping everything else of the file as it is."""
-    from .outputs import check_markdown_target
-
-    check_markdown_target(path)  # markers that do not pair up: refused, nothing lost
-    path = Path(path)
-    text = path.read_text(encoding="utf-8") if path.exists() else ""
-    block = f"{MARK_START}\n{table_md}{MARK_END}"
-    pattern = re.compile(re.escape(MARK_START) + r".*?" + re.escape(MARK_END), re.S)
-    if pattern.search(text):
-        text = pattern.sub(lambda _: block, text)
-    else:
-        text = (text.rstrip() + "\n\n" if text else "") + block + "\n"
-    write_atomic(path, text)

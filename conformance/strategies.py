@@ -1,6 +1,6 @@
 """Hypothesis strategies drawing robot geometries, for your own tests and for the harness.
 
-Each ``*_cases`` strategy draws a :class:`Case`: a canonical :class:`~kinmodels.chain.Chain`,
+Each ``*_cases`` strategy draws a :class:`Case`: a canonical :class:`~kinmodels.kinematics.chain.Chain`,
 its family (one of :data:`FAMILIES`), a description in words and the numbers behind it in
 ``details``. Lengths are relative to a characteristic length ``L`` (``length=``; the catalogue
 uses each robot's own), angles are in radians. Example::
@@ -23,8 +23,8 @@ Every option is keyword-only and checked when the strategy is built (a bad one r
 x axis, points toward the base origin, structures toward ``"RR..."``, a misalignment or a
 distance toward a round power of ten (its base-10 exponent is drawn as a float).
 
-The geometry itself is pure numpy, shared with :func:`kinmodels.sampling.random_chain`:
-:func:`~kinmodels.sampling.impose_relation` and :func:`~kinmodels.sampling.displace_chain`.
+The geometry itself is pure numpy, shared with :func:`kinmodels.kinematics.sampling.random_chain`:
+:func:`~kinmodels.kinematics.sampling.impose_relation` and :func:`~kinmodels.kinematics.sampling.displace_chain`.
 """
 
 from __future__ import annotations
@@ -37,18 +37,44 @@ from hypothesis import strategies as st
 from hypothesis.errors import InvalidArgument
 from hypothesis.extra import numpy as hnp
 
-from kinmodels.chain import Chain
-from kinmodels.sampling import (displace_chain, impose_relation, perturb_chain,
-                                perturbation_components, perturbation_dimension)
-from kinmodels.screw import rotation_about_axis
-from kinmodels.structure import MAX_JOINTS
+from kinmodels.kinematics.chain import Chain
+from kinmodels.kinematics.sampling import (
+    displace_chain,
+    impose_relation,
+    perturb_chain,
+    perturbation_components,
+    perturbation_dimension,
+)
+from kinmodels.kinematics.screw import rotation_about_axis
+from kinmodels.kinematics.structure import MAX_JOINTS
 
-from .cases import (GENERIC_FRAME, Case, away_from_gimbal_lock, break_designed_relations,
-                    drawn_case, only_the_drawn_pair)
+from ._draws import (
+    _across,
+    _arrays,
+    _bad,
+    _default_registry,
+    _direction,
+    _floats,
+    _integer,
+    _joints,
+    _log_uniform,
+    _pairs,
+    _range,
+    _real,
+    _sampled,
+    _structure,
+    _structure_and_pair,
+    _tool,
+)
+from .cases import (
+    GENERIC_FRAME,
+    Case,
+    away_from_gimbal_lock,
+    break_designed_relations,
+    drawn_case,
+    only_the_drawn_pair,
+)
 from .describe import NEAR, pair_relations, tool_gimbal_clearance
-from ._draws import (_across, _arrays, _bad, _default_registry, _direction, _integer, _joints,
-                     _floats, _log_uniform, _pairs, _range, _real, _sampled, _structure,
-                     _structure_and_pair, _tool)
 
 __all__ = [
     "FAMILIES", "SPECIAL_RELATIONS", "DEFAULT_ANGLE_ERROR", "DEFAULT_LENGTH_ERROR", "Case",
@@ -269,7 +295,7 @@ def catalogue_cases(*, robots=None, angle_error=DEFAULT_ANGLE_ERROR,
     Hypothesis favours, would keep two parallel axes exactly parallel.
 
     ``robots``: names (or one name) from ``registry.robots``, None for all; ``registry``:
-    a :class:`~kinmodels.registry.Registry`, by default ``load_registry()`` (loaded once).
+    a :class:`~kinmodels.model.registry.Registry`, by default ``load_registry()`` (loaded once).
     ``details["nominal"]`` is the nominal chain.
 
     Defaults, 0.1 deg (1.7e-3 rad) and 1e-3 L (0.84 mm on the UR5, 0.2 mm on the SO-100),

@@ -1,6 +1,6 @@
 """kinmodels: kinematic conventions for robot calibration as plugins, judged by a harness.
 
-The numeric core (:mod:`kinmodels.screw`, :mod:`kinmodels.chain`) knows nothing of plugins;
+The numeric core (:mod:`kinmodels.kinematics.screw`, :mod:`kinmodels.chain`) knows nothing of plugins;
 conventions implement :class:`kinmodels.Model` and register through :data:`hookimpl`.
 
 The names below are imported on first use, so that importing a submodule (the pytest plugin
@@ -12,13 +12,15 @@ import importlib
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "Chain": "chain", "Joint": "chain", "forward_kinematics": "chain",
-    "spatial_jacobian": "chain", "body_jacobian": "chain", "same_robot": "chain",
-    "chain_from_json": "chain_io", "chain_to_json": "chain_io", "load_chain": "chain_io",
-    "save_chain": "chain_io", "KinmodelsError": "errors", "hookimpl": "hookspecs",
-    "Model": "model", "Parameter": "model", "SerialLinkModel": "model",
-    "JointErrorModel": "model", "complete_parameter_count": "structure",
-    "Structure": "structure", "JointChoice": "structure",
+    "Chain": "kinematics.chain", "Joint": "kinematics.chain",
+    "forward_kinematics": "kinematics.chain", "spatial_jacobian": "kinematics.chain",
+    "body_jacobian": "kinematics.chain", "same_robot": "kinematics.chain",
+    "chain_from_json": "io.chain_io", "chain_to_json": "io.chain_io",
+    "load_chain": "io.chain_io", "save_chain": "io.chain_io", "KinmodelsError": "errors",
+    "hookimpl": "hookspecs", "Model": "model", "Parameter": "model",
+    "SerialLinkModel": "model", "JointErrorModel": "model",
+    "complete_parameter_count": "kinematics.structure", "Structure": "kinematics.structure",
+    "JointChoice": "kinematics.structure",
 }
 
 __all__ = sorted(_EXPORTS)

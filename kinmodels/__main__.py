@@ -1,5 +1,5 @@
 """``python -m kinmodels`` runs the command-line interface."""
 
-from .cli import main
+from kinmodels.cli.main import main
 
 main()

@@ -162,7 +162,7 @@ class CalibrationError(KinmodelsError, ValueError):
 
 class ReadingInputError(KinmodelsError, ValueError):
     """A model's per-reading inputs (joint torques, approach directions, temperature; see
-    :mod:`kinmodels.reading_inputs`) are missing or malformed. ``model`` names the model,
+    :mod:`kinmodels.model.inputs`) are missing or malformed. ``model`` names the model,
     ``input`` the input to blame."""
 
     def __init__(self, message: str, *, model: str | None = None, input: str | None = None):

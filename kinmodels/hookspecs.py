@@ -35,9 +35,9 @@ from typing import TYPE_CHECKING, Callable
 import pluggy
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .calibration.kinds import ReadingKind
-    from .model import Model
-    from .robots import Robot
+    from kinmodels.model import Model
+    from kinmodels.model.kinds import ReadingKind
+    from kinmodels.robots import Robot
 
 PROJECT = "kinmodels"
 
@@ -88,7 +88,7 @@ def register_reading_kinds(register: "Callable[[ReadingKind], None]") -> None:
     pose, plane contacts): a distance between two readings, a camera's image coordinates.
     Called once per plugin, when the plugin is loaded.
 
-    :param register: a function taking one :class:`kinmodels.calibration.kinds.ReadingKind`
+    :param register: a function taking one :class:`kinmodels.model.kinds.ReadingKind`
         instance. Its ``name`` (a lower-case identifier, unique among all kinds, the built-in
         ``point``, ``pose`` and ``plane`` included) is the ``kind`` of the readings it
         handles; its ``columns`` (``{name: "length" | "angle" | "number" | "label"}``) are
@@ -124,7 +124,7 @@ def register_derived_models(register: "Callable[[Model], None]",
 def model_from_name(name: str, lookup: "Callable[[str], Model]") -> "Model | None":
     """Build a model from a name that no plugin registered, such as ``"mdh+poly:2"``.
 
-    Called by :meth:`kinmodels.registry.Registry.model` when ``name`` is not registered, each
+    Called by :meth:`kinmodels.model.registry.Registry.model` when ``name`` is not registered, each
     plugin in turn (pluggy's order: the last loaded first) until one returns a model. The model
     is then cached under ``name`` and charged to the plugin that built it.
 

@@ -1,8 +1,8 @@
 """The robot catalogue: named robots whose canonical chains are loaded lazily.
 
 Most come from the URDFs of example-robot-data (read by
-:func:`kinmodels.pinocchio_bridge.chain_from_urdf`); the PUMA 560 comes from its standard DH
-table (:func:`kinmodels.dh_table.screw_from_dh`). This module is also the plugin registering
+:func:`kinmodels.io.pinocchio_bridge.chain_from_urdf`); the PUMA 560 comes from its standard DH
+table (:func:`kinmodels.kinematics.dh_table.screw_from_dh`). This module is also the plugin registering
 them (entry point ``robots = "kinmodels.robots"`` of the ``kinmodels`` group).
 
 Each URDF robot is the serial path from the URDF root to a tip frame chosen to end the *arm*:
@@ -21,10 +21,10 @@ from typing import Callable
 
 import numpy as np
 
-from .chain import Chain
-from .dh_table import dh_link_transform, screw_from_dh
-from .errors import ModelContractError, RobotDataError
-from .hookspecs import hookimpl
+from kinmodels.errors import ModelContractError, RobotDataError
+from kinmodels.hookspecs import hookimpl
+from kinmodels.kinematics.chain import Chain
+from kinmodels.kinematics.dh_table import dh_link_transform, screw_from_dh
 
 #: Distribution whose data files hold the URDFs, and their folder inside its prefix.
 ROBOT_DATA_DISTRIBUTION = "example-robot-data"
@@ -52,6 +52,11 @@ class Robot:
                                                             compare=False)
     #: Where the limits come from, in words (``"the URDF ur10_robot.urdf"``).
     limits_source: str = "none stated"
+    #: The URDF the robot is read from (a relative path is in example-robot-data's robots
+    #: folder: :meth:`urdf_path`) and the frame that ends its chain, for a robot read from
+    #: one (its inertias give joint torques: :meth:`torque_function`); else ``None``.
+    urdf: str | Path | None = None
+    tip: str | None = None
     _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def joint_limits(self) -> np.ndarray:
@@ -73,6 +78,29 @@ class Robot:
                                              f"{limits.tolist()}")
             self._cache["limits"] = limits
         return self._cache["limits"].copy()
+
+    def urdf_path(self) -> Path | None:
+        """The absolute path of :attr:`urdf`, ``None`` for a robot not read from a URDF."""
+        if self.urdf is None:
+            return None
+        path = Path(self.urdf)
+        return path if path.is_absolute() else robots_directory() / path
+
+    def torque_function(self):
+        """For a robot read from a URDF, the function ``torques(q (N, n), payload_mass (N,),
+        payload_com (N, 3)) -> (N, n)`` of
+        :func:`kinmodels.io.pinocchio_bridge.urdf_joint_torques` on its URDF and tip frame;
+        ``None`` for a robot without a URDF (no inertias to compute gravity from)."""
+        if self.urdf is None:
+            return None
+        from kinmodels.io.pinocchio_bridge import urdf_joint_torques  # Pinocchio when needed
+
+        urdf, tip, names = self.urdf_path(), self.tip, self.chain().names
+
+        def torques(q, payload_mass=None, payload_com=None):
+            return urdf_joint_torques(urdf, tip, names, q, payload_mass, payload_com)
+
+        return torques
 
     def chain(self) -> Chain:
         """The robot's canonical chain (loaded on the first call, then cached; chains are
@@ -137,22 +165,23 @@ def robots_directory() -> Path:
 
 def _urdf_robot(name: str, relpath: str, tip: str, summary: str) -> Robot:
     def load() -> Chain:
-        from .pinocchio_bridge import chain_from_urdf  # Pinocchio only when needed
+        from kinmodels.io.pinocchio_bridge import chain_from_urdf  # Pinocchio only when needed
 
         return chain_from_urdf(robots_directory() / relpath, tip)
 
     def reference(q):
-        from .pinocchio_bridge import urdf_forward
+        from kinmodels.io.pinocchio_bridge import urdf_forward
 
         return urdf_forward(robots_directory() / relpath, tip, BY_NAME[name].chain().names, q)
 
     def limits():
-        from .urdf_out import urdf_joint_limits
+        from kinmodels.io.urdf_out import urdf_joint_limits
 
         return urdf_joint_limits(robots_directory() / relpath, BY_NAME[name].chain().names)
 
     return Robot(name, summary, f"example-robot-data: {relpath} (tip frame {tip})", load,
-                 reference, "Pinocchio on the URDF", limits, f"the URDF {relpath}")
+                 reference, "Pinocchio on the URDF", limits, f"the URDF {relpath}",
+                 urdf=relpath, tip=tip)
 
 
 # Standard DH table of the Unimation PUMA 560: rows (theta_offset, d, a, alpha, kind), metres

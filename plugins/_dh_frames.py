@@ -22,7 +22,7 @@ extraction walks the chain from the base:
   the tool transform is ``F_n^-1 T0`` (six parameters).
 
 Pure numpy, unbatched (extraction runs once per chain). The link transforms used by the
-forward kinematics are built from :mod:`kinmodels.screw` elementary transforms, which are
+forward kinematics are built from :mod:`kinmodels.kinematics.screw` elementary transforms, which are
 complex-step safe.
 """
 
@@ -30,12 +30,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinmodels.dh_table import dh_link_transform as dh_transform  # Rz Tz Tx Rx
-from kinmodels.geometry import common_normal, cross3, dot3, norm3, perpendicular_unit, signed_angle
-from kinmodels.geometry import frame as make_frame
+from kinmodels.kinematics.dh_table import dh_link_transform as dh_transform  # Rz Tz Tx Rx
+from kinmodels.kinematics.geometry import (
+    common_normal,
+    cross3,
+    dot3,
+    norm3,
+    perpendicular_unit,
+    signed_angle,
+)
+from kinmodels.kinematics.geometry import frame as make_frame
+from kinmodels.kinematics.screw import inverse_transform, rot_x, rot_y, rot_z, trans_x
+from kinmodels.kinematics.twists import factor_product
 from kinmodels.model import Parameter
-from kinmodels.screw import inverse_transform, rot_x, rot_y, rot_z, trans_x
-from kinmodels.serial import factor_product
 
 from ._frames import params_from_pose, pose_from_params, pose_parameters
 

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinmodels.kinematics.screw import pose_from_vector, vector_from_pose
 from kinmodels.model import Parameter
-from kinmodels.screw import pose_from_vector, vector_from_pose
 
 POSE_FIELDS = (("x", "m"), ("y", "m"), ("z", "m"), ("rx", "rad"), ("ry", "rad"), ("rz", "rad"))
 

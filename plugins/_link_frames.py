@@ -22,11 +22,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinmodels.chain import Chain, Joint
 from kinmodels.errors import ParameterError
-from kinmodels.geometry import dot3, norm3
-from kinmodels.geometry import frame as make_frame
-from kinmodels.screw import inverse_transform
+from kinmodels.kinematics.chain import Chain, Joint
+from kinmodels.kinematics.geometry import dot3, norm3
+from kinmodels.kinematics.geometry import frame as make_frame
+from kinmodels.kinematics.screw import inverse_transform
 
 #: Below this length (dimensionless, of a projected unit vector) a projection is degenerate.
 PROJECTION_FLOOR = 1e-6

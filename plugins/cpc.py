@@ -29,7 +29,7 @@ No joint offsets: the zero of joint ``i`` lies in ``V_i``'s placement of the nex
 Singularity ``b_z = -1`` (an axis antiparallel to the previous z): handled, as the paper
 suggests, by reversing the link frame's z axis (a line can carry either direction). So that the
 joint readings keep their sense, a reversed joint has ``s_i = -1``: the model takes a
-:class:`~kinmodels.structure.Structure` whose per-joint choice (:data:`FRAME_CHOICE`) is
+:class:`~kinmodels.kinematics.structure.Structure` whose per-joint choice (:data:`FRAME_CHOICE`) is
 ``"kept"`` or ``"reversed"``, e.g. ``CPC().make_structure("RRR", {3: "reversed"})`` (a plain
 string keeps every frame); :meth:`CPC.structure_for` reverses axis ``i`` when its
 ``b_z`` would be below :data:`REVERSE_BELOW` (our choice of threshold). The last axis is reversed
@@ -58,11 +58,11 @@ import numpy as np
 
 from kinmodels.errors import ExtractionError, ParameterError
 from kinmodels.hookspecs import hookimpl
+from kinmodels.kinematics.screw import inverse_transform, rot_z, transform
+from kinmodels.kinematics.serial import unit_line_rotation
+from kinmodels.kinematics.structure import JointChoice
+from kinmodels.kinematics.twists import line_frame_rates
 from kinmodels.model import Parameter, SerialLinkModel
-from kinmodels.screw import inverse_transform, rot_z, transform
-from kinmodels.serial import unit_line_rotation
-from kinmodels.structure import JointChoice
-from kinmodels.twists import line_frame_rates
 
 from ._link_frames import foot_on_line, unit_or_error
 

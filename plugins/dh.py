@@ -45,8 +45,8 @@ from __future__ import annotations
 import numpy as np
 
 from kinmodels.hookspecs import hookimpl
-from kinmodels import serial as S
-from kinmodels import twists as T
+from kinmodels.kinematics import serial as S
+from kinmodels.kinematics import twists as T
 from kinmodels.model import SerialLinkModel
 
 from . import _dh_frames as F

@@ -38,10 +38,10 @@ from __future__ import annotations
 import numpy as np
 
 from kinmodels.hookspecs import hookimpl
-from kinmodels import serial as S
-from kinmodels import twists as T
+from kinmodels.kinematics import serial as S
+from kinmodels.kinematics import twists as T
+from kinmodels.kinematics.screw import rot_y
 from kinmodels.model import SerialLinkModel
-from kinmodels.screw import rot_y
 
 from . import _dh_frames as F
 

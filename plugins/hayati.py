@@ -21,7 +21,7 @@ with ``T(q) = B A_1 ... A_n E``: six-parameter base and tool transforms (``plugi
 since the reference frame must not depend on the robot's geometry (seed).
 
 **Structure.** Which links use beta depends on the nominal geometry, so the model takes a
-:class:`~kinmodels.structure.Structure` whose per-joint choice (:data:`LINK_CHOICE`) is the form
+:class:`~kinmodels.kinematics.structure.Structure` whose per-joint choice (:data:`LINK_CHOICE`) is the form
 of the link from joint ``i`` to joint ``i + 1``: ``"dh"`` or ``"beta"`` (axis ``i`` nearly
 parallel to axis ``i + 1``), e.g. ``Hayati().make_structure("RPR", {1: "beta"})``; a plain
 string means DH links throughout. The last joint's link is always ``"dh"`` (its "link" is the
@@ -46,8 +46,8 @@ import numpy as np
 
 from kinmodels.errors import StructureError
 from kinmodels.hookspecs import hookimpl
+from kinmodels.kinematics.structure import JointChoice
 from kinmodels.model import SerialLinkModel
-from kinmodels.structure import JointChoice
 
 from . import _dh_frames as F
 

@@ -22,7 +22,7 @@ cpc), whose forward kinematics is
 ``[S]``. Each term is a function of ``q_i`` from ``plugins/_corrections.py`` (polynomial,
 harmonic, piecewise), linear in its coefficients; the user frees any subset of the six terms
 per joint. ``exp`` is the exact exponential of the twist ``(d, delta)`` (linear part first, as
-:func:`kinmodels.screw.exp_twist` and Pinocchio's ``exp6``), so ``dS`` is a rigid motion
+:func:`kinmodels.kinematics.screw.exp_twist` and Pinocchio's ``exp6``), so ``dS`` is a rigid motion
 however large the coefficients, and zero coefficients give exactly the identity, so exactly the
 base's forward kinematics.
 
@@ -55,12 +55,12 @@ constant transform that the base's link parameters already describe, and a corre
 a prismatic joint's travel (``dx_c1``, ``dy_c1``) tilts its axis; for a revolute joint the
 first-harmonic translations/rotations that turn with the joint, ``d(q) = Rz(q) e``, equal a
 constant transform after ``J_i`` (the next link). :func:`dependent_corrections` (of
-:mod:`kinmodels.dependence`, for any joint-error model) finds these from the identification
+:mod:`kinmodels.calibration.dependence`, for any joint-error model) finds these from the identification
 Jacobian and says what to fix.
 
 **Jacobian.** :meth:`CorrectedModel.pose_jacobian` is exact (the base's link twists and each
 coefficient's twist through the SE(3) left Jacobian of ``xi_i``, carried to the tool by
-:func:`kinmodels.twists.corrected_pose_jacobian`), on any base with exact link derivatives.
+:func:`kinmodels.kinematics.twists.corrected_pose_jacobian`), on any base with exact link derivatives.
 
 **Names.** ``corrected_model_from_name`` builds ``BASE+poly:D``, ``BASE+harmonic:K`` and
 ``BASE+piecewise:D:b1,b2,...`` (every joint, all six terms), within the bounds of
@@ -78,19 +78,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinmodels.chain import check_joint_readings
+from kinmodels.calibration.dependence import dependent_corrections
 from kinmodels.errors import CorrectionError, UnknownModelError
 from kinmodels.hookspecs import hookimpl
+from kinmodels.kinematics.chain import check_joint_readings
+from kinmodels.kinematics.screw import exp_twist
+from kinmodels.kinematics.twists import corrected_pose_jacobian, se3_left_jacobian
 from kinmodels.model import JointErrorModel, Model, Parameter, SerialLinkModel, link_product
-from kinmodels.screw import exp_twist
-from kinmodels.serial_link import defined_below
-from kinmodels.twists import corrected_pose_jacobian, se3_left_jacobian
+from kinmodels.model.serial_link import defined_below
 
-from kinmodels.dependence import dependent_corrections
-
-from ._corrections import (FAMILY_WORDS, NAME_GRAMMAR, TERM_UNITS, TERMS, BaseExtension,
-                           BoundCorrection, JointCorrection, correction_from_name,
-                           corrections_name, describe_corrections)
+from ._corrections import (
+    FAMILY_WORDS,
+    NAME_GRAMMAR,
+    TERM_UNITS,
+    TERMS,
+    BaseExtension,
+    BoundCorrection,
+    JointCorrection,
+    correction_from_name,
+    corrections_name,
+    describe_corrections,
+)
 
 __all__ = ["CorrectedModel", "JointCorrection", "TERMS", "corrected_model_from_name",
            "dependent_corrections"]

@@ -41,9 +41,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinmodels import serial as S
-from kinmodels import twists as T
 from kinmodels.hookspecs import hookimpl
+from kinmodels.kinematics import serial as S
+from kinmodels.kinematics import twists as T
 from kinmodels.model import SerialLinkModel
 
 from . import _dh_frames as F

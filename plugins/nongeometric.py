@@ -46,7 +46,7 @@ unit ``"1"``). Zero parameters with neutral inputs (no torque, direction 0, 20 d
 exactly the base's forward kinematics; ``to_screw`` and ``from_screw`` are the base's (the
 nominal geometry, zero non-geometric parameters).
 
-**Inputs** (:mod:`kinmodels.reading_inputs`): compliance needs ``torque`` ``(N, n)``, backlash
+**Inputs** (:mod:`kinmodels.model.inputs`): compliance needs ``torque`` ``(N, n)``, backlash
 ``direction`` ``(N, n)``, thermal ``temperature`` ``(N,)``; the transducer none.
 
 **Names.** ``BASE+EFFECT[+EFFECT...]`` with effects from :data:`EFFECTS`, each at most once
@@ -58,11 +58,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinmodels import serial as _serial
 from kinmodels.errors import ParameterError, UnknownModelError
 from kinmodels.hookspecs import hookimpl
+from kinmodels.kinematics import serial as _serial
 from kinmodels.model import JointErrorModel, Model, Parameter, SerialLinkModel, link_product
-from kinmodels.reading_inputs import REFERENCE_TEMPERATURE, check_inputs
+from kinmodels.model.inputs import REFERENCE_TEMPERATURE, check_inputs
 
 from ._corrections import BaseExtension
 
@@ -286,7 +286,7 @@ class NonGeometricModel(BaseExtension, Model):
     def pose_jacobian(self, params, q, structure) -> np.ndarray | None:
         """The exact Jacobian on the readings alone: only a model needing no inputs (a
         transducer) can answer; others raise ReadingInputError (use
-        :func:`kinmodels.reading_inputs.bind_inputs`)."""
+        :func:`kinmodels.model.bound.bind_inputs`)."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
         return self.pose_jacobian_with_inputs(params, q, structure,
                                               check_inputs(self, structure, None, q.shape[0]))

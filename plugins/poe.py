@@ -9,13 +9,13 @@ of exponentials formula", *Robotica* 14(4), 1996, pp. 415-421. The POE formula w
 forward kinematics as a product of matrix exponentials whose parameters "vary smoothly with
 changes in the joint axes" (Park & Okamura's abstract).
 
-Forward kinematics (twists ordered ``(v, w)`` as in :mod:`kinmodels.screw`)::
+Forward kinematics (twists ordered ``(v, w)`` as in :mod:`kinmodels.kinematics.screw`)::
 
     T(q) = B exp(hat(xi_1) q_1) exp(hat(xi_2) q_2) ... exp(hat(xi_n) q_n) E
 
 ``B`` and ``E`` are the six-parameter base and tool poses of ``plugins/_frames.py``; each
 ``xi_i = (v_i, w_i)`` is an unconstrained element of R^6, and the exponential is the general one
-(:func:`kinmodels.screw.exp_twist`: any ``|w|``, any pitch), so a calibration may find joint
+(:func:`kinmodels.kinematics.screw.exp_twist`: any ``|w|``, any pitch), so a calibration may find joint
 scale errors (``|w| != 1``) and helical motion. Parameters: ``6 + 6 n + 6`` (48 for 6R). There
 are no joint offsets: the zero position is in the twists and the tool.
 
@@ -36,13 +36,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinmodels import serial as S
-from kinmodels import twists as T
-from kinmodels.chain import Chain, Joint
 from kinmodels.errors import ExtractionError
 from kinmodels.hookspecs import hookimpl
+from kinmodels.kinematics import serial as S
+from kinmodels.kinematics import twists as T
+from kinmodels.kinematics.chain import Chain, Joint
+from kinmodels.kinematics.screw import adjoint, exp_twist
 from kinmodels.model import Model, Parameter
-from kinmodels.screw import adjoint, exp_twist
 
 from ._frames import params_from_pose, pose_from_params, pose_parameters
 
@@ -117,7 +117,7 @@ class POE(Model):
 
     def pose_jacobian(self, params, q, structure):
         """Exact ``(N, 6, k)``: a twist's left derivative is ``q_i J(q_i xi_i)`` with the SE(3)
-        left Jacobian ``J`` (:func:`kinmodels.twists.se3_left_jacobian`); base and tool as
+        left Jacobian ``J`` (:func:`kinmodels.kinematics.twists.se3_left_jacobian`); base and tool as
         six-parameter poses; all carried to the tool through the prefix products."""
         params = np.asarray(params, dtype=float)
         n, nconf = len(structure), q.shape[0]

@@ -18,7 +18,7 @@ and ``D_k`` is the displacement of six numbers ``(dx, dy, dz, dtx, dty, dtz)``. 
 correction matrix (eq. 10) is first order; so that :meth:`from_screw` can be exact, ``D`` here
 is the *exact* rigid displacement of those numbers: translation ``(dx, dy, dz)`` and rotation
 ``rotation_from_vector(dtx, dty, dtz)`` (axis times angle), i.e. ``pose_from_vector`` of
-:mod:`kinmodels.screw`. To first order it equals ``I + [[hat(dt), d], [0, 0]]``.
+:mod:`kinmodels.kinematics.screw`. To first order it equals ``I + [[hat(dt), d], [0, 0]]``.
 
 Parameters ``6 (n + 1)``: ``base_*`` (``D_1``), ``d{i}_*`` (``D_i``, joint ``i``) and ``tool_*``
 (``D_{n+1}``). The rotation ``dtz`` about the joint axis is where a joint offset lives; there is
@@ -37,12 +37,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinmodels.chain import Chain
 from kinmodels.errors import ParameterError
-from kinmodels import twists as T
 from kinmodels.hookspecs import hookimpl
+from kinmodels.kinematics import twists as T
+from kinmodels.kinematics.chain import Chain
+from kinmodels.kinematics.screw import inverse_transform, pose_from_vector
 from kinmodels.model import SerialLinkModel
-from kinmodels.screw import inverse_transform, pose_from_vector
 
 from ._frames import params_from_pose, pose_parameters
 from ._link_frames import place_frames, relative_constants

@@ -39,7 +39,7 @@ do not give the rule Stone used. Each ``F_i^-1 F_{i+1}`` is then split into DH's
   distance along it, ``d`` its foot on ``z_i``, ``theta`` the angle from ``x_i`` to it about
   ``z_i``, ``alpha`` from ``z_i`` to ``z_{i+1}`` about it. Intersecting axes give ``a = 0`` with
   that same ``x``;
-* parallel or antiparallel axes (sine below ``kinmodels.geometry.PARALLEL_SINE``): the normal
+* parallel or antiparallel axes (sine below ``kinmodels.kinematics.geometry.PARALLEL_SINE``): the normal
   through the origin of ``F_i`` (``d = 0``, "specified" as the S-model allows), ``alpha`` = 0 or
   pi; coincident axes also take ``x = x_i`` (``theta = 0``, ``a = 0``);
 * then ``beta`` = angle from the DH x to ``x_{i+1}`` about ``z_{i+1}``, ``b`` = offset of the
@@ -51,12 +51,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinmodels import serial as S
-from kinmodels import twists as T
-from kinmodels.geometry import common_normal, signed_angle
 from kinmodels.hookspecs import hookimpl
+from kinmodels.kinematics import serial as S
+from kinmodels.kinematics import twists as T
+from kinmodels.kinematics.geometry import common_normal, signed_angle
+from kinmodels.kinematics.screw import rot_x, rot_z, trans_x, trans_z
 from kinmodels.model import Parameter, SerialLinkModel
-from kinmodels.screw import rot_x, rot_z, trans_x, trans_z
 
 from ._frames import params_from_pose, pose_parameters
 from ._link_frames import place_frames, relative_constants

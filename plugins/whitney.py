@@ -58,10 +58,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinmodels.geometry import cross3, dot3, norm3, signed_angle
 from kinmodels.hookspecs import hookimpl
+from kinmodels.kinematics.geometry import cross3, dot3, norm3, signed_angle
+from kinmodels.kinematics.screw import rot_x, rot_y, rot_z, trans_x, trans_y, trans_z
 from kinmodels.model import SerialLinkModel
-from kinmodels.screw import rot_x, rot_y, rot_z, trans_x, trans_y, trans_z
 
 from . import _dh_frames as F
 

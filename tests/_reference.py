@@ -6,7 +6,7 @@
   derivative, rotation rate, both in the base frame) of any model by complex step on its
   ``forward``, one parameter at a time: the check of every analytic Jacobian.
 * :func:`pinocchio_configurations`: Pinocchio configurations for joint readings, written out
-  independently of :mod:`kinmodels.pinocchio_bridge`.
+  independently of :mod:`kinmodels.io.pinocchio_bridge`.
 
 The tests reach this module through the ``reference`` fixture of ``tests/conftest.py``.
 """
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from kinmodels.chain import check_joint_readings
+from kinmodels.kinematics.chain import check_joint_readings
 
 #: Complex-step increment: the derivative carries no subtraction error, so any tiny step works;
 #: 1e-30 keeps the truncation term (h^2) far below double precision.

@@ -26,7 +26,7 @@ def reference():
 @pytest.fixture
 def registry():
     """A fresh registry of the installed (entry-point) plugins."""
-    from kinmodels.registry import load_registry
+    from kinmodels.model.registry import load_registry
 
     return load_registry(strict=False)
 

@@ -8,9 +8,9 @@ import pytest
 
 from kinmodels.calibration import calibrate
 from kinmodels.calibration.problem import Problem
+from kinmodels.calibration.simulate import simulate
 from kinmodels.errors import CalibrationError, MeasurementFileError
-from kinmodels.registry import load_registry
-from kinmodels.simulate import simulate
+from kinmodels.model.registry import load_registry
 
 #: The acceptance job's noise: 0.05 mm per coordinate, and 5e-5 rad per rotation component
 #: (the same noise at the PUMA's ~1 m reach).
@@ -278,10 +278,9 @@ SEVERAL = 3.0
 
 @pytest.fixture(scope="module")
 def ur10_job(registry):
-    from kinmodels.reading_inputs import robot_torque_function
 
     robot = registry.robot("ur10")
-    chain, torques = robot.chain(), robot_torque_function(robot)
+    chain, torques = robot.chain(), robot.torque_function()
     sim = simulate(chain, count=150, test_count=100, position_noise=UR10_SIGMA,
                    orientation_noise=UR10_SIGMA, kind="pose", markers={"t": [0, 0, 0.1]},
                    seed=1, compliance=UR10_COMPLIANCE * 1e-6, backlash=np.full(6, UR10_BACKLASH),
@@ -331,7 +330,7 @@ def test_a_model_of_per_joint_choices_reports_its_structure_as_text(registry, pu
     # the form parse_structure reads back
     import json
 
-    from kinmodels.convert import parse_structure
+    from kinmodels.model.convert import parse_structure
 
     meas = _job(puma, count=40, test_count=0).measurements
     result = _fit(registry, "hayati", puma, meas)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from kinmodels.calibration import calibrate
-from kinmodels.simulate import simulate
+from kinmodels.calibration.simulate import simulate
 
 #: The jobs' noise: 0.05 mm per coordinate and 5e-5 rad per rotation component, as in
 #: tests/test_calibration.py.
@@ -86,7 +86,7 @@ def test_a_stalled_dh_family_fit_restarts_from_the_pilot(registry):
 
 def test_pilot_model_is_the_nominal_at_zero_and_its_chain_is_its_forward(registry, reference):
     from kinmodels.calibration.pilot import LinkDisplacements
-    from kinmodels.chain import forward_kinematics
+    from kinmodels.kinematics.chain import forward_kinematics
 
     chain = registry.robot("ur10").chain()  # horizontal axes: some joints move about -z
     pilot = LinkDisplacements(chain)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from kinmodels.calibration import calibrate
-from kinmodels.calibration_report import ReportError, write_report
-from kinmodels.simulate import simulate
+from kinmodels.calibration.report import ReportError, write_report
+from kinmodels.calibration.simulate import simulate
 
 #: The report's per-reading errors and the result's statistics are the same arithmetic on the
 #: same numbers in a different order: they agree to round-off (~1e-15 relative).
@@ -22,7 +22,7 @@ MARKER = [0.05, 0.03, 0.1]
 
 @pytest.fixture(scope="module")
 def job():
-    from kinmodels.registry import load_registry
+    from kinmodels.model.registry import load_registry
 
     reg = load_registry(strict=False)
     chain = reg.robot("puma560").chain()

@@ -5,12 +5,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kinmodels import Chain, Joint, body_jacobian, forward_kinematics, same_robot
-from kinmodels import spatial_jacobian
-from kinmodels.chain import robot_difference
+from kinmodels import Chain, Joint, body_jacobian, forward_kinematics, same_robot, spatial_jacobian
 from kinmodels.errors import ChainError, ShapeError
-from kinmodels.sampling import random_chain, random_structure
-from kinmodels.screw import exp_twist, inverse_transform, vee
+from kinmodels.kinematics.chain import robot_difference
+from kinmodels.kinematics.sampling import random_chain, random_structure
+from kinmodels.kinematics.screw import exp_twist, inverse_transform, vee
 
 #: Round-off of products of up to 8 rigid transforms with O(1) entries (L = 1 here).
 FK_TOL = 1e-12

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from kinmodels import chain_from_json, chain_to_json, load_chain, save_chain
 from kinmodels.errors import ChainFileError
-from kinmodels.sampling import random_chain
+from kinmodels.kinematics.sampling import random_chain
 
 
 def test_round_trip_is_exact(tmp_path):

@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from kinmodels.chain_io import chain_to_dict, load_chain
-from kinmodels.cli import EXIT_INTERRUPTED, FK_TOLERANCE, main
-from kinmodels.sampling import random_chain
-from kinmodels.structure import MAX_JOINTS
+from kinmodels.cli.common import EXIT_INTERRUPTED
+from kinmodels.cli.kinematics import FK_TOLERANCE
+from kinmodels.cli.main import main
+from kinmodels.io.chain_io import chain_to_dict, load_chain
+from kinmodels.kinematics.sampling import random_chain
+from kinmodels.kinematics.structure import MAX_JOINTS
 
 #: The width `kinmodels models` must fit (issue: readable in 100 columns).
 NARROW_COLUMNS = 100

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from kinmodels.chain import forward_kinematics
-from kinmodels.chain_io import load_chain
-from kinmodels.cli import main
-from kinmodels.cli_calibration import parse_quantity
-from kinmodels.measurements import LENGTH_UNITS, load_measurements
+from kinmodels.cli.calibrate import parse_quantity
+from kinmodels.cli.main import main
+from kinmodels.io.chain_io import load_chain
+from kinmodels.io.measurements import LENGTH_UNITS, load_measurements
+from kinmodels.kinematics.chain import forward_kinematics
 
 #: The calibrated chain predicts held-out positions at the noise: RMS within 20% of
 #: sqrt(3) * 0.05 mm on this 60 + 60 job (30 unknowns from 360 equations).
@@ -101,9 +101,9 @@ BAD_FILES = {
 def test_bad_measurements_exit_2_and_write_nothing(tmp_path, name):
     text, where, words = BAD_FILES[name]
     if text is None:
-        from kinmodels.measurements import measurements_to_csv
+        from kinmodels.calibration.simulate import simulate
+        from kinmodels.io.measurements import measurements_to_csv
         from kinmodels.robots import BY_NAME
-        from kinmodels.simulate import simulate
 
         puma = BY_NAME["puma560"]
         text = measurements_to_csv(simulate(puma.chain(), count=3, kind="point", seed=0,
@@ -139,12 +139,11 @@ def test_quantities():
 
 
 def test_calibrated_urdf_and_report(job, tmp_path):
-    pytest.importorskip("kinmodels.urdf_out")
-    pytest.importorskip("kinmodels.calibration_report")
-    from kinmodels.pinocchio_bridge import chain_from_urdf
-
+    pytest.importorskip("kinmodels.io.urdf_out")
+    pytest.importorskip("kinmodels.calibration.report")
+    from kinmodels.io.pinocchio_bridge import chain_from_urdf
+    from kinmodels.io.urdf_out import urdf_joint_limits
     from kinmodels.robots import BY_NAME
-    from kinmodels.urdf_out import urdf_joint_limits
 
     out, urdf, report = tmp_path / "cal.json", tmp_path / "cal.urdf", tmp_path / "rep.md"
     res = CliRunner().invoke(main, [
@@ -257,7 +256,7 @@ def test_bad_inputs_exit_2_and_write_nothing(tmp_path, model, text, words):
 
 def test_torques_without_a_urdf_exit_2(ng_job, tmp_path):
     params = tmp_path / "p.json"
-    from kinmodels.registry import load_registry
+    from kinmodels.model.registry import load_registry
 
     model = load_registry().model("mdh+compliance")
     chain = load_registry().robot("ur10").chain()

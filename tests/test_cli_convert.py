@@ -1,4 +1,4 @@
-"""Tests of ``kinmodels convert`` (kinmodels/cli_convert.py)."""
+"""Tests of ``kinmodels convert`` (kinmodels/cli/convert.py)."""
 
 import json
 import re
@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from kinmodels.chain import Chain, Joint, forward_kinematics
-from kinmodels.chain_io import load_chain, save_chain
-from kinmodels.cli import main
-from kinmodels.param_tables import read_parameter_table, write_parameter_table
-from kinmodels.screw import rot_x, rot_z
+from kinmodels.cli.main import main
+from kinmodels.io.chain_io import load_chain, save_chain
+from kinmodels.io.param_tables import read_parameter_table, write_parameter_table
+from kinmodels.kinematics.chain import Chain, Joint, forward_kinematics
+from kinmodels.kinematics.screw import rot_x, rot_z
 
 #: The command's own tolerance (1e-9 L); the figures it prints are ~1e-15 L.
 TOL = 1e-9
@@ -101,7 +101,7 @@ def test_refusal_exits_1_and_writes_nothing(tmp_path, registry):
 def test_deviation_beyond_tolerance_exits_1(tmp_path, monkeypatch, registry):
     import dataclasses
 
-    import kinmodels.convert as conv
+    import kinmodels.model.convert as conv
 
     real = conv.convert
 
@@ -182,8 +182,8 @@ def test_a_written_table_converts_on_without_its_structure(tmp_path):
 
 
 def test_urdf_of_a_catalogue_robot_carries_its_joint_limits(tmp_path):
+    from kinmodels.io.urdf_out import urdf_joint_limits
     from kinmodels.robots import BY_NAME
-    from kinmodels.urdf_out import urdf_joint_limits
 
     out = tmp_path / "panda.urdf"
     res = invoke("convert", "--robot", "panda", "--to", "urdf", "-o", out)

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from kinmodels.chain_io import load_chain
-from kinmodels.cli import main
-from kinmodels.cli_inputs import read_configurations
+from kinmodels.cli.inputs import read_configurations
+from kinmodels.cli.main import main
 from kinmodels.errors import MeasurementFileError
-from kinmodels.measurements import load_measurements
+from kinmodels.io.chain_io import load_chain
+from kinmodels.io.measurements import load_measurements
 
 
 @pytest.fixture(scope="module")
@@ -152,12 +152,12 @@ def test_configurations_with_a_bom_and_crlf(tmp_path):
     ("0,60mm,50mm,0,0,0", [0.0, 0.06, 0.05]),                 # a bare zero is zero in any unit
 ])
 def test_pose_lengths_are_si_or_each_united(text, expected):
-    from kinmodels.cli_inputs import parse_pose
+    from kinmodels.cli.inputs import parse_pose
     np.testing.assert_allclose(parse_pose(text, "--frame")[:3, 3], expected, atol=1e-15)
 
 
 def test_pose_angles_are_radians_or_each_united():
-    from kinmodels.cli_inputs import parse_pose
+    from kinmodels.cli.inputs import parse_pose
     a = parse_pose("0,0,0,0,0,90deg", "--frame")
     b = parse_pose("0,0,0,0,0,1.5707963267948966", "--frame")
     np.testing.assert_allclose(a, b, atol=1e-15)
@@ -170,16 +170,16 @@ def test_pose_angles_are_radians_or_each_united():
                              "radians or in deg?"),
 ])
 def test_a_group_mixing_bare_and_united_values_is_refused(text, words):
-    from kinmodels.cli import KinmodelsCLIError
-    from kinmodels.cli_inputs import parse_pose
+    from kinmodels.cli.common import KinmodelsCLIError
+    from kinmodels.cli.inputs import parse_pose
     with pytest.raises(KinmodelsCLIError, match=re.escape(words)) as info:
         parse_pose(text, "--frame")
     assert str(info.value).startswith("--frame: ")
 
 
 def test_marker_group_unit_and_per_value_units_do_not_mix():
-    from kinmodels.cli import KinmodelsCLIError
-    from kinmodels.cli_inputs import parse_markers
+    from kinmodels.cli.common import KinmodelsCLIError
+    from kinmodels.cli.inputs import parse_markers
     np.testing.assert_allclose(parse_markers(["t=50,0,100[mm]"])["t"], [0.05, 0, 0.1])
     np.testing.assert_allclose(parse_markers(["t=50mm,0,100mm"])["t"], [0.05, 0, 0.1])
     with pytest.raises(KinmodelsCLIError, match=r"\[mm\] and units on the values"):

@@ -6,9 +6,9 @@ import json
 import pytest
 from click.testing import CliRunner
 
-from kinmodels.chain_io import load_chain
-from kinmodels.cli import main
-from kinmodels.cli_kinematics import MAX_JOINT_READING
+from kinmodels.cli.kinematics import MAX_JOINT_READING
+from kinmodels.cli.main import main
+from kinmodels.io.chain_io import load_chain
 
 
 @pytest.fixture
@@ -80,7 +80,7 @@ def test_export_leaves_any_other_existing_file_alone(cli, tmp_path, content):
 HUGE_ROBOT = '''
 import numpy as np
 import kinmodels
-from kinmodels.chain import Chain
+from kinmodels.kinematics.chain import Chain
 from kinmodels.robots import Robot
 
 def _chain():

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from kinmodels import same_robot
-from kinmodels.chain import Chain, forward_kinematics
 from kinmodels.errors import ExtractionError
-from kinmodels.model import EXTRACTION_TOL, JointErrorModel, extraction_check_readings
-from kinmodels.pinocchio_bridge import pinocchio_forward
-from kinmodels.reading_inputs import neutral_inputs
-from kinmodels.registry import load_registry
-from kinmodels.sampling import RELATIONS, random_chain, random_structure
-from kinmodels.screw import pose_error
+from kinmodels.io.pinocchio_bridge import pinocchio_forward
+from kinmodels.kinematics.chain import Chain, forward_kinematics
+from kinmodels.kinematics.sampling import RELATIONS, random_chain, random_structure
+from kinmodels.kinematics.screw import pose_error
+from kinmodels.model.contract import EXTRACTION_TOL, JointErrorModel, extraction_check_readings
+from kinmodels.model.inputs import neutral_inputs
+from kinmodels.model.registry import load_registry
 
 #: Agreement asked of every convention: 1e-10 of the characteristic length L for positions and
 #: 1e-10 rad for rotations. Chains of 8 joints multiply ~10 transforms per link, each adding

@@ -1,15 +1,21 @@
-"""Tests of kinmodels/convert.py: the same robot in another convention, a chain or a URDF."""
+"""Tests of kinmodels/model/convert.py: the same robot in another convention, a chain or a URDF."""
 
 import itertools
 
 import numpy as np
 import pytest
 
-from kinmodels.chain import Chain, Joint, forward_kinematics
-from kinmodels.convert import (CONVERT_TOLERANCE, Table, check_readings, convert,
-                               parse_structure, structure_text)
 from kinmodels.errors import ExtractionError, StructureError
-from kinmodels.screw import rot_x, rot_z
+from kinmodels.kinematics.chain import Chain, Joint, forward_kinematics
+from kinmodels.kinematics.screw import rot_x, rot_z
+from kinmodels.model.convert import (
+    CONVERT_TOLERANCE,
+    Table,
+    check_readings,
+    convert,
+    parse_structure,
+    structure_text,
+)
 
 #: Round trips are exact up to round-off: every pair of lower-pair conventions on the catalogue
 #: robots agrees to ~5e-15 L (measured); the requirement is the tool's own tolerance, 1e-9 L.

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kinmodels.chain import forward_kinematics
-from kinmodels.dh_table import screw_from_dh
 from kinmodels.errors import ChainError
+from kinmodels.kinematics.chain import forward_kinematics
+from kinmodels.kinematics.dh_table import screw_from_dh
+from kinmodels.kinematics.screw import pose_error
 from kinmodels.robots import PUMA560_DH
-from kinmodels.screw import pose_error
 
 #: Two double-precision evaluations of a product of at most 8 link transforms (lengths <= ~1,
 #: angles <= pi) differ by ~1e-15; 1e-12 (m, rad) leaves three orders of margin.

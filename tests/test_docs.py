@@ -96,7 +96,7 @@ def page_module(tmp_path):
 def near_gimbal_lock(page, rng, gap, sign):
     """A transform at pitch ``sign * (pi/2 - gap)`` with rounding-level noise in every entry,
     as a composed transform has (``origin`` alone computes the tiny entries exactly)."""
-    from kinmodels.screw import inverse_transform, pose_from_vector
+    from kinmodels.kinematics.screw import inverse_transform, pose_from_vector
 
     p = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(-np.pi, np.pi, 3)])
     p[4] = sign * (np.pi / 2 - gap)
@@ -117,7 +117,7 @@ def test_page_extraction_is_exact_near_gimbal_lock(tmp_path, gap, sign):
 def test_page_model_expresses_a_tool_near_gimbal_lock(tmp_path):
     """from_screw checks its own result, so an extraction losing 1e-8 would raise here (the
     joint frame is the identity, so the tool parameters are origin_params of the tool)."""
-    from kinmodels.chain import Chain, forward_kinematics
+    from kinmodels.kinematics.chain import Chain, forward_kinematics
 
     page = page_module(tmp_path)
     model = page.UrdfStyle()
@@ -133,10 +133,10 @@ def test_page_model_expresses_a_tool_near_gimbal_lock(tmp_path):
 
 def test_page_and_command_help_say_a_hanging_plugin_hangs_the_command():
     """Nothing in process can time out an import, so the docs must say what happens."""
-    import kinmodels.cli
+    import kinmodels.cli.main
 
     page = " ".join(DOC.read_text().split())
     assert "a plugin that hangs while importing or registering hangs every command" in page
     assert "--check-timeout` bounds the checks, not the import" in page
     assert "a plugin that hangs at import hangs the command" in " ".join(
-        kinmodels.cli.__doc__.split())
+        kinmodels.cli.main.__doc__.split())

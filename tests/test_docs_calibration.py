@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from kinmodels.cli import main
+from kinmodels.cli.main import main
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "calibration.md"
 SECTION = "## Real data: checks, levels and selection"

@@ -1,11 +1,11 @@
-"""Line geometry helpers (kinmodels/geometry.py): the component formulas against numpy, and the
+"""Line geometry helpers (kinmodels/kinematics/geometry.py): the component formulas against numpy, and the
 common normal on lines whose answer is known."""
 
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from kinmodels.geometry import common_normal, cross3, dot3, frame, norm3, signed_angle
+from kinmodels.kinematics.geometry import common_normal, cross3, dot3, frame, norm3, signed_angle
 
 #: Component formulas and numpy's do the same few products in a different order: ulps of the
 #: operands' scale (up to 1e3 here, so 1e3 * 1e-16 with margin).
@@ -44,7 +44,7 @@ def test_frame_and_signed_angle():
 
 
 def test_cross_last_is_numpys_cross_over_broadcast_shapes():
-    from kinmodels.geometry import cross_last
+    from kinmodels.kinematics.geometry import cross_last
 
     rng = np.random.default_rng(7)
     a, b = rng.normal(size=(4, 1, 3)), rng.normal(size=(5, 3))

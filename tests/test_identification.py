@@ -1,4 +1,4 @@
-"""The identification machinery of ``kinmodels/identification.py``: the Jacobian by complex
+"""The identification machinery of ``kinmodels/calibration/identification.py``: the Jacobian by complex
 step against central differences and an analytic Jacobian, and the choice of method. The
 rank tools are tested in test_identification_rank.py, the fit in test_identification_fit.py.
 """
@@ -9,16 +9,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from kinmodels.plugins.dh import DH
 
-from kinmodels.identification import (
-    dependent_columns, identification_jacobian, length_scales, numerical_rank,
+from kinmodels.calibration.identification import (
+    dependent_columns,
+    identification_jacobian,
+    length_scales,
+    numerical_rank,
     random_configurations,
 )
-from kinmodels.plugins.dh import DH
-from kinmodels.registry import load_registry
-from kinmodels.sampling import random_chain
-from kinmodels.structure import kinds_of
-from kinmodels.screw import pose_from_vector, rot_x, rot_z, trans_x, trans_z
+from kinmodels.kinematics.sampling import random_chain
+from kinmodels.kinematics.screw import pose_from_vector, rot_x, rot_z, trans_x, trans_z
+from kinmodels.kinematics.structure import kinds_of
+from kinmodels.model.registry import load_registry
 
 FIXTURE = str(Path(__file__).resolve().parent / "fixtures" / "conformance_models.py")
 
@@ -110,7 +113,7 @@ def test_exp_twist_translation_is_accurate_for_small_rotations():
     rotation error, or a revolute joint near zero in POE): the translation ``V v theta`` must be
     exact to round-off. Reference: the same formula with the cancellation-free
     ``(1 - cos t)/t^2 = (sin(t/2)/(t/2))^2 / 2``."""
-    from kinmodels.screw import exp_twist, hat
+    from kinmodels.kinematics.screw import exp_twist, hat
 
     worst = 0.0
     for t in np.logspace(-4, -2, 9):
@@ -275,7 +278,7 @@ class RealOnlyDH(DH):
 
 
 def test_a_model_dropping_the_imaginary_part_is_detected_and_falls_back(reg):
-    from kinmodels.identification import jacobian_method
+    from kinmodels.calibration.identification import jacobian_method
 
     chain = reg.robot("puma560").chain()
     rng = np.random.default_rng(4)

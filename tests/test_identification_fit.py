@@ -1,4 +1,4 @@
-"""The least-squares fit of ``kinmodels/identification.py`` on synthetic measurements: exact
+"""The least-squares fit of ``kinmodels/calibration/identification.py`` on synthetic measurements: exact
 and noisy, full pose and position only, with and without redundant parameters."""
 
 from __future__ import annotations
@@ -6,13 +6,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kinmodels.identification import (
-    dependent_columns, fit_parameters, identification_jacobian, length_scales, numerical_rank,
-    pose_residuals, random_configurations,
+from kinmodels.calibration.identification import (
+    dependent_columns,
+    fit_parameters,
+    identification_jacobian,
+    length_scales,
+    numerical_rank,
+    pose_residuals,
+    random_configurations,
 )
-from kinmodels.registry import load_registry
-from kinmodels.sampling import random_chain
-from kinmodels.screw import rotation_from_vector
+from kinmodels.kinematics.sampling import random_chain
+from kinmodels.kinematics.screw import rotation_from_vector
+from kinmodels.model.registry import load_registry
 
 #: A fit on exact synthetic poses reaches the round-off of the forward kinematics (measured
 #: ~1.5e-15 L); 1e-10 L, the convention tests' tolerance, leaves five orders for conditioning

@@ -1,4 +1,4 @@
-"""The rank, dependence and condition tools of ``kinmodels/identification.py`` on matrices
+"""The rank, dependence and condition tools of ``kinmodels/calibration/identification.py`` on matrices
 whose answer is known by construction, and on Jacobians whose columns are zero to round-off
 (CPC's): the identifiable subset must not depend on memory layout, column order or round-off.
 """
@@ -8,10 +8,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kinmodels.identification import (RANK_RTOL, condition_number, dependent_columns,
-                                      fit_parameters, identification_jacobian, numerical_rank,
-                                      unit_columns)
-from kinmodels.registry import load_registry
+from kinmodels.calibration.identification import (
+    RANK_RTOL,
+    condition_number,
+    dependent_columns,
+    fit_parameters,
+    identification_jacobian,
+    numerical_rank,
+    unit_columns,
+)
+from kinmodels.model.registry import load_registry
 
 
 @pytest.fixture(scope="module")
@@ -107,10 +113,11 @@ FIT_TOL = 1e-9
 
 
 def _cpc_case(reg, robot, seed):
-    from kinmodels.chain import forward_kinematics
     from kinmodels.conformance.strategies import perturb_chain
-    from kinmodels.identification import random_configurations
-    from kinmodels.structure import complete_parameter_count
+
+    from kinmodels.calibration.identification import random_configurations
+    from kinmodels.kinematics.chain import forward_kinematics
+    from kinmodels.kinematics.structure import complete_parameter_count
 
     chain = reg.robot(robot).chain()
     model = reg.model("cpc")

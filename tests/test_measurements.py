@@ -9,10 +9,15 @@ import numpy as np
 import pytest
 
 from kinmodels.errors import MeasurementFileError
-from kinmodels.measurements import (load_measurements, measurements_from_csv,
-                                    measurements_from_json, measurements_text,
-                                    quaternion_from_rotation, rotation_from_quaternion)
-from kinmodels.screw import rotation_from_vector
+from kinmodels.io.measurements import (
+    load_measurements,
+    measurements_from_csv,
+    measurements_from_json,
+    measurements_text,
+    quaternion_from_rotation,
+    rotation_from_quaternion,
+)
+from kinmodels.kinematics.screw import rotation_from_vector
 
 #: Values written with repr and read back are bit-identical; unit factors cost one rounding.
 ROUNDTRIP_TOL = 1e-15

@@ -5,7 +5,7 @@ import pytest
 
 from kinmodels import Chain, Parameter, SerialLinkModel, forward_kinematics, same_robot
 from kinmodels.errors import ExtractionError, ModelContractError, ParameterError, ShapeError
-from kinmodels.screw import rot_x, trans_x
+from kinmodels.kinematics.screw import rot_x, trans_x
 
 
 class PlanarLinks(SerialLinkModel):
@@ -172,7 +172,7 @@ def test_wrong_link_constants_are_a_contract_error_naming_model_and_method(how):
 def test_exact_jacobian_is_not_inherited_by_a_subclass_that_changes_the_product():
     """A subclass overriding ``link_constants`` (a reduced or extended model) would make the
     parent's ``link_derivatives`` wrong: the core then offers no exact Jacobian."""
-    from kinmodels.registry import load_registry
+    from kinmodels.model.registry import load_registry
 
     dh = load_registry().model("dh")
 

@@ -9,10 +9,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from kinmodels.calibration.observability import (
+    INDEX_NAMES,
+    indices_from_eigenvalues,
+    observability_indices,
+    parameter_covariance,
+    predicted_standard_deviations,
+    row_noise,
+    scaled_columns,
+)
 from kinmodels.errors import ShapeError
-from kinmodels.observability import (
-    INDEX_NAMES, indices_from_eigenvalues, observability_indices, parameter_covariance,
-    predicted_standard_deviations, row_noise, scaled_columns)
 
 #: Indices computed from an SVD agree with closed forms to a few units of round-off of the
 #: SVD of a small well-conditioned matrix (~1e-15 relative); 1e-12 leaves margin.

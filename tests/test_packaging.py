@@ -57,7 +57,7 @@ def test_wheel_imports_every_builtin_plugin_in_a_fresh_venv(wheel, tmp_path):
         "".join(f"import site; site.addsitedir({p!r})\n" for p in parent))
     script = (
         "import importlib.metadata as md, importlib, kinmodels\n"
-        "from kinmodels.registry import load_registry\n"
+        "from kinmodels.model.registry import load_registry\n"
         "mods = [importlib.import_module(ep.value) for ep in md.entry_points(group='kinmodels')]\n"
         "print(kinmodels.__file__)\n"
         "print(*sorted(m.__name__ for m in mods))\n"

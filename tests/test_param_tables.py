@@ -1,4 +1,4 @@
-"""Tests of kinmodels/param_tables.py: parameter tables as JSON and CSV files."""
+"""Tests of kinmodels/io/param_tables.py: parameter tables as JSON and CSV files."""
 
 import json
 import math
@@ -9,9 +9,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from kinmodels.errors import KinmodelsError
-from kinmodels.param_tables import (ParameterTableError, parse_parameter_table,
-                                    read_parameter_table, table_format, table_structure,
-                                    table_text, write_parameter_table)
+from kinmodels.io.param_tables import (
+    ParameterTableError,
+    parse_parameter_table,
+    read_parameter_table,
+    table_format,
+    table_structure,
+    table_text,
+    write_parameter_table,
+)
 
 NAMES = ("theta1", "d1", "a1", "alpha1")
 

@@ -13,12 +13,17 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from kinmodels.chain import Chain, Joint, forward_kinematics
 from kinmodels.errors import URDFError
-from kinmodels.pinocchio_bridge import (
-    TOOL_FRAME, chain_from_urdf, model_from_chain, pinocchio_forward, readings_to_configuration)
-from kinmodels.sampling import RELATIONS, random_chain, random_structure
-from kinmodels.screw import pose_error
+from kinmodels.io.pinocchio_bridge import (
+    TOOL_FRAME,
+    chain_from_urdf,
+    model_from_chain,
+    pinocchio_forward,
+    readings_to_configuration,
+)
+from kinmodels.kinematics.chain import Chain, Joint, forward_kinematics
+from kinmodels.kinematics.sampling import RELATIONS, random_chain, random_structure
+from kinmodels.kinematics.screw import pose_error
 
 #: Agreement of two double-precision FK computations, relative to the chain's characteristic
 #: length L for positions and in radians for rotations. Both are products of at most 8 rigid

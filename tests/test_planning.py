@@ -8,11 +8,15 @@ import csv
 import numpy as np
 import pytest
 
+from kinmodels.calibration.identification import identification_jacobian
+from kinmodels.calibration.observability import observability_indices
+from kinmodels.calibration.planning import (
+    candidate_configurations,
+    choose_configurations,
+    plan_configurations,
+)
 from kinmodels.errors import ParameterError, ShapeError
-from kinmodels.identification import identification_jacobian
-from kinmodels.observability import observability_indices
-from kinmodels.planning import candidate_configurations, choose_configurations, plan_configurations
-from kinmodels.screw import trans_x, trans_y
+from kinmodels.kinematics.screw import trans_x, trans_y
 
 #: The index of a set recomputed from scratch (a new Jacobian, an SVD instead of eigenvalues
 #: of the information matrix) agrees to round-off of eigenvalues of a ~30x30 information
@@ -44,7 +48,7 @@ def test_choosing_every_candidate_needs_no_exchange():
 
 @pytest.fixture(scope="module")
 def puma_job(request):
-    from kinmodels.registry import load_registry
+    from kinmodels.model.registry import load_registry
 
     reg = load_registry(strict=False)
     model = reg.model("dh")
@@ -129,7 +133,7 @@ def test_plan_command_writes_configurations_within_the_urdf_limits(run_cli, tmp_
 def test_plan_command_rejects_too_few_configurations_and_writes_nothing(tmp_path):
     from click.testing import CliRunner
 
-    from kinmodels.cli import main
+    from kinmodels.cli.main import main
 
     bad = tmp_path / "none.csv"
     res = CliRunner().invoke(main, ["plan", "mdh", "--robot", "panda", "-k", "2", "-o",
@@ -140,7 +144,7 @@ def test_plan_command_rejects_too_few_configurations_and_writes_nothing(tmp_path
 def test_plan_command_takes_a_urdf_and_its_limits(tmp_path):
     from click.testing import CliRunner
 
-    from kinmodels.cli import main
+    from kinmodels.cli.main import main
     from kinmodels.robots import robots_directory
 
     urdf = robots_directory() / "z1_description/urdf/z1.urdf"
@@ -159,7 +163,7 @@ def test_plan_command_takes_a_urdf_and_its_limits(tmp_path):
 def test_plan_noise_takes_units_like_calibrate(tmp_path):
     from click.testing import CliRunner
 
-    from kinmodels.cli import main
+    from kinmodels.cli.main import main
 
     out = tmp_path / "poses.csv"
     args = ["plan", "mdh", "--robot", "puma560", "-k", "8", "--candidates", "40", "-o", str(out)]

@@ -1,4 +1,4 @@
-"""Rank decisions of ``kinmodels/rank.py``: on matrices whose answer is known by construction,
+"""Rank decisions of ``kinmodels/calibration/rank.py``: on matrices whose answer is known by construction,
 on the Kinova's Mooring Jacobian (where unit-column scaling once turned round-off into a 31st
 direction), and over every built-in model and catalogue robot, where the decision must not
 move under a permutation of the columns, a rescaling of each parameter's unit, the Jacobian's
@@ -10,13 +10,24 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kinmodels.identification import (RANK_RTOL, identification_jacobian, length_scales,
-                                      numerical_rank, random_configurations)
-from kinmodels.rank import (COLUMN_NOISE_RTOL, column_noise, needs_moved_jacobian,
-                            perturbed_parameters, rank_decision, round_off_columns)
-from kinmodels.reading_inputs import bind_inputs
-from kinmodels.registry import load_registry
-from kinmodels.structure import complete_parameter_count
+from kinmodels.calibration.identification import (
+    RANK_RTOL,
+    identification_jacobian,
+    length_scales,
+    numerical_rank,
+    random_configurations,
+)
+from kinmodels.calibration.rank import (
+    COLUMN_NOISE_RTOL,
+    column_noise,
+    needs_moved_jacobian,
+    perturbed_parameters,
+    rank_decision,
+    round_off_columns,
+)
+from kinmodels.kinematics.structure import complete_parameter_count
+from kinmodels.model.bound import bind_inputs
+from kinmodels.model.registry import load_registry
 
 REGISTRY = load_registry()
 MODELS = sorted(REGISTRY.models)

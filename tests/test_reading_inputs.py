@@ -1,4 +1,4 @@
-"""Per-reading inputs (kinmodels/reading_inputs.py): the contract's validation, binding, the
+"""Per-reading inputs (kinmodels/model/inputs.py): the contract's validation, binding, the
 directions of a sequence, and joint torques from a URDF checked against the potential energy."""
 
 from __future__ import annotations
@@ -6,13 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kinmodels.chain import forward_kinematics
+from kinmodels.calibration.inputs import complete_inputs
 from kinmodels.errors import MeasurementFileError, ReadingInputError
-from kinmodels.measurements import measurements_from_csv
-from kinmodels.reading_inputs import (GRAVITY, bind_inputs, check_inputs, complete_inputs,
-                                      directions_from_sequence, neutral_inputs,
-                                      robot_torque_function)
-from kinmodels.registry import load_registry
+from kinmodels.io.measurements import measurements_from_csv
+from kinmodels.io.pinocchio_bridge import GRAVITY
+from kinmodels.kinematics.chain import forward_kinematics
+from kinmodels.model.bound import bind_inputs
+from kinmodels.model.inputs import check_inputs, directions_from_sequence, neutral_inputs
+from kinmodels.model.registry import load_registry
 
 #: Central differences of the potential energy (step 1e-6 rad) against the torques: truncation
 #: ~h^2 V''' ~ 1e-12 and cancellation ~eps V / h ~ 1e-8 N m for V ~ 100 J.
@@ -27,7 +28,7 @@ def registry():
 @pytest.fixture(scope="module")
 def ur10(registry):
     robot = registry.robot("ur10")
-    return robot, robot.chain(), robot_torque_function(robot)
+    return robot, robot.chain(), robot.torque_function()
 
 
 def test_a_lower_pair_model_ignores_inputs(registry, ur10):
@@ -84,7 +85,7 @@ def test_torques_are_the_gradient_of_the_potential_energy(ur10):
     than computeGeneralizedGravity)."""
     import pinocchio as pin
 
-    from kinmodels.pinocchio_bridge import _build_urdf_model, _scan_urdf_xml
+    from kinmodels.io.pinocchio_bridge import _build_urdf_model, _scan_urdf_xml
     from kinmodels.robots import robots_directory
 
     robot, chain, torques = ur10

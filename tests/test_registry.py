@@ -7,11 +7,11 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from kinmodels import registry as registry_module
-from kinmodels.cli import main
+from kinmodels.cli.main import main
 from kinmodels.errors import PluginError, UnknownModelError, UnknownRobotError
 from kinmodels.model import Model
-from kinmodels.registry import load_registry
+from kinmodels.model import registry as registry_module
+from kinmodels.model.registry import load_registry
 
 BUILTIN_MODELS = {"dh", "mdh", "hayati", "hsu_everett", "dh5", "stone", "mooring", "poe", "cpc",
                   "sheth_uicker"}
@@ -224,7 +224,7 @@ def test_a_huge_plugin_name_gives_a_short_failure():
 def test_a_reading_kind_cannot_take_a_column_that_is_read_already(tmp_path, column):
     plugin = tmp_path / "clash_kind.py"
     plugin.write_text(
-        "import kinmodels\nfrom kinmodels.calibration.kinds import ReadingKind\n\n"
+        "import kinmodels\nfrom kinmodels.model.kinds import ReadingKind\n\n"
         "class Clash(ReadingKind):\n    name = 'clash'\n    rows = ('d',)\n"
         "    row_units = ('m',)\n"
         f"    columns = {{{column!r}: 'length'}}\n\n"

@@ -12,12 +12,12 @@ import pluggy
 import pytest
 
 from kinmodels import hookspecs
-from kinmodels.chain import Chain, forward_kinematics
-from kinmodels.dh_table import screw_from_dh
-from kinmodels.errors import ModelContractError, RobotDataError
 from kinmodels import robots as robots_module
+from kinmodels.errors import ModelContractError, RobotDataError
+from kinmodels.kinematics.chain import Chain, forward_kinematics
+from kinmodels.kinematics.dh_table import screw_from_dh
+from kinmodels.kinematics.screw import pose_error
 from kinmodels.robots import BUILTIN_ROBOTS, PUMA560_DH, Robot, robots_directory
-from kinmodels.screw import pose_error
 
 #: Canonical FK vs Pinocchio FK of the URDF: both double precision over <= 7 joints of arms
 #: under 1.3 m; rounding is ~1e-15 L, so 1e-10 L (and 1e-10 rad) has five orders of margin.

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 
-from kinmodels import screw
+from kinmodels.kinematics import screw
 
 #: Double-precision round-off of a few chained 4x4 products of O(1) entries.
 TIGHT = 1e-12

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kinmodels.chain import forward_kinematics
+from kinmodels.calibration.simulate import chain_with_offsets, perturbed_chain, simulate
 from kinmodels.errors import ParameterError
+from kinmodels.kinematics.chain import forward_kinematics
 from kinmodels.robots import BY_NAME
-from kinmodels.simulate import chain_with_offsets, perturbed_chain, simulate
 
 #: FK identities below are exact to round-off on a ~1 m arm.
 FK_TOL = 1e-12
@@ -114,9 +114,9 @@ def test_non_geometric_options_are_validated(puma):
 def test_options_that_cannot_apply_are_refused_not_dropped(tmp_path):
     from click.testing import CliRunner
 
-    from kinmodels.cli import main
+    from kinmodels.cli.main import main
     from kinmodels.errors import ParameterError
-    from kinmodels.registry import load_registry
+    from kinmodels.model.registry import load_registry
 
     chain = load_registry(strict=False).robot("ur10").chain()
     with pytest.raises(ParameterError, match="plane contacts .*: compliance, torques cannot"):

@@ -1,8 +1,13 @@
 import pytest
 
 from kinmodels.errors import StructureError
-from kinmodels.structure import (JointChoice, Structure, check_structure,
-                                 complete_parameter_count, kinds_of)
+from kinmodels.kinematics.structure import (
+    JointChoice,
+    Structure,
+    check_structure,
+    complete_parameter_count,
+    kinds_of,
+)
 
 
 def test_seed_eq8_counts():

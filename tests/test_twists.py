@@ -1,4 +1,4 @@
-"""kinmodels/twists.py and the frames of kinmodels/serial.py: the SE(3) left Jacobian and the
+"""kinmodels/kinematics/twists.py and the frames of kinmodels/kinematics/serial.py: the SE(3) left Jacobian and the
 pose Jacobian of a chain whose joints carry corrections on the left of their motions, against
 complex step through the product itself."""
 
@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kinmodels.screw import exp_twist, hat, pose_from_vector
-from kinmodels.serial import link_frames, link_product
-from kinmodels.twists import corrected_pose_jacobian, se3_left_jacobian
+from kinmodels.kinematics.screw import exp_twist, hat, pose_from_vector
+from kinmodels.kinematics.serial import link_frames, link_product
+from kinmodels.kinematics.twists import corrected_pose_jacobian, se3_left_jacobian
 
 #: Exact derivatives against complex step, relative to the column's norm: both are exact to
 #: round-off (~1e-16 per operation on unit-scale chains, L ~ 1, a few hundred operations).
@@ -134,7 +134,7 @@ def test_link_frames_are_refused_with_corrections():
 
 def test_a_link_derivative_repeating_an_index_is_a_contract_error():
     from kinmodels.errors import ModelContractError
-    from kinmodels.twists import link_pose_jacobian
+    from kinmodels.kinematics.twists import link_pose_jacobian
 
     consts = np.broadcast_to(np.eye(4), (2, 4, 4))
     twist = np.eye(6)[:2]

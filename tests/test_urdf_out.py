@@ -15,14 +15,19 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kinmodels.chain import Chain, forward_kinematics, same_robot
 from kinmodels.errors import ChainError, URDFError
-from kinmodels.pinocchio_bridge import chain_from_urdf
+from kinmodels.io.pinocchio_bridge import chain_from_urdf
+from kinmodels.io.urdf_out import (
+    rotation_from_rpy,
+    rpy_from_rotation,
+    urdf_from_chain,
+    urdf_joint_limits,
+    write_urdf,
+)
+from kinmodels.kinematics.chain import Chain, forward_kinematics, same_robot
+from kinmodels.kinematics.sampling import displace_chain, random_chain
+from kinmodels.kinematics.screw import pose_error, rot_x, rot_y, rot_z
 from kinmodels.robots import robots_directory
-from kinmodels.sampling import displace_chain, random_chain
-from kinmodels.screw import pose_error, rot_x, rot_y, rot_z
-from kinmodels.urdf_out import (
-    rotation_from_rpy, rpy_from_rotation, urdf_from_chain, urdf_joint_limits, write_urdf)
 
 #: Requirement: the URDF reproduces the chain's forward kinematics within 1e-9 m.
 #: The catalogue robots are about 1 m long (L ~ 1), so this is 1e-9 L; a write that lost

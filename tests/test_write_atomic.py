@@ -1,10 +1,10 @@
-"""``kinmodels.chain_io.write_atomic``: the permissions ``open(path, "w")`` would give, and a
+"""``kinmodels.io.chain_io.write_atomic``: the permissions ``open(path, "w")`` would give, and a
 symlink written through to its target."""
 
 import os
 import stat
 
-from kinmodels.chain_io import write_atomic
+from kinmodels.io.chain_io import write_atomic
 
 
 def _mode(path) -> int:

@@ -36,14 +36,18 @@ import argparse
 import json
 
 import numpy as np
-
-from kinmodels.chain import Chain, Joint
-from kinmodels.dependence import dependent_corrections
-from kinmodels.identification import (dependent_columns, fit_parameters,
-                                      identification_jacobian, numerical_rank)
 from kinmodels.plugins.higher_pair import CorrectedModel, JointCorrection
 from kinmodels.plugins.mdh import MDH
-from kinmodels.screw import exp_twist, rot_z, rotation_from_vector, transform
+
+from kinmodels.calibration.dependence import dependent_corrections
+from kinmodels.calibration.identification import (
+    dependent_columns,
+    fit_parameters,
+    identification_jacobian,
+    numerical_rank,
+)
+from kinmodels.kinematics.chain import Chain, Joint
+from kinmodels.kinematics.screw import exp_twist, rot_z, rotation_from_vector, transform
 
 STRUCTURE = "RPR"
 TRAVEL = (0.0, 0.5)  # joint 2, m

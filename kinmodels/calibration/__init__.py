@@ -7,10 +7,10 @@ with standard deviations, correlations, held-out errors and diagnoses
 (:class:`.result.CalibrationResult`). See docs/calibration.md for a worked example.
 """
 
-from .fit import LOSSES, MAX_EVALUATIONS, STRONG_CORRELATION, calibrate
-from .kinds import MarkerReadings, PlaneContacts, ReadingKind
-from .levels import LEVELS, JointOffsets
-from .result import CalibrationResult, ErrorStats, Estimate, LevelFit, Outlier
+from kinmodels.calibration.fit import LOSSES, MAX_EVALUATIONS, STRONG_CORRELATION, calibrate
+from kinmodels.calibration.levels import LEVELS, JointOffsets
+from kinmodels.calibration.result import CalibrationResult, ErrorStats, Estimate, LevelFit, Outlier
+from kinmodels.model.kinds import MarkerReadings, PlaneContacts, ReadingKind
 
 __all__ = ["calibrate", "MAX_EVALUATIONS", "CalibrationResult", "ErrorStats", "Estimate",
            "LevelFit", "Outlier", "LOSSES", "LEVELS", "STRONG_CORRELATION", "JointOffsets",

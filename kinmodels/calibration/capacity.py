@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import MeasurementFileError
-from ..identification import random_configurations
-from ..measurements import Measurements, quaternion_from_rotation
-from .identifiability import choose_unknowns
-from .levels import level_label
-from .problem import Problem
+from kinmodels.calibration.identifiability import choose_unknowns
+from kinmodels.calibration.identification import random_configurations
+from kinmodels.calibration.levels import level_label
+from kinmodels.calibration.problem import Problem
+from kinmodels.errors import MeasurementFileError
+from kinmodels.io.measurements import Measurements, quaternion_from_rotation
 
 
 def capacity_check(s, problem: Problem | None = None, stages=None,

@@ -18,12 +18,11 @@ stated is found there, at the nominal robot's scale): the one length such a cali
 from __future__ import annotations
 
 import copy
-
 import re
 
 import numpy as np
 
-from ..errors import CalibrationError
+from kinmodels.errors import CalibrationError
 
 #: Constraint rows are divided by this: against residuals normalised by the noise (O(1) per
 #: row) the constraints then hold to ~1e-6 relative or better, while the Jacobian of the

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .validate import (PRACTICAL_RATIO, beyond_noise, held_out_score,
-                       one_standard_error_choice)
+from kinmodels.calibration.validate import (
+    PRACTICAL_RATIO,
+    beyond_noise,
+    held_out_score,
+    one_standard_error_choice,
+)
 
 #: The residuals are "at the noise" when their RMS, in units of the stated noise, is below
 #: this: with 100 readings the RMS of unit normal residuals stays within 1 +- 0.1, so 1.5 is a

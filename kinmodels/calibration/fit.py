@@ -20,22 +20,38 @@ import time
 
 import numpy as np
 
-from ..errors import CalibrationError, MeasurementFileError
-from ..identification import single_threaded
-from ..screw import pose_from_vector
-from .capacity import capacity_check
-from .constraints import project_lower_pair
-from .diagnosis import FAR_ANGLE, FAR_LENGTH, diagnose, verdicts
-from .frames import frames_start
-from .identifiability import held_notes
-from .levels import JointOffsets, level_label
-from .restart import restart_if_stuck
-from .result import CalibrationResult, Estimate, LevelFit, Outlier, reading_norms
-from .sanity import check_misfit, misfit_candidates, misfit_score, stray_readings
-from .setup import LOSSES, MAX_EVALUATIONS, Setup, calibrated_chain, prepare
-from .solve import chi_square, fit_from
-from .uncertainty import spread
-from .validate import DEFAULT_FOLDS, cross_validate, needs_cross_validation, prediction
+from kinmodels.calibration.capacity import capacity_check
+from kinmodels.calibration.constraints import project_lower_pair
+from kinmodels.calibration.diagnosis import FAR_ANGLE, FAR_LENGTH, diagnose, verdicts
+from kinmodels.calibration.frames import frames_start
+from kinmodels.calibration.identifiability import held_notes
+from kinmodels.calibration.identification import single_threaded
+from kinmodels.calibration.levels import JointOffsets, level_label
+from kinmodels.calibration.restart import restart_if_stuck
+from kinmodels.calibration.result import (
+    CalibrationResult,
+    Estimate,
+    LevelFit,
+    Outlier,
+    reading_norms,
+)
+from kinmodels.calibration.sanity import (
+    check_misfit,
+    misfit_candidates,
+    misfit_score,
+    stray_readings,
+)
+from kinmodels.calibration.setup import LOSSES, MAX_EVALUATIONS, Setup, calibrated_chain, prepare
+from kinmodels.calibration.solve import chi_square, fit_from
+from kinmodels.calibration.uncertainty import spread
+from kinmodels.calibration.validate import (
+    DEFAULT_FOLDS,
+    cross_validate,
+    needs_cross_validation,
+    prediction,
+)
+from kinmodels.errors import CalibrationError, MeasurementFileError
+from kinmodels.kinematics.screw import pose_from_vector
 
 #: Pairs of identified unknowns whose correlation exceeds this in magnitude are flagged: above
 #: 0.95 one explains more than 90% of the other's variance, so the data barely separate them.
@@ -80,7 +96,7 @@ def calibrate(model, nominal_params, structure, measurements, *, validation=None
 
     A model of per-reading inputs (:meth:`~kinmodels.model.Model.required_inputs`) takes them
     from the readings' ``inputs``, completed by
-    :func:`kinmodels.reading_inputs.complete_inputs`: ``torques(q, payload_mass,
+    :func:`kinmodels.calibration.inputs.complete_inputs`: ``torques(q, payload_mass,
     payload_com)`` computes joint torques, ``payload`` ``(mass, com)`` is the payload of
     readings whose file states none.
     """
@@ -276,7 +292,7 @@ def _calibrate(s: Setup) -> CalibrationResult:
                 else None)
             if folds:
                 folds = min(folds, s.train.count)
-                from .validate import fold_of
+                from kinmodels.calibration.validate import fold_of
 
                 fold = fold_of(s.train.count, folds)
         levels = _levels(s, frames, problem, fit, x, chosen, fold)

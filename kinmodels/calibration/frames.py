@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..screw import vector_from_rotation
-from .problem import Problem
-from .rotations import frame_rotation
+from kinmodels.calibration.problem import Problem
+from kinmodels.kinematics.rotations import frame_rotation
+from kinmodels.kinematics.screw import vector_from_rotation
 
 
 def _nearest_rotation(m: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from ..identification import RANK_RTOL, numerical_rank, unit_columns
+from kinmodels.calibration.identification import RANK_RTOL, numerical_rank, unit_columns
 
 #: A unit column with less than this norm left after projecting out the chosen columns is a
 #: combination of them. Exact dependencies leave ~1e-14 (round-off of exact Jacobians);

@@ -17,11 +17,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..chain import Chain
-from ..errors import ExtractionError
-from ..model import Parameter
-from ..serial import line_constants
-from ..serial_link import SerialLinkModel
+from kinmodels.errors import ExtractionError
+from kinmodels.kinematics.chain import Chain
+from kinmodels.kinematics.serial import line_constants
+from kinmodels.model import Parameter
+from kinmodels.model.serial_link import SerialLinkModel
 
 LEVELS = ("frames", "offsets", "geometric")
 
@@ -31,7 +31,7 @@ class JointOffsets(SerialLinkModel):
     (rad, or m for a prismatic joint), all zero at the nominal.
 
     As a product of link constants (the nominal's unit-line links,
-    :func:`kinmodels.serial.line_constants`), joint ``i`` moving by ``J_i(s_i q_i)``:
+    :func:`kinmodels.kinematics.serial.line_constants`), joint ``i`` moving by ``J_i(s_i q_i)``:
     ``J_i(s_i (q_i + o_i)) = J_i(s_i o_i) J_i(s_i q_i)``, so the offset enters the constant
     ``M_{i-1}' = M_{i-1} J_i(s_i o_i)``, whose derivative is the left twist
     ``s_i Ad(M_{i-1}') e_z`` (``e_z`` the unit rotation, or translation, along z)."""
@@ -89,7 +89,7 @@ class JointOffsets(SerialLinkModel):
         return out
 
     def _to_screw(self, params, structure):
-        from ..simulate import chain_with_offsets
+        from kinmodels.calibration.simulate import chain_with_offsets
 
         return chain_with_offsets(self.nominal, np.asarray(params, dtype=float))
 

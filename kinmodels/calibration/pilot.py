@@ -9,7 +9,7 @@ one cut short, or one stopped at a singularity of its parameters (CPC's line fra
 pole), stays tens of times the noise away.
 
 The pilot fits the same readings with a model that is proportional by construction: the
-nominal robot's link constants of unit joint lines (:func:`kinmodels.serial.line_constants`),
+nominal robot's link constants of unit joint lines (:func:`kinmodels.kinematics.serial.line_constants`),
 each preceded by a small pose ``P(delta_i)`` (a translation and a rotation vector)::
 
     M_i' = P(delta_i) M_i,        i = 0 .. n
@@ -25,16 +25,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..chain import Chain
-from ..errors import KinmodelsError
-from ..identification import RANK_RTOL
-from ..model import Parameter
-from ..screw import vector_from_pose
-from ..serial import line_constants, small_poses
-from ..serial_link import SerialLinkModel
-from ..twists import pose_with_twists
-from .constraints import ExtraRows
-from .problem import Problem, unknown_scales
+from kinmodels.calibration.constraints import ExtraRows
+from kinmodels.calibration.identification import RANK_RTOL
+from kinmodels.calibration.problem import unknown_scales
+from kinmodels.errors import KinmodelsError
+from kinmodels.kinematics.chain import Chain
+from kinmodels.kinematics.screw import vector_from_pose
+from kinmodels.kinematics.serial import line_constants, small_poses
+from kinmodels.kinematics.twists import pose_with_twists
+from kinmodels.model import Parameter
+from kinmodels.model.serial_link import SerialLinkModel
 
 _AXES = ("x", "y", "z", "rx", "ry", "rz")
 
@@ -108,7 +108,7 @@ def stationarity_gain(model, structure, nominal: Chain, problem, x, candidates) 
     res = pp.residuals(xp)
     cols = list(range(kp)) + [kp + i - k for i in candidates if i >= k]
     jac, _ = pp.jacobian(xp, cols)
-    from ..identification import unit_columns
+    from kinmodels.calibration.identification import unit_columns
 
     u, s, _ = np.linalg.svd(unit_columns(jac[:, cols]), full_matrices=False)
     basis = u[:, s > s[0] * RANK_RTOL] if s.size and s[0] > 0 else u[:, :0]

@@ -16,7 +16,7 @@ for rows in radians), only the rows each reading measured: dimensionless, so pos
 orientation enter in consistent units.
 
 The Jacobian is exact: the model's columns come from
-:func:`kinmodels.identification.identification_jacobian` (its analytic Jacobian where the
+:func:`kinmodels.calibration.identification.identification_jacobian` (its analytic Jacobian where the
 model has one) as ``(dt_T, w_T)``, the derivative of the tool position and its rotation rate
 in the base frame, then ``dp = R_W (dt_T + w_T x R_T m)`` and ``w = R_W w_T``; the frame
 rotation's rate is ``J_l(rho) e_i`` (the left Jacobian of SO(3)); a marker rotation's is
@@ -30,10 +30,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..geometry import rms_spread
-from ..measurements import Measurements
-from .kinds import ReadingKind, kind_for
-from .rotations import frame_left_jacobian, frame_rotation, left_jacobian
+from kinmodels.io.measurements import Measurements
+from kinmodels.kinematics.geometry import rms_spread
+from kinmodels.kinematics.rotations import frame_left_jacobian, frame_rotation, left_jacobian
+from kinmodels.model.kinds import ReadingKind, kind_for
 
 FRAME_NAMES = ("frame_x", "frame_y", "frame_z", "frame_rx", "frame_ry", "frame_rz")
 FRAME_UNITS = ("m", "m", "m", "rad", "rad", "rad")
@@ -217,7 +217,7 @@ class Problem:
         local = poses[:, :3, 3] + np.einsum("nij,nj->ni", poses[:, :3, :3], parts.offsets[mi])
         rot = r_w @ poses[:, :3, :3]
         if parts.rotations is not None:
-            from ..screw import rotation_from_vector
+            from kinmodels.kinematics.screw import rotation_from_vector
 
             rot = rot @ rotation_from_vector(parts.rotations)[mi]
         return local @ r_w.T + parts.translation, rot
@@ -284,8 +284,8 @@ class Problem:
         last = self.__dict__.get("_last_model_jacobian")
         if last is not None and np.array_equal(last[0], params):
             return last[1]
-        from ..identification import identification_jacobian
-        from ..reading_inputs import bind_inputs
+        from kinmodels.calibration.identification import identification_jacobian
+        from kinmodels.model.bound import bind_inputs
 
         q, inverse = self._distinct()
         # a model of per-reading inputs, with those of these readings

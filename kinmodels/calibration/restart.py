@@ -23,8 +23,14 @@ from __future__ import annotations
 import numpy as np
 import scipy.stats
 
-from .pilot import pilot_start, stationarity_gain
-from .solve import SIGNIFICANCE, fit_from, residual_variance, significantly_better, stalled
+from kinmodels.calibration.pilot import pilot_start, stationarity_gain
+from kinmodels.calibration.solve import (
+    SIGNIFICANCE,
+    fit_from,
+    residual_variance,
+    significantly_better,
+    stalled,
+)
 
 
 def certifiable(model, structure, fixed_model: bool, priors_on_model: bool,

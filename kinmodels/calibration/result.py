@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..chain import Chain
-from ..convert import structure_text
+from kinmodels.kinematics.chain import Chain
+from kinmodels.model.convert import structure_text
 
 
 @dataclass(frozen=True)
@@ -245,7 +245,7 @@ class CalibrationResult:
         readings ``q`` ``(N, n)``: ``(N, 3)``, ``frame T(q) m`` of :attr:`chain`
         (:class:`ValueError` where no chain is the calibrated robot, as for a higher-pair
         model)."""
-        from ..chain import forward_kinematics
+        from kinmodels.kinematics.chain import forward_kinematics
 
         if self.chain is None:
             raise ValueError(f"{self.model_name}: no chain is the calibrated robot")

@@ -26,9 +26,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ImplausibleReadingsError
-from ..geometry import rms_spread
-from ..measurement_table import ANGLE_UNITS, LENGTH_UNITS, POSITION_COLUMNS
+from kinmodels.errors import ImplausibleReadingsError
+from kinmodels.io.measurement_table import ANGLE_UNITS, LENGTH_UNITS, POSITION_COLUMNS
+from kinmodels.kinematics.geometry import rms_spread
 
 CHECKS = ("units", "duplicates", "constant", "misfit")
 #: Readings beyond a joint's stated limits by more than this (rad; for a prismatic joint this

@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.stats
 
-from .fit import calibrate
-from .solve import SIGNIFICANCE
-from .validate import DEFAULT_FOLDS, held_out_score, one_standard_error_choice
+from kinmodels.calibration.fit import calibrate
+from kinmodels.calibration.solve import SIGNIFICANCE
+from kinmodels.calibration.validate import DEFAULT_FOLDS, held_out_score, one_standard_error_choice
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class Candidate:
     complete: bool = False
 
     def to_dict(self) -> dict:
-        from .result import _stats_dict
+        from kinmodels.calibration.result import _stats_dict
 
         return {"level": self.level, "label": self.label, "unknowns": self.unknowns,
                 "train": _stats_dict(self.train), "held_out": _stats_dict(self.held_out),

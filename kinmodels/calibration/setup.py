@@ -8,17 +8,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..chain import SAME_ROBOT_TOLERANCE, forward_kinematics
-from ..errors import CalibrationError, KinmodelsError, MeasurementFileError
-from ..measurements import Measurements
-from ..screw import vector_from_pose
-from .constraints import ExtraRows, twist_groups
-from .kinds import kind_for
-from .levels import LEVELS
-from .problem import Problem, unknown_scales
-from .restart import certifiable
-from .sanity import (CHECKS, check_duplicates_and_constants, check_joint_columns,
-                     check_position_spread)
+from kinmodels.calibration.constraints import ExtraRows, twist_groups
+from kinmodels.calibration.levels import LEVELS
+from kinmodels.calibration.problem import Problem, unknown_scales
+from kinmodels.calibration.restart import certifiable
+from kinmodels.calibration.sanity import (
+    CHECKS,
+    check_duplicates_and_constants,
+    check_joint_columns,
+    check_position_spread,
+)
+from kinmodels.errors import CalibrationError, KinmodelsError, MeasurementFileError
+from kinmodels.io.measurements import Measurements
+from kinmodels.kinematics.chain import SAME_ROBOT_TOLERANCE, forward_kinematics
+from kinmodels.kinematics.screw import vector_from_pose
+from kinmodels.model.kinds import kind_for
 
 #: Default limit on the solver's residual evaluations. On the ill-conditioned models of
 #: nearly parallel axes (DH/MDH on a UR arm's shoulder) a fit walks a long curved valley:
@@ -133,7 +137,7 @@ class Setup:
         them at it). ``x`` itself where the model cannot express that robot."""
         if self.chain0 is None:
             return x
-        from ..simulate import perturbed_chain
+        from kinmodels.calibration.simulate import perturbed_chain
 
         rng = np.random.default_rng(2)
         near, _ = perturbed_chain(self.chain0, rng, length_error=1e-2 * self.length,
@@ -277,7 +281,8 @@ def prepare(model, nominal_params, structure, measurements, *, validation, kfold
     if measurements.joint_count != n_joints:
         raise MeasurementFileError(f"readings have {measurements.joint_count} joints, the "
                                    f"robot {n_joints}", file=measurements.source)
-    from ..reading_inputs import check_inputs, complete_inputs
+    from kinmodels.calibration.inputs import complete_inputs
+    from kinmodels.model.inputs import check_inputs
 
     measurements = complete_inputs(measurements, model, structure, torques, payload)
     if validation is not None and validation.joint_count == n_joints:

@@ -10,9 +10,13 @@ import numpy as np
 import scipy.optimize
 import scipy.stats
 
-from ..rank import needs_moved_jacobian, perturbed_parameters, round_off_columns
-from .constraints import ExtraRows
-from .identifiability import choose_unknowns
+from kinmodels.calibration.constraints import ExtraRows
+from kinmodels.calibration.identifiability import choose_unknowns
+from kinmodels.calibration.rank import (
+    needs_moved_jacobian,
+    perturbed_parameters,
+    round_off_columns,
+)
 
 #: Termination tolerance of the least-squares solver on the relative change of the cost and
 #: of the step: unknowns are scaled by L (lengths) so a relative step of 1e-7 is ~1e-10 L
@@ -98,7 +102,7 @@ def residual_variance(sol, unknowns: int) -> float:
 
 def _choose(obj, x, jac, stages, scales):
     """:func:`choose_unknowns` at ``x`` with the columns whose round-off a few-ulp move of
-    the unknowns shows (:func:`kinmodels.rank.round_off_columns`) held as zero: a structural zero
+    the unknowns shows (:func:`kinmodels.calibration.rank.round_off_columns`) held as zero: a structural zero
     left at 1e-11 by cancellation is no direction to fit."""
     moved = (obj.full_jacobian(perturbed_parameters(x, scales, np.random.default_rng(0)))
              if needs_moved_jacobian(jac) else jac)

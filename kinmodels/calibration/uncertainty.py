@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.stats
 
-from ..identification import condition_number
+from kinmodels.calibration.identification import condition_number
 
 #: A reading is an outlier when its squared normalised residual exceeds the chi-square
 #: quantile of this upper-tail probability (as many degrees of freedom as it has rows) times

@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import CalibrationError
-from .result import ErrorStats
-from .solve import SIGNIFICANCE, Objective, solve
+from kinmodels.calibration.result import ErrorStats
+from kinmodels.calibration.solve import SIGNIFICANCE, Objective, solve
+from kinmodels.errors import CalibrationError
 
 #: With no held-out readings, fits of fewer equations than this per identified unknown are
 #: cross-validated (module docstring: the raw residual then understates the prediction error
@@ -84,7 +84,7 @@ def cross_validate(problem, x, chosen, scales, extra, folds, loss, f_scale, max_
             obj = Objective(train, x, chosen, scales[chosen], extra, sorted(chosen))
             xf = obj.full(solve(obj, loss, f_scale, max_iterations).x)
             if extra.twists:
-                from .constraints import project_lower_pair
+                from kinmodels.calibration.constraints import project_lower_pair
 
                 xf = project_lower_pair(xf, extra.twists)
         else:

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from kinmodels.calibration import calibrate
-from kinmodels.registry import load_registry
-from kinmodels.screw import pose_from_vector
-from kinmodels.simulate import simulate
+from kinmodels.calibration.simulate import simulate
+from kinmodels.kinematics.screw import pose_from_vector
+from kinmodels.model.registry import load_registry
 
 #: The camera recordings' noise: 2 mm per coordinate and 2 mrad per rotation component.
 CAMERA_SIGMA = 2e-3

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from kinmodels.cli import main
-from kinmodels.measurements import measurements_to_csv
-from kinmodels.screw import pose_error, vector_from_pose
+from kinmodels.cli.main import main
+from kinmodels.io.measurements import measurements_to_csv
+from kinmodels.kinematics.screw import pose_error, vector_from_pose
 
 #: The frames-only fit finds the instrument frame and the camera's turn to the robot's own
 #: errors (1 mm and 0.1 deg on every axis, at the UR10's 1.2 m: a few mm, a few mrad).

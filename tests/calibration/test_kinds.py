@@ -1,4 +1,4 @@
-"""kinmodels/calibration/kinds.py: readings of any subset of the coordinates, plane contacts,
+"""kinmodels/model/kinds.py: readings of any subset of the coordinates, plane contacts,
 orientations as Euler or RPY angles, and a third-party kind registered by a plugin: each
 calibrated at its noise, with what it cannot identify named."""
 
@@ -9,9 +9,9 @@ import pytest
 from click.testing import CliRunner
 from scipy.spatial.transform import Rotation
 
-from kinmodels.cli import main
-from kinmodels.measurements import measurements_from_csv, measurements_to_csv
-from kinmodels.simulate import simulate
+from kinmodels.calibration.simulate import simulate
+from kinmodels.cli.main import main
+from kinmodels.io.measurements import measurements_from_csv, measurements_to_csv
 
 #: Held-out RMS of a calibration at its noise: within 15% of the floor (100 held-out
 #: readings scatter it by ~5-7%, and 30 fitted unknowns add ~5% more).
@@ -71,7 +71,7 @@ def test_plane_contacts_calibrate_at_their_noise_with_the_scale_held(registry, f
                  sigma_orientation=None)
     # the error is a distance, one row per touch: the floor is the noise drawn on the
     # held-out touches (the true robot's distances to its planes), about sigma
-    from kinmodels.chain import forward_kinematics
+    from kinmodels.kinematics.chain import forward_kinematics
 
     test = sim.measurements.subset(sim.measurements.sets == "test")
     pose = forward_kinematics(sim.true_chain, test.q)

@@ -8,9 +8,9 @@ from dataclasses import replace
 import numpy as np
 from click.testing import CliRunner
 
-from kinmodels.cli import main
-from kinmodels.measurements import measurements_to_csv
-from kinmodels.simulate import simulate
+from kinmodels.calibration.simulate import simulate
+from kinmodels.cli.main import main
+from kinmodels.io.measurements import measurements_to_csv
 
 SIGMA = 5e-5
 BAD = [7, 40, 99]

@@ -11,8 +11,8 @@ import pytest
 from click.testing import CliRunner
 
 import kinmodels.calibration.fit as fit_module
-from kinmodels.cli import main
-from kinmodels.simulate import simulate
+from kinmodels.calibration.simulate import simulate
+from kinmodels.cli.main import main
 
 #: Two complete conventions at the same minimum: equal chi-squares to the solver's
 #: tolerance (relative steps of 1e-7 leave the cost at ~1e-10 relative; 1e-6 is margin).
@@ -48,10 +48,9 @@ def compliance_job(registry):
     """The UR10 with joint compliance and backlash, 5 kg in its gripper for identification
     and 12 kg held out, seed 4: MDH's shoulder parameters run far (axes 0.1 deg from
     parallel), and the fit from the nominal walks a long valley."""
-    from kinmodels.reading_inputs import robot_torque_function
 
     robot = registry.robot("ur10")
-    torques = robot_torque_function(robot)
+    torques = robot.torque_function()
     sim = simulate(robot.chain(), count=150, test_count=100, position_noise=2e-5,
                    orientation_noise=2e-5, kind="pose", markers={"t": [0, 0, 0.1]}, seed=4,
                    compliance=np.array([1, 1, 1.5, 2, 2, 2]) * 1e-6,

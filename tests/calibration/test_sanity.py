@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from kinmodels.cli import main
+from kinmodels.cli.main import main
 from kinmodels.errors import ImplausibleReadingsError
-from kinmodels.measurements import measurements_from_csv, measurements_to_csv
+from kinmodels.io.measurements import measurements_from_csv, measurements_to_csv
 
 
 def _with_units(meas, header_units: dict):

@@ -11,9 +11,9 @@ from click.testing import CliRunner
 
 import kinmodels.calibration.fit as fit_module
 from kinmodels.calibration.select import select
-from kinmodels.cli import main
-from kinmodels.measurements import measurements_to_csv
-from kinmodels.simulate import simulate
+from kinmodels.calibration.simulate import simulate
+from kinmodels.cli.main import main
+from kinmodels.io.measurements import measurements_to_csv
 
 
 def _models(registry, chain, names):
@@ -41,7 +41,7 @@ def test_complete_conventions_tie_and_the_first_fewest_is_chosen(registry):
 
 def test_with_few_readings_the_simpler_level_is_chosen(registry):
     robot = registry.robot("panda")
-    from kinmodels.screw import pose_from_vector
+    from kinmodels.kinematics.screw import pose_from_vector
 
     sim = simulate(robot.chain(), count=17, kind="point", markers={"m": [0, 0.05, 0.1]},
                    position_noise=1e-3, seed=7, limits=robot.joint_limits(),

@@ -4,7 +4,6 @@ level that cannot apply to the nominal is refused with the reason."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from kinmodels.calibration import calibrate

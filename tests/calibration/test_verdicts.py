@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from kinmodels.cli import main
-from kinmodels.measurements import measurements_to_csv
-from kinmodels.screw import pose_from_vector
-from kinmodels.simulate import simulate
+from kinmodels.calibration.simulate import simulate
+from kinmodels.cli.main import main
+from kinmodels.io.measurements import measurements_to_csv
+from kinmodels.kinematics.screw import pose_from_vector
 
 #: A motion-capture marker on a 7-joint arm: 1 mm noise, 17 readings (51 equations), the
 #: instrument 2 m away; POE's 48 parameters (45 identifiable with the frame and marker).

@@ -12,7 +12,6 @@ changes the link product loses it): identification must differentiate them numer
 from __future__ import annotations
 
 import numpy as np
-
 from kinmodels.plugins.dh import DH
 
 

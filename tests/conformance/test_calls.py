@@ -5,16 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from kinmodels.conformance import calls
 from kinmodels.conformance.completeness import check_completeness
 from kinmodels.conformance.equivalence import check_equivalence
 from kinmodels.conformance.proportionality import check_proportionality
 from kinmodels.conformance.strategies import Case
-from kinmodels.errors import ExtractionError, ModelContractError
 from kinmodels.plugins.dh import DH
 from kinmodels.plugins.mdh import MDH
-from kinmodels.sampling import random_chain
+
+from kinmodels.errors import ExtractionError, ModelContractError
+from kinmodels.kinematics.sampling import random_chain
 
 
 class IndexingDH(DH):

@@ -24,14 +24,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from kinmodels.conformance import completeness as comp
 from kinmodels.conformance.completeness import check_completeness, rank_report
-from kinmodels.identification import identification_jacobian, numerical_rank
-from kinmodels.geometry import PARALLEL_SINE
-from kinmodels.registry import load_registry
-from kinmodels.sampling import displace_chain, random_chain
-from kinmodels.structure import complete_parameter_count
+
+from kinmodels.calibration.identification import identification_jacobian, numerical_rank
+from kinmodels.kinematics.geometry import PARALLEL_SINE
+from kinmodels.kinematics.sampling import displace_chain, random_chain
+from kinmodels.kinematics.structure import complete_parameter_count
+from kinmodels.model.registry import load_registry
 
 try:
     from kinmodels.conformance.strategies import Case
@@ -225,7 +225,7 @@ def test_dh_without_offsets_round_trip(reg, structure):
     """Without an interior prismatic joint followed by a revolute one, a chain of the model's
     own comes back: from_screw absorbs joint 1 into the base, pushes interior half turns
     (a < 0) to the next joint and turns the tool by the last joint's offset."""
-    from kinmodels.chain import forward_kinematics, same_robot
+    from kinmodels.kinematics.chain import forward_kinematics, same_robot
 
     model = reg.model("dh_no_offsets")
     rng = np.random.default_rng(3)

@@ -11,7 +11,8 @@ from kinmodels.conformance.completeness import check_completeness
 from kinmodels.conformance.proportionality import check_proportionality
 from kinmodels.conformance.results import Measurement
 from kinmodels.conformance.sample import measure_family
-from kinmodels.registry import load_registry
+
+from kinmodels.model.registry import load_registry
 
 
 def _fixture_module():

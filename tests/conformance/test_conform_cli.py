@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from kinmodels.cli import main
+from kinmodels.cli.main import main
 
 FAST = ("--samples", "2", "--family", "generic")
 
@@ -232,9 +232,8 @@ def test_counterexamples_carry_their_geometry_and_replay(cli, tmp_path):
 def test_progress_knows_its_total_on_a_terminal():
     import io
 
-    from rich.console import Console
-
     from kinmodels.conformance.conform import ConformRequest, conform
+    from rich.console import Console
 
     buffer = io.StringIO()
     console = Console(file=buffer, force_terminal=True, width=150)
@@ -249,7 +248,7 @@ def test_conform_runs_without_pytest(tmp_path):
     """pytest and xdist are test tools, not what conform needs: the smoke test of the
     installed command runs with both made unimportable."""
     script = ("import sys; sys.modules['pytest'] = sys.modules['xdist'] = None\n"
-              "from kinmodels.cli import main\n"
+              "from kinmodels.cli.main import main\n"
               f"main(['conform', 'poe', *{list(FAST)!r}, '--fail-under', '1', "
               f"'--json', {str(tmp_path / 'r.json')!r}])\n")
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,

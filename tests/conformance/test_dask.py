@@ -4,9 +4,8 @@ import io
 import json
 
 import pytest
-from rich.console import Console
-
 from kinmodels.conformance.conform import ConformRequest, conform
+from rich.console import Console
 
 distributed = pytest.importorskip("distributed")
 

@@ -14,7 +14,8 @@ from kinmodels.conformance.completeness import check_completeness
 from kinmodels.conformance.equivalence import EQUIVALENCE_TOL, check_equivalence
 from kinmodels.conformance.proportionality import check_proportionality
 from kinmodels.conformance.sample import measure_family
-from kinmodels.registry import load_registry
+
+from kinmodels.model.registry import load_registry
 
 REGISTRY = load_registry()
 DH = REGISTRY.model("dh")

@@ -2,16 +2,16 @@
 
 import json
 
-import pytest
-
 # pytester runs pytest in this process and afterwards forgets the modules the inner run
 # imported; extension modules (numpy.fft, ...) cannot be imported twice. Import everything the
 # suite uses up front, so the inner runs find it loaded.
 import kinmodels.conformance.cells  # noqa: F401
 import kinmodels.conformance.suite  # noqa: F401
+import pytest
 import scipy.linalg  # noqa: F401
 import scipy.optimize  # noqa: F401
-from kinmodels.registry import load_registry
+
+from kinmodels.model.registry import load_registry
 
 load_registry()
 

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import seed as hypothesis_seed
-
-from kinmodels.chain import Chain
 from kinmodels.conformance import strategies as ks
 from kinmodels.conformance.cases import BROKEN_FRACTION, designed_relations, relation_breaks
-from kinmodels.registry import load_registry
+
+from kinmodels.kinematics.chain import Chain
+from kinmodels.model.registry import load_registry
 
 REGISTRY = load_registry()
 #: Angles between unit vectors of O(1) entries are good to a few eps (~1e-15 rad); 1e-14 rad
@@ -58,7 +58,8 @@ def test_equal_errors_are_repaired_to_break_the_designed_relations():
     every direction 0), kept PUMA axes 2 and 3 exactly parallel; repaired, every designed
     relation is broken by a tenth of its bound."""
     from kinmodels.conformance.cases import break_designed_relations
-    from kinmodels.sampling import displace_chain
+
+    from kinmodels.kinematics.sampling import displace_chain
 
     nominal = REGISTRY.robot("puma560").chain()
     L = nominal.characteristic_length()
@@ -109,7 +110,8 @@ def test_generic_tools_stay_away_from_roll_pitch_yaw_gimbal_lock():
 
 def test_tool_gimbal_clearance_measures_the_angle_to_the_axis_lines():
     from kinmodels.conformance.describe import tool_gimbal_clearance
-    from kinmodels.screw import rot_y
+
+    from kinmodels.kinematics.screw import rot_y
 
     chain = Chain.from_arrays("R", np.array([[1.0, 0.0, 0.0]]))  # tool x along the axis
     assert tool_gimbal_clearance(chain) == 0.0

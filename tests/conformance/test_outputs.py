@@ -5,12 +5,12 @@ import os
 
 import pytest
 from click.testing import CliRunner
-
-from kinmodels.cli import main
 from kinmodels.conformance import junit, outputs, report
 from kinmodels.conformance.outputs import Output, OutputPathError, check_outputs
 from kinmodels.conformance.results import CellResult
 from kinmodels.conformance.scoring import score_models
+
+from kinmodels.cli.main import main
 
 FAST = ("--samples", "2", "--family", "generic", "--property", "completeness")
 
@@ -41,12 +41,12 @@ def test_two_reports_on_one_path_are_refused_before_the_run(tmp_path):
 def test_markdown_must_be_markdown_with_paired_markers(tmp_path):
     assert_refused("--markdown", tmp_path / "table.txt", message="not a Markdown file")
     notes = tmp_path / "notes.md"
-    text = f"# Mine\n{report.MARK_START}\nthe user's own text, after a start marker\n"
+    text = f"# Mine\n{outputs.MARK_START}\nthe user's own text, after a start marker\n"
     notes.write_text(text)
     assert_refused("--markdown", notes, message="do not pair up")
     assert notes.read_text() == text
     with pytest.raises(OutputPathError, match="do not pair up"):
-        report.update_markdown(notes, "| table |\n")  # refused at write time too
+        outputs.update_markdown(notes, "| table |\n")  # refused at write time too
     assert notes.read_text() == text
 
 
@@ -132,6 +132,7 @@ def test_strict_json_writes_unbounded_values_as_text():
 def test_the_loaded_plugins_sources_count_as_inputs():
     import kinmodels.plugins.poe as poe
     from kinmodels.conformance.conform import plugin_files
-    from kinmodels.registry import load_registry
+
+    from kinmodels.model.registry import load_registry
 
     assert poe.__file__ in plugin_files(load_registry())

@@ -6,14 +6,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from kinmodels.conformance import partner_memo
 from kinmodels.conformance import strategies as ks
 from kinmodels.conformance.cells import equivalence_partners
 from kinmodels.conformance.equivalence import check_equivalence
 from kinmodels.conformance.sample import measure_family
-from kinmodels.identification import random_configurations
-from kinmodels.registry import load_registry
+
+from kinmodels.calibration.identification import random_configurations
+from kinmodels.model.registry import load_registry
 
 REGISTRY = load_registry()
 PARTNERS = equivalence_partners(REGISTRY.models)
@@ -151,7 +151,7 @@ def test_the_pool_shares_a_folder_between_models_and_leaves_nothing_behind(tmp_p
 
 
 def test_perturbed_chains_are_remembered_exactly(fresh_memo):
-    from kinmodels.sampling import perturb_chain, perturbation_dimension
+    from kinmodels.kinematics.sampling import perturb_chain, perturbation_dimension
 
     chain = near_parallel_cases(1)[0].chain
     direction = np.random.default_rng(0).normal(size=perturbation_dimension(chain.structure))

@@ -6,10 +6,10 @@ import json
 import textwrap
 
 import pytest
-
 from kinmodels.conformance import cells, pool
 from kinmodels.conformance.conform import ConformRequest, conform, workers_for
-from kinmodels.registry import load_registry
+
+from kinmodels.model.registry import load_registry
 
 #: A check limit short enough for a fast test and long enough for a POE check on 2 samples of
 #: a generic chain (milliseconds) on a loaded machine.

@@ -7,9 +7,8 @@ import types
 
 import numpy as np
 from hypothesis import strategies as st
-
-from kinmodels.conformance.sample import SHRINK_EVALUATIONS, measure_family
 from kinmodels.conformance.results import Measurement
+from kinmodels.conformance.sample import SHRINK_EVALUATIONS, measure_family
 
 #: Integer "geometries" failing from this value up: the minimal failure is exactly it.
 THRESHOLD = 1000
@@ -86,7 +85,8 @@ def test_no_failure_no_counterexample_and_no_shrinking():
 def test_a_cell_shrinks_to_the_same_counterexample_twice():
     """The budget counts checks, not seconds: the same minimal geometry on any machine."""
     from kinmodels.conformance.cells import Options, measure_cell
-    from kinmodels.registry import load_registry
+
+    from kinmodels.model.registry import load_registry
 
     registry = load_registry()
     model = registry.model("dh")

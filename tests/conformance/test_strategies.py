@@ -8,13 +8,13 @@ import pytest
 from hypothesis import Phase, find, given, settings
 from hypothesis import strategies as st
 from hypothesis.errors import InvalidArgument
-
-from kinmodels.chain import Chain, same_robot
 from kinmodels.conformance import strategies as ks
+
 from kinmodels.errors import ShapeError
-from kinmodels.registry import load_registry
-from kinmodels.sampling import perpendicular_basis
-from kinmodels.screw import pose_error, vector_from_rotation
+from kinmodels.kinematics.chain import Chain, same_robot
+from kinmodels.kinematics.sampling import perpendicular_basis
+from kinmodels.kinematics.screw import pose_error, vector_from_rotation
+from kinmodels.model.registry import load_registry
 
 EPS = np.finfo(float).eps
 #: Angles computed from unit vectors with O(1) entries: a cross or dot product is off by a few

@@ -1,5 +1,5 @@
 """The random cases every convention's tests share: chains of 1-8 joints for every relation of
-:data:`kinmodels.sampling.RELATIONS`, joint readings for them, the round trip through a model
+:data:`kinmodels.kinematics.sampling.RELATIONS`, joint readings for them, the round trip through a model
 and the bad-input checks.
 
 Tests run with ``--import-mode=importlib``, so they cannot import a sibling module: everything
@@ -10,10 +10,10 @@ here reaches them as a fixture. ``chain_case`` parametrizes a test over the case
 import numpy as np
 import pytest
 
-from kinmodels.chain import forward_kinematics, same_robot
 from kinmodels.errors import ParameterError
-from kinmodels.sampling import RELATIONS, random_chain
-from kinmodels.screw import pose_error
+from kinmodels.kinematics.chain import forward_kinematics, same_robot
+from kinmodels.kinematics.sampling import RELATIONS, random_chain
+from kinmodels.kinematics.screw import pose_error
 
 #: ``(joints, relation, repeat)`` for 1-8 joints and every relation (one joint: generic only).
 #: ``repeat`` 0 draws each joint R or P (R twice as likely); 1 makes all joints R but one P.

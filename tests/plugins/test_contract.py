@@ -6,11 +6,15 @@ complex step."""
 import numpy as np
 import pytest
 
-from kinmodels.chain import same_robot
+from kinmodels.calibration.identification import (
+    identification_jacobian,
+    jacobian_method,
+    length_scales,
+)
 from kinmodels.errors import ParameterError
-from kinmodels.identification import identification_jacobian, jacobian_method, length_scales
-from kinmodels.registry import load_registry
-from kinmodels.sampling import random_chain
+from kinmodels.kinematics.chain import same_robot
+from kinmodels.kinematics.sampling import random_chain
+from kinmodels.model.registry import load_registry
 
 #: Analytic against complex-step Jacobian, relative to max(1, max |J|): both are exact to
 #: round-off (~1e-15 per operation on O(1) entries, a few hundred operations).

@@ -2,12 +2,12 @@
 
 import numpy as np
 import pytest
-
-from kinmodels.chain import Chain, forward_kinematics, same_robot
-from kinmodels.errors import ExtractionError, ParameterError
 from kinmodels.plugins.cpc import CPC, cpc_rotation
-from kinmodels.sampling import random_chain, random_unit
-from kinmodels.screw import rotation_about_axis
+
+from kinmodels.errors import ExtractionError, ParameterError
+from kinmodels.kinematics.chain import Chain, forward_kinematics, same_robot
+from kinmodels.kinematics.sampling import random_chain, random_unit
+from kinmodels.kinematics.screw import rotation_about_axis
 
 #: Forward-kinematics agreement with the canonical chain, relative to L = characteristic length
 #: (and in rad). Extraction is exact, so only rounding remains (~1e-16 per operation, amplified
@@ -118,8 +118,8 @@ def test_bad_input(random_cases):
 def test_cpc_is_a_serial_link_model():
     """The product M_0 J_1 M_1 ... J_n M_n of its link constants is its forward kinematics,
     reversed frames included (Rz(-q) = X Rz(q) X)."""
+    from kinmodels.kinematics.screw import rot_z, trans_z
     from kinmodels.model import SerialLinkModel
-    from kinmodels.screw import rot_z, trans_z
 
     assert isinstance(MODEL, SerialLinkModel)
     rng = np.random.default_rng(7)

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-
-from kinmodels.chain import Chain, forward_kinematics
 from kinmodels.plugins.dh import DH
-from kinmodels.screw import pose_error, pose_from_vector
+
+from kinmodels.kinematics.chain import Chain, forward_kinematics
+from kinmodels.kinematics.screw import pose_error, pose_from_vector
 
 rtb = pytest.importorskip("roboticstoolbox")
 from spatialmath import SE3  # noqa: E402  (installed with roboticstoolbox)

@@ -2,13 +2,13 @@
 
 import numpy as np
 import pytest
-
-from kinmodels.chain import Chain
 from kinmodels.plugins.dh import DH
 from kinmodels.plugins.dh5 import DH5
 from kinmodels.plugins.hayati import Hayati
-from kinmodels.sampling import random_chain
-from kinmodels.screw import pose_from_vector, rot_z
+
+from kinmodels.kinematics.chain import Chain
+from kinmodels.kinematics.sampling import random_chain
+from kinmodels.kinematics.screw import pose_from_vector, rot_z
 
 MODEL = DH5()
 

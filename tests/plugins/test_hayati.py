@@ -2,13 +2,13 @@
 
 import numpy as np
 import pytest
-
-import kinmodels
-from kinmodels.chain import Chain
-from kinmodels.errors import ParameterError, StructureError
 from kinmodels.plugins.dh import DH
 from kinmodels.plugins.hayati import Hayati
-from kinmodels.screw import pose_from_vector, rot_z
+
+import kinmodels
+from kinmodels.errors import ParameterError, StructureError
+from kinmodels.kinematics.chain import Chain
+from kinmodels.kinematics.screw import pose_from_vector, rot_z
 
 MODEL = Hayati()
 #: Structures with beta links (Hayati's per-joint choice, a Structure).

@@ -8,14 +8,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from kinmodels.errors import CorrectionError, ParameterError
-from kinmodels.identification import identification_jacobian, numerical_rank
 from kinmodels.plugins._corrections import MAX_BREAKPOINTS, MAX_DEGREE, MAX_ORDER
 from kinmodels.plugins.higher_pair import CorrectedModel, JointCorrection, dependent_corrections
 from kinmodels.plugins.mdh import MDH
-from kinmodels.sampling import random_chain
-from kinmodels.screw import exp_twist, hat, rot_z, trans_z
+
+from kinmodels.calibration.identification import identification_jacobian, numerical_rank
+from kinmodels.errors import CorrectionError, ParameterError
+from kinmodels.kinematics.sampling import random_chain
+from kinmodels.kinematics.screw import exp_twist, hat, rot_z, trans_z
 
 EXAMPLE = (Path(__file__).resolve().parents[2] / "docs" / "examples"
            / "higher_pair_identification.py")
@@ -33,7 +33,7 @@ REFERENCE_TOL = 1e-12
 
 @pytest.fixture(scope="module")
 def reg():
-    from kinmodels.registry import load_registry
+    from kinmodels.model.registry import load_registry
 
     return load_registry(strict=False)
 

@@ -4,12 +4,16 @@ and its fallbacks (complex step, checked) when a subclass changes what it differ
 
 import numpy as np
 import pytest
-
-from kinmodels.identification import (ZERO_COLUMN_RTOL, identification_jacobian,
-                                      jacobian_method, length_scales)
 from kinmodels.plugins.higher_pair import CorrectedModel, JointCorrection
 from kinmodels.plugins.mdh import MDH
-from kinmodels.sampling import random_chain
+
+from kinmodels.calibration.identification import (
+    ZERO_COLUMN_RTOL,
+    identification_jacobian,
+    jacobian_method,
+    length_scales,
+)
+from kinmodels.kinematics.sampling import random_chain
 
 #: Analytic against complex step, relative to each column's norm: both are exact to round-off
 #: (~1e-16 per operation on columns of O(1) in L and rad, a few hundred operations).
@@ -31,7 +35,7 @@ FAMILIES = {
 
 @pytest.fixture(scope="module")
 def reg():
-    from kinmodels.registry import load_registry
+    from kinmodels.model.registry import load_registry
 
     return load_registry(strict=False)
 

@@ -5,19 +5,23 @@ registered models, the name grammar and its bounds, the ``model_from_name`` hook
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
-from kinmodels.cli import main
-from kinmodels.errors import CorrectionError, UnknownModelError
-from kinmodels.model import JOINT_ERROR_NOT_APPLICABLE, JointErrorModel
 from kinmodels.plugins._corrections import MAX_BREAKPOINTS, MAX_DEGREE
-from kinmodels.plugins.higher_pair import (CorrectedModel, JointCorrection,
-                                           corrected_model_from_name, model_from_name)
+from kinmodels.plugins.higher_pair import (
+    CorrectedModel,
+    JointCorrection,
+    corrected_model_from_name,
+    model_from_name,
+)
 from kinmodels.plugins.mdh import MDH
+
+from kinmodels.cli.main import main
+from kinmodels.errors import CorrectionError, UnknownModelError
+from kinmodels.model.contract import JOINT_ERROR_NOT_APPLICABLE, JointErrorModel
 
 
 @pytest.fixture(scope="module")
 def reg():
-    from kinmodels.registry import load_registry
+    from kinmodels.model.registry import load_registry
 
     return load_registry(strict=False)
 
@@ -67,7 +71,7 @@ def test_name_parser(reg):
 def test_default_names_are_registrable_and_read_back(reg):
     import re
 
-    from kinmodels.registry import _NAME
+    from kinmodels.model.registry import _NAME
 
     uniform = CorrectedModel(MDH(), {"*": JointCorrection("polynomial", degree=3)})
     assert uniform.name == "mdh+poly3"

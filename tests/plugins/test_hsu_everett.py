@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-
 from kinmodels.plugins.dh import DH
 from kinmodels.plugins.hsu_everett import HsuEverett
-from kinmodels.screw import rot_z
+
+from kinmodels.kinematics.screw import rot_z
 
 MODEL = HsuEverett()
 

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-
 from kinmodels.plugins.dh import DH
 from kinmodels.plugins.mdh import MDH
-from kinmodels.screw import pose_from_vector
+
+from kinmodels.kinematics.screw import pose_from_vector
 
 rtb = pytest.importorskip("roboticstoolbox")
 from spatialmath import SE3  # noqa: E402  (installed with roboticstoolbox)

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from kinmodels.plugins.mooring import Mooring
 
 from kinmodels.errors import ParameterError
-from kinmodels.plugins.mooring import Mooring
-from kinmodels.sampling import random_chain
+from kinmodels.kinematics.sampling import random_chain
 
 #: Forward-kinematics agreement with the canonical chain, relative to L = characteristic length
 #: (and in rad). Extraction is exact, so only rounding remains (~1e-16 per operation, amplified

@@ -6,15 +6,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from kinmodels.chain import forward_kinematics
-from kinmodels.errors import ParameterError, ReadingInputError
-from kinmodels.identification import identification_jacobian
 from kinmodels.plugins.higher_pair import CorrectedModel, JointCorrection
 from kinmodels.plugins.nongeometric import EFFECTS, MICRO, NonGeometricModel
-from kinmodels.reading_inputs import REFERENCE_TEMPERATURE, bind_inputs, neutral_inputs
-from kinmodels.registry import load_registry
-from kinmodels.sampling import random_chain
+
+from kinmodels.calibration.identification import identification_jacobian
+from kinmodels.errors import ParameterError, ReadingInputError
+from kinmodels.kinematics.chain import forward_kinematics
+from kinmodels.kinematics.sampling import random_chain
+from kinmodels.model.bound import bind_inputs
+from kinmodels.model.inputs import REFERENCE_TEMPERATURE, neutral_inputs
+from kinmodels.model.registry import load_registry
 
 #: Pose agreement of two evaluations of the same product (round-off of ~20 4x4 products on a
 #: unit-scale chain is ~1e-15 L; 1e-12 L leaves three orders of margin).

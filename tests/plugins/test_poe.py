@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 import scipy.linalg
-
-from kinmodels.chain import forward_kinematics
-from kinmodels.errors import ExtractionError
 from kinmodels.plugins.poe import PITCH_TOLERANCE, POE, SCALE_TOLERANCE
-from kinmodels.screw import hat, pose_from_vector
+
+from kinmodels.errors import ExtractionError
+from kinmodels.kinematics.chain import forward_kinematics
+from kinmodels.kinematics.screw import hat, pose_from_vector
 
 #: Forward-kinematics agreement with the canonical chain, relative to L = characteristic length
 #: (and in rad). Extraction is exact, so only rounding remains (~1e-16 per operation, amplified

@@ -2,13 +2,13 @@
 
 import numpy as np
 import pytest
-
-from kinmodels.chain import forward_kinematics, same_robot
-from kinmodels.errors import ParameterError
 from kinmodels.plugins._link_frames import place_frames, relative_constants
 from kinmodels.plugins.sheth_uicker import ShethUicker
-from kinmodels.sampling import random_chain
-from kinmodels.screw import hat, pose_from_vector, rot_z, trans_z
+
+from kinmodels.errors import ParameterError
+from kinmodels.kinematics.chain import forward_kinematics, same_robot
+from kinmodels.kinematics.sampling import random_chain
+from kinmodels.kinematics.screw import hat, pose_from_vector, rot_z, trans_z
 
 #: Forward-kinematics agreement with the canonical chain, relative to L = characteristic length
 #: (and in rad). Extraction is exact, so only rounding remains (~1e-16 per operation, amplified

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from kinmodels.plugins.stone import Stone, s_decompose, s_link
 
 #: Forward-kinematics agreement with the canonical chain, relative to L = characteristic length

@@ -9,10 +9,10 @@ import math
 
 import numpy as np
 import pytest
-
-from kinmodels.chain import Chain, forward_kinematics
 from kinmodels.plugins.dh import DH
 from kinmodels.plugins.whitney import Whitney, link_transform
+
+from kinmodels.kinematics.chain import Chain, forward_kinematics
 
 MODEL = Whitney()
 

@@ -1,0 +1,88 @@
+"""The ``compare`` command: levels and conventions fitted to the same readings and
+cross-validated, and the simplest that predicts as well as the best (a thin layer over
+:func:`kinmodels.calibration.select.select`)."""
+
+from __future__ import annotations
+
+import click
+
+from kinmodels.calibration.sanity import CHECKS
+from kinmodels.cli.calibrate import nominal_model
+from kinmodels.cli.calibrate_text import print_selection
+from kinmodels.cli.common import KinmodelsCLIError, guard, make_console, registry_of
+from kinmodels.cli.inputs import (
+    POSE_HELP,
+    angle_of,
+    checked_outputs,
+    length_of,
+    parse_markers,
+    parse_payload,
+    parse_pose,
+    torques_if_needed,
+    write_all,
+)
+
+__all__ = ["compare_cmd"]
+
+
+@click.command("compare")
+@click.argument("model_names", metavar="MODEL...", nargs=-1, required=True)
+@click.option("--robot", help="Nominal robot from the catalogue.")
+@click.option("--chain", "chain_file", type=click.Path(dir_okay=False), help="Nominal chain file.")
+@click.option("--urdf", type=click.Path(dir_okay=False), help="Nominal URDF (with --tip).")
+@click.option("--tip", help="The URDF frame ending the chain.")
+@click.option("--base", help="The URDF frame starting the chain (default its root).")
+@click.option("--measurements", "meas_file", required=True, type=click.Path(dir_okay=False))
+@click.option("--kfold", type=click.IntRange(2), default=5, show_default=True,
+              help="Folds of the cross-validation.")
+@click.option("--sigma-position", default="0.1mm", show_default=True,
+              help="Position noise per coordinate.")
+@click.option("--sigma-orientation", help="Orientation noise (default sigma-position / L).")
+@click.option("--frame", "frame_text", metavar="POSE",
+              help="Nominal pose of the robot's base in the instrument's frame, " + POSE_HELP)
+@click.option("--marker", "markers", multiple=True, metavar="ID=x,y,z[,rx,ry,rz]",
+              help="Nominal marker pose in the tool frame (repeatable).")
+@click.option("--payload", help="Payload of readings whose file states none: MASS,x,y,z (kg; "
+                                "the centre of mass in the tool frame), for models of torques.")
+@click.option("--accept", "accept", multiple=True, type=click.Choice(CHECKS),
+              help="Skip one check of the readings against the robot (repeatable).")
+@click.option("--json", "json_path", type=click.Path(dir_okay=False),
+              help="Write the table and the choice as JSON.")
+@click.pass_context
+@guard
+def compare_cmd(ctx, model_names, robot, chain_file, urdf, tip, base, meas_file, kfold,
+                sigma_position, sigma_orientation, frame_text, markers, payload, accept,
+                json_path) -> None:
+    """Fit frames only, joint offsets and each MODEL to the same readings, cross-validate
+    them on the same folds, and name the fewest unknowns within one standard error of the
+    best held-out score."""
+    from kinmodels.calibration.select import select
+    from kinmodels.io.measurements import load_measurements
+    from kinmodels.strict_json import strict_dumps
+
+    checked_outputs({"--measurements": meas_file, "--chain": chain_file, "--urdf": urdf},
+                    {"--json": json_path})
+    if len(set(model_names)) != len(model_names):
+        raise KinmodelsCLIError(f"each MODEL once, got {list(model_names)}")
+    registry = registry_of(ctx)
+    meas = load_measurements(meas_file, kind_columns=registry.kind_columns())
+    source = {"robot": robot, "chain": chain_file, "urdf": urdf, "tip": tip, "base": base}
+    models, limits = [], None
+    for name in model_names:
+        model = registry.model(name)
+        nominal, structure, limits = nominal_model(ctx, model, source, None, None,
+                                                   meas.joint_count)
+        models.append((model, nominal, structure))
+    torques = torques_if_needed(ctx, any("torque" in m.required_inputs(s)  # the robot's
+                                         for m, _, s in models), source)
+    selection = select(models, meas, folds=kfold, torques=torques,
+                       payload=parse_payload(payload, "--payload"),
+                       sigma_position=length_of(sigma_position, "--sigma-position"),
+                       sigma_orientation=angle_of(sigma_orientation, "--sigma-orientation"),
+                       markers=parse_markers(markers), frame=parse_pose(frame_text, "--frame"),
+                       joint_limits=limits, accept=accept,
+                       kind=registry.reading_kinds.get(meas.kind))
+    print_selection(selection, make_console())
+    if json_path:
+        write_all([(json_path, strict_dumps(selection.to_dict(), indent=2) + "\n")])
+        click.echo(f"wrote {json_path}")

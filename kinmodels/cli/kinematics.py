@@ -1,0 +1,171 @@
+"""The ``fk`` and ``export`` commands: a model's forward kinematics against a reference, and a
+catalogue robot's canonical chain written to a file. Registered on :func:`kinmodels.cli.main.main`."""
+
+from __future__ import annotations
+
+import functools
+import json
+import re
+
+import click
+import numpy as np
+from rich.table import Table
+
+from kinmodels.cli.common import (
+    CheckFailed,
+    KinmodelsCLIError,
+    chain_of,
+    guard,
+    make_console,
+    plugin_call,
+    registry_of,
+)
+from kinmodels.errors import ModelContractError, quoted
+from kinmodels.kinematics.chain import SAME_ROBOT_TOLERANCE
+from kinmodels.numbers import ascii_float
+
+#: ``fk`` fails (exit 1) when the model's pose differs from the reference by more than this,
+#: in position relative to the chain's characteristic length L (and in radians): every
+#: conversion is exact up to round-off, about n * 1e-16 L for n joints, so 1e-9 L (the
+#: library's "same robot" tolerance) leaves six orders of margin and still catches a misfit.
+FK_TOLERANCE = SAME_ROBOT_TOLERANCE
+
+#: Largest joint reading ``fk --q`` takes (rad, or m): 10^4 rad is 1592 turns and 10^4 m no
+#: robot's stroke. A model's round-off grows as |q| * 1e-16 per joint and reaches
+#: FK_TOLERANCE near 10^6, where a correct model would fail the comparison; this keeps two
+#: decades of margin.
+MAX_JOINT_READING = 1e4
+#: One decimal number as a person types it (no ``inf``/``nan``, underscores or non-ASCII
+#: digits, which Python's ``float`` would also take).
+_DECIMAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
+_NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
+
+
+def _parse_q(text: str | None, n: int) -> np.ndarray:
+    """``--q`` as ``(n,)`` readings: decimal numbers separated by commas or spaces, each at
+    most :data:`MAX_JOINT_READING` in magnitude; zeros when not given."""
+    if text is None:
+        return np.zeros(n)
+    shown = quoted(text)
+    tokens = text.replace(",", " ").split()
+    bad = next((t for t in tokens if not _DECIMAL.fullmatch(t)), None)
+    if bad is not None and _NON_FINITE.fullmatch(bad):
+        raise KinmodelsCLIError(f"--q: joint readings must be finite, got {shown}")
+    if bad is not None:
+        raise KinmodelsCLIError(f"--q: expected {n} numbers separated by commas, got "
+                                f"{quoted(bad, 20)} in {shown}")
+    if len(tokens) != n:
+        raise KinmodelsCLIError(f"--q: the chain has {n} joints, got {len(tokens)} values")
+    values = np.array([ascii_float(t) for t in tokens])
+    if not np.all(np.abs(values) <= MAX_JOINT_READING):
+        raise KinmodelsCLIError(f"--q: joint readings must be at most {MAX_JOINT_READING:g} "
+                                f"(rad or m) in magnitude, got {shown}")
+    return values
+
+
+@click.command("fk")
+@click.argument("model_name", metavar="MODEL")
+@click.option("--robot", help="A catalogue robot (see `kinmodels robots`).")
+@click.option("--chain", "chain_file", type=click.Path(dir_okay=False),
+              help="A chain file (JSON) instead of a catalogue robot.")
+@click.option("--q", "q_text", help="Joint readings, comma separated (rad or m); default zero.")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
+@click.pass_context
+@guard
+def fk_cmd(ctx, model_name, robot, chain_file, q_text, as_json) -> None:
+    """Forward kinematics of MODEL for a robot, and its difference from a reference (the
+    robot's own source, else Pinocchio on the chain). Exit 1 if the difference is beyond
+    1e-9 of the chain's length scale (1e-9 rad in rotation)."""
+    from kinmodels.io.pinocchio_bridge import pinocchio_forward
+    from kinmodels.kinematics.screw import pose_error
+
+    model = registry_of(ctx).model(model_name)
+    chain = chain_of(ctx, robot, chain_file)
+    q = _parse_q(q_text, chain.n)
+    call = functools.partial(plugin_call, model=model_name)
+    structure = call(model.structure_for, chain, method="structure_for")
+    params = call(model.from_screw, chain, method="from_screw")
+    pose = call(model.forward, params, q, structure, method="forward")
+    entry = registry_of(ctx).robot(robot) if robot else None
+    if entry is not None and entry.reference is not None:
+        ref = np.asarray(plugin_call(entry.reference, q, what=f"robot {robot!r}",
+                                      method="reference"), dtype=float)
+        against = entry.reference_label
+        if ref.shape != (4, 4) or not np.all(np.isfinite(ref)):
+            raise ModelContractError(f"robot {robot!r}: reference: expected a finite 4x4 pose, "
+                                     f"got shape {ref.shape}")
+    else:
+        ref, against = pinocchio_forward(chain, q), "Pinocchio"
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
+        dp, dr = (float(v) for v in pose_error(pose, ref))
+    if not (np.isfinite(dp) and np.isfinite(dr)):  # poses too large to compare in floats
+        raise CheckFailed(f"{model_name}: the difference from {against} overflows "
+                          f"(position {dp} m, rotation {dr} rad)")
+    position_tol = FK_TOLERANCE * chain.characteristic_length()
+    within = dp <= position_tol and dr <= FK_TOLERANCE
+    if as_json:
+        click.echo(json.dumps({"model": model_name, "structure": str(structure),
+                               "q": q.tolist(), "pose": pose.tolist(), "reference": against,
+                               "reference_pose": ref.tolist(), "position_error_m": dp,
+                               "rotation_error_rad": dr, "position_tolerance_m": position_tol,
+                               "rotation_tolerance_rad": FK_TOLERANCE,
+                               "within_tolerance": within}, indent=2, allow_nan=False))
+    else:
+        table = Table(title=f"{model_name}: tool pose at q = {np.array2string(q, precision=4)}")
+        for c in range(4):
+            table.add_column(f"col {c}", justify="right")
+        for row in pose:
+            table.add_row(*[f"{v: .9f}" for v in row])
+        con = make_console()
+        con.print(table)
+        con.print(f"{len(params)} parameters ({structure}); difference from {against}: "
+                  f"position {dp:.3e} m, rotation {dr:.3e} rad")
+    if not within:
+        raise CheckFailed(f"{model_name}: the difference from {against} (position {dp:.3e} m, "
+                          f"rotation {dr:.3e} rad) is beyond the tolerance "
+                          f"({position_tol:.3e} m, {FK_TOLERANCE:.0e} rad)")
+
+
+#: How much of an existing ``-o`` file is searched for the chain schema field (bytes): a chain
+#: file written by kinmodels has it on its second line, a hand-written one near the top.
+_SCHEMA_SEARCH_BYTES = 1 << 20
+_CHAIN_SCHEMA = re.compile(r'"schema"\s*:\s*"kinmodels\.chain"')
+
+
+def _refuse_to_replace_other_files(output: str) -> None:
+    """Raise unless ``output`` is absent or a chain file: a mistyped ``-o`` (a plugin, a
+    script, a measurement file) must not be replaced by a chain."""
+    from pathlib import Path
+
+    path = Path(output)
+    if not path.exists():
+        return
+    if not path.is_file():  # a device or a FIFO: a rename would replace it by a chain file
+        raise KinmodelsCLIError(f"{output}: exists and is not a regular file; not replacing it")
+    with path.open("rb") as f:  # the schema field is near the top; never read a huge file
+        head = f.read(_SCHEMA_SEARCH_BYTES).decode("utf-8", errors="replace")
+    head = head.lstrip("\ufeff \t\r\n")
+    if not (head.startswith("{") and _CHAIN_SCHEMA.search(head)):
+        raise KinmodelsCLIError(f"{output}: exists and is not a kinmodels chain file; not "
+                                f"replacing it (remove it first, or name another file)")
+
+
+@click.command("export")
+@click.argument("robot")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
+              help="Chain file to write (JSON, written atomically).")
+@click.pass_context
+@guard
+def export_cmd(ctx, robot: str, output: str) -> None:
+    """Write a catalogue robot's canonical chain to a JSON file. An existing chain file is
+    replaced (atomically); any other existing file is left alone, exit 2."""
+    from kinmodels.io.chain_io import save_chain
+
+    chain = plugin_call(registry_of(ctx).robot(robot).chain, what=f"robot {robot!r}",
+                         method="chain")
+    try:
+        _refuse_to_replace_other_files(output)
+        save_chain(chain, output)
+    except OSError as exc:
+        raise KinmodelsCLIError(f"{output}: cannot write: {exc.strerror or exc}") from None
+    click.echo(f"wrote {output}")

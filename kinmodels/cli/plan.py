@@ -1,0 +1,145 @@
+"""``kinmodels plan``: choose measurement configurations that maximise an observability index
+(:func:`kinmodels.calibration.planning.plan_configurations`) and write them as a CSV of joint readings
+(header ``q1 ... qn``, radians or metres), the configuration columns of a measurement file."""
+
+from __future__ import annotations
+
+import csv
+import io
+
+import click
+import numpy as np
+from rich.table import Table
+
+from kinmodels.calibration.observability import INDEX_NAMES
+from kinmodels.cli.common import (
+    KinmodelsCLIError,
+    chain_of,
+    guard,
+    make_console,
+    plugin_call,
+    registry_of,
+)
+from kinmodels.cli.inputs import angle_of, checked_outputs, joint_limits_for, length_of
+from kinmodels.numbers import ascii_float
+
+
+def configurations_csv(q: np.ndarray) -> str:
+    """``q`` ``(k, n)`` as CSV with the header ``q1 ... qn`` and round-trip numbers."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow([f"q{i + 1}" for i in range(q.shape[1])])
+    writer.writerows([[repr(float(v)) for v in row] for row in q])
+    return out.getvalue()
+
+
+def _marker(text: str) -> np.ndarray:
+    try:
+        values = np.array([ascii_float(v) for v in text.split(",")])
+    except ValueError:
+        values = np.array([])
+    if values.shape != (3,) or not np.all(np.isfinite(values)):
+        raise KinmodelsCLIError(f"--marker: expected three finite numbers x,y,z (m), got "
+                                f"{text!r}")
+    return values
+
+
+def _std_text(value: float, unit: str) -> str:
+    if not np.isfinite(value):
+        return "unidentifiable"
+    return f"{value * 1e3:.4g} mm" if unit == "m" else (
+        f"{np.degrees(value):.4g} deg" if unit == "rad" else f"{value:.4g}")
+
+
+@click.command("plan")
+@click.argument("model_name", metavar="MODEL")
+@click.option("--robot", help="A catalogue robot (see `kinmodels robots`).")
+@click.option("--chain", "chain_file", type=click.Path(dir_okay=False),
+              help="A chain file (JSON) instead of a catalogue robot.")
+@click.option("--urdf", "urdf_file", type=click.Path(dir_okay=False),
+              help="A URDF instead (with --tip); its joint limits bound the candidates.")
+@click.option("--tip", help="The URDF frame ending the chain.")
+@click.option("-k", "count", type=click.IntRange(1), required=True,
+              help="Number of configurations to choose.")
+@click.option("--candidates", type=click.IntRange(1), default=500, show_default=True,
+              help="Candidate configurations drawn uniformly within the joint limits.")
+@click.option("--index", type=click.Choice(INDEX_NAMES), default="O1", show_default=True,
+              help="Observability index to maximise (O1 Borm-Menq, O2 Driels-Pathre, O3 "
+                   "Nahvi, O4 Nahvi-Hollerbach, O5 Sun-Hollerbach; D, A, E optimal design).")
+@click.option("--measurement", type=click.Choice(["pose", "position"]), default="pose",
+              show_default=True, help="Full pose, or the position of the tool origin.")
+@click.option("--marker", help="Measure the position of this point of the tool, x,y,z (m) in "
+                                "the tool frame, instead of the tool origin.")
+@click.option("--position-noise", default="0.05mm", show_default=True,
+              help="Position noise per coordinate, for predicted standard deviations: a "
+                   "length with an optional unit (0.05mm; a bare number is metres).")
+@click.option("--rotation-noise", default="1.7e-4", show_default=True,
+              help="Rotation noise, for predicted standard deviations: an angle with an "
+                   "optional unit (0.01deg; a bare number is radians).")
+@click.option("--seed", type=click.IntRange(0), default=0, show_default=True)
+@click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
+              help="CSV of the chosen configurations (header q1..qn), written atomically.")
+@click.pass_context
+@guard
+def plan_cmd(ctx, model_name, robot, chain_file, urdf_file, tip, count, candidates, index,
+             measurement, marker, position_noise, rotation_noise, seed, output) -> None:
+    """Choose K measurement configurations for MODEL that maximise an observability index
+    (greedy start, then exchanges); print the index and the predicted parameter standard
+    deviations for K random candidates (before) and for the chosen ones (after)."""
+    from kinmodels.calibration.planning import candidate_configurations, plan_configurations
+    from kinmodels.io.chain_io import write_atomic
+
+    checked_outputs({"--chain": chain_file, "--urdf": urdf_file}, {"-o": output})
+    position_noise = length_of(position_noise, "--position-noise")
+    rotation_noise = angle_of(rotation_noise, "--rotation-noise")
+    for option, value in (("--position-noise", position_noise),
+                          ("--rotation-noise", rotation_noise)):
+        if not value > 0:
+            raise KinmodelsCLIError(f"{option}: must be positive, got {value:g}")
+    model = registry_of(ctx).model(model_name)
+    if urdf_file is not None:
+        from kinmodels.io.pinocchio_bridge import chain_from_urdf
+
+        if robot is not None or chain_file is not None or tip is None:
+            raise KinmodelsCLIError("--urdf FILE needs --tip FRAME, and no --robot or --chain")
+        chain = chain_from_urdf(urdf_file, tip)
+    else:
+        chain = chain_of(ctx, robot, chain_file)
+    if marker is not None:
+        tool = np.array(chain.tool)
+        tool[:3, 3] += tool[:3, :3] @ _marker(marker)
+        chain = chain.with_tool(tool)
+    structure = plugin_call(model.structure_for, chain, model=model_name, method="structure_for")
+    params = plugin_call(model.from_screw, chain, model=model_name, method="from_screw")
+    limits, source = joint_limits_for(ctx, robot, chain, urdf_file)
+    cand = candidate_configurations(limits, candidates, np.random.default_rng(seed))
+    plan = plan_configurations(model, params, structure, cand, count, index=index,
+                               measurement=measurement, position_sigma=position_noise,
+                               rotation_sigma=rotation_noise, seed=seed)
+    write_atomic(output, configurations_csv(plan.configurations))
+
+    con = make_console()
+    con.print(f"{model_name} on {robot or chain_file or urdf_file}: {count} of {candidates} "
+              "candidates "
+              f"within the joint limits of {source}; {measurement} measurement")
+    table = Table(title="observability (columns scaled by their RMS over the candidates)")
+    for col in ("index", f"random {count}", "greedy", "exchange"):
+        table.add_column(col, justify="right")
+    for name in INDEX_NAMES:
+        mark = " *" if name == index else ""
+        table.add_row(name + mark, *(f"{d[name]:.4g}" for d in (plan.before, plan.greedy,
+                                                                plan.after)))
+    con.print(table)
+    units = dict(zip(model.parameter_names(structure), model.parameter_units(structure)))
+    stds = Table(title=f"predicted standard deviations ({position_noise:g} m, "
+                       f"{rotation_noise:g} rad noise)")
+    for col in ("parameter", "before", "after"):
+        stds.add_column(col, justify="right")
+    for name, b, a in zip(plan.parameters, plan.std_before, plan.std_after):
+        stds.add_row(name, _std_text(b, units[name]), _std_text(a, units[name]))
+    con.print(stds)
+    if plan.held:
+        con.print(f"held at nominal (not identifiable from the candidates): "
+                  f"{', '.join(plan.held)}")
+    con.print(f"{index}: {plan.before[index]:.4g} -> {plan.after[index]:.4g} "
+              f"({plan.swaps} exchanges after the greedy start); wrote {output}")

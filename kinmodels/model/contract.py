@@ -1,0 +1,382 @@
+"""The base class a kinematic convention implements.
+
+A convention (DH, POE, CPC, ...) is a :class:`Model`. It is independent of any one robot: every
+method takes the joint *structure*, a string such as ``"RRPRRR"``, because a flat parameter
+vector alone does not say which joints slide. A model that makes a documented choice per joint
+for a given chain (Hayati-Mirmirani's beta links between nearly parallel axes, CPC's reversed
+link frames) declares it as :attr:`Model.joint_choice` and takes a
+:class:`~kinmodels.kinematics.structure.Structure` (kinds plus one choice per joint);
+:meth:`Model.structure_for` gives the structure it uses for a chain.
+
+Public methods validate their input and the plugin's output and raise typed errors naming the
+model and the parameter; a convention implements the underscored methods. Conventions whose
+forward kinematics is a product ``M_0 J_1(q_1) M_1 ... J_n(q_n) M_n`` of constant transforms and
+joint motions about/along a local z axis subclass :class:`SerialLinkModel` and get ``forward``
+and ``to_screw`` from their link constants.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from kinmodels.errors import ExtractionError, ModelContractError, ParameterError, StructureError
+from kinmodels.kinematics.chain import Chain, check_joint_readings, forward_kinematics
+from kinmodels.kinematics.screw import vee
+from kinmodels.kinematics.structure import JointChoice, Structure, check_structure, kinds_of
+from kinmodels.model.inputs import check_inputs
+
+UNITS = ("m", "rad", "1")
+#: ``from_screw`` refuses parameters whose forward kinematics misses the chain by more than
+#: this fraction of L (and rad). Exact extraction leaves round-off of ~1e-15 for unit-scale
+#: chains; near-singular geometries amplify it (DH's offset d ~ L/misalignment: 1e-4 rad costs
+#: ~4 digits), so 1e-9 allows 1e6 of it, the harness's own tolerance for "expresses".
+EXTRACTION_TOL = 1e-9
+
+
+def extraction_check_readings(kinds: str, length: float) -> np.ndarray:
+    """The readings ``(3, n)`` at which ``from_screw`` checks its result: zero and two fixed
+    spreads away from special values (rad; for a prismatic joint in units of ``0.3 L``)."""
+    i = np.arange(len(kinds))
+    q = np.array([np.zeros(len(kinds)), 0.7 + 0.31 * i, -1.3 + 0.53 * i])
+    prismatic = np.array([k == "P" for k in kinds])
+    q[:, prismatic] *= 0.3 * length
+    return q
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One entry of a model's parameter vector.
+
+    ``unit`` is ``"m"`` (a length, in the chain's length unit), ``"rad"`` or ``"1"``
+    (dimensionless, such as a direction-vector component). ``joint`` is the 1-based joint the
+    parameter belongs to, or ``None`` for base and tool parameters. ``role`` groups parameters
+    (``"base"``, ``"tool"``, ``"offset"``, ``"link"``). Three ``"rad"`` parameters sharing a
+    ``rotation`` group name are the components of one rotation vector: the harness compares
+    them as a rotation (a rotation vector flips at a half turn; the rotation does not).
+    ``label`` is the unit shown to people for a parameter in a scaled unit of its own (a
+    compliance in ``"urad/(N*m)"`` whose ``unit`` is ``"1"``); ``None`` when ``unit`` says it.
+    Calibration judges how far a parameter moved ("far beyond any plausible error") only for
+    lengths and angles without such a label.
+    """
+
+    name: str
+    unit: str
+    joint: int | None = None
+    role: str = "link"
+    rotation: str | None = None
+    label: str | None = None
+
+
+class Model(abc.ABC):
+    """A kinematic convention. Subclasses set ``name``, ``summary`` and ``reference``."""
+
+    #: Registry name, lower case (``"dh"``).
+    name: ClassVar[str] = ""
+    #: One line saying what the convention is.
+    summary: ClassVar[str] = ""
+    #: The literature reference the implementation follows.
+    reference: ClassVar[str] = ""
+    #: ``"lower-pair"`` for conventions of revolute and prismatic joints (for display only:
+    #: what the harness checks is decided by :meth:`inapplicable_properties`).
+    category: ClassVar[str] = "lower-pair"
+    #: The model's documented per-joint choice, or ``None`` if it takes plain structures only.
+    joint_choice: ClassVar[JointChoice | None] = None
+
+    # ----------------------------------------------------------------- to implement
+    @abc.abstractmethod
+    def parameters(self, structure: str) -> tuple[Parameter, ...]:
+        """The parameter vector's entries, in order, for a (validated) structure."""
+
+    @abc.abstractmethod
+    def _forward(self, params: np.ndarray, q: np.ndarray, structure: str) -> np.ndarray:
+        """Tool poses ``(N, 4, 4)`` for params ``(k,)`` and joint readings ``(N, n)``.
+
+        Must accept complex ``params`` (complex-step differentiation)."""
+
+    @abc.abstractmethod
+    def _to_screw(self, params: np.ndarray, structure: str) -> Chain:
+        """The canonical chain the parameters describe."""
+
+    @abc.abstractmethod
+    def _from_screw(self, chain: Chain, structure: str) -> np.ndarray:
+        """Exact parameters ``(k,)`` of ``chain`` by the convention's own rules."""
+
+    def structure_for(self, chain: Chain):
+        """The structure this model uses for ``chain``: its joint kinds, or for a model with a
+        :attr:`joint_choice` a :class:`~kinmodels.kinematics.structure.Structure`."""
+        return chain.structure
+
+    def check_model_structure(self, structure):
+        """Validate a structure for this model and return it in the form the model uses.
+
+        A model without :attr:`joint_choice` takes a plain string (``"RRPRRR"``); a model with
+        one takes a :class:`~kinmodels.kinematics.structure.Structure` of that choice, or a plain string
+        meaning the default option on every joint (returned as a Structure)."""
+        choice = self.joint_choice
+        if isinstance(structure, Structure):
+            if choice is None or structure.choice != choice:
+                expected = ("a plain structure string such as 'RRPRRR'" if choice is None
+                            else f"a Structure of {choice.label} choices {choice.options}")
+                raise StructureError(f"model {self.name!r} takes {expected}, not the Structure "
+                                     f"{str(structure)!r} of {structure.choice.label} choices "
+                                     f"{structure.choice.options}")
+            return structure
+        check_structure(structure)
+        return structure if choice is None else Structure.of(structure, choice)
+
+    def make_structure(self, kinds: str, chosen=None):
+        """The structure of joint kinds ``kinds`` with the options ``chosen`` (a mapping 1-based
+        joint -> option of :attr:`joint_choice`), the default elsewhere; validated."""
+        if self.joint_choice is None:
+            if chosen:
+                raise StructureError(f"model {self.name!r} makes no per-joint choice; got "
+                                     f"{chosen!r}")
+            return self.check_model_structure(kinds)
+        return self.check_model_structure(Structure.of(kinds, self.joint_choice, chosen))
+
+    def joint_kinds(self, structure) -> str:
+        """``"R"``/``"P"`` per joint of a structure (plain or
+        :class:`~kinmodels.kinematics.structure.Structure`)."""
+        return kinds_of(structure)
+
+    def inapplicable_properties(self) -> dict[str, str]:
+        """Conformance properties that do not apply to this model, each with the reason (the
+        harness skips them and reports the reason); ``{}`` for a lower-pair convention."""
+        return {}
+
+    def required_inputs(self, structure) -> tuple[str, ...]:
+        """Names of the per-reading inputs besides the joint readings that this model's pose
+        depends on (``"torque"``, ``"direction"``, ``"temperature"``; their shapes and units
+        in :data:`kinmodels.model.inputs.INPUTS`); ``()`` (the default) for a model of the
+        readings alone, such as every lower-pair convention."""
+        return ()
+
+    def error_parameters(self, structure, errors: dict) -> dict[str, float]:
+        """This model's own parameters for the non-geometric errors of a robot, ``{name:
+        value}`` in the model's units: ``errors`` as
+        :attr:`kinmodels.calibration.simulate.Simulation.nongeometric` holds them in SI (``compliance``
+        ``(n,)`` rad/(N m), ``backlash`` ``(n,)`` rad, ``expansion`` 1/K). ``{}`` (the
+        default) for a model without such parameters; what a simulation's truth file writes
+        beside the geometric ones of :meth:`from_screw`."""
+        return {}
+
+    def _forward_with_inputs(self, params, q, structure, inputs: dict) -> np.ndarray:
+        """Tool poses ``(N, 4, 4)`` given validated per-reading ``inputs`` (name -> array of
+        ``N`` rows); called by :meth:`forward` for a model with :meth:`required_inputs`.
+        Must accept complex ``params``. Default: the readings alone (:meth:`_forward`)."""
+        return self._forward(params, q, structure)
+
+    def parameter_jacobian(self, params, q, structure) -> np.ndarray | None:
+        """Optional analytic derivative of the tool poses with respect to the parameters,
+        ``dT/dp`` of shape ``(N, 4, 4, k)`` for readings ``(N, n)``; ``None`` if not offered.
+        :meth:`pose_jacobian` is the cheaper form of the same; identification uses either,
+        else a complex step checked against central differences."""
+        return None
+
+    def pose_jacobian(self, params, q, structure) -> np.ndarray | None:
+        """Optional exact derivative of the tool pose with respect to the parameters:
+        ``(N, 6, k)`` for float params ``(k,)`` and readings ``q`` ``(N, n)``; column ``j`` is
+        ``(d p_tool / d p_j, vee(dR/dp_j R^T))``, position derivative and rotation rate in the
+        base frame. By default converted from :meth:`parameter_jacobian`; ``None`` if the
+        model offers neither (identification then uses a checked complex step)."""
+        jac = self.parameter_jacobian(params, q, structure)
+        if jac is None:
+            return None
+        jac = np.asarray(jac, dtype=float)
+        poses = self._forward(np.asarray(params, dtype=float), q, structure)
+        rot_t = np.swapaxes(poses[:, :3, :3], -1, -2)[..., None, :, :]
+        drot = np.moveaxis(jac[:, :3, :3], -1, 1) @ rot_t  # (N, k, 3, 3)
+        return np.concatenate([jac[:, :3, 3], np.moveaxis(vee(drot), 1, -1)], axis=1)
+
+    # ----------------------------------------------------------------- public API
+    def parameter_info(self, structure: str) -> tuple[Parameter, ...]:
+        """The validated :class:`Parameter` entries for ``structure``."""
+        return self._parameters(structure)
+
+    def parameter_names(self, structure: str) -> tuple[str, ...]:
+        return self._parameter_table(structure)[1]
+
+    def parameter_units(self, structure: str) -> tuple[str, ...]:
+        return self._parameter_table(structure)[2]
+
+    def parameter_count(self, structure: str) -> int:
+        return len(self._parameters(structure))
+
+    def check_params(self, params, structure: str) -> np.ndarray:
+        """Validate a parameter vector for ``structure``; returns it as a float/complex array."""
+        structure = self.check_model_structure(structure)
+        names = self.parameter_names(structure)
+        arr = np.asarray(params)
+        if arr.dtype.kind not in "fiuc":
+            raise ParameterError(f"expected numbers, got dtype {arr.dtype}", model=self.name)
+        if arr.shape != (len(names),):
+            raise ParameterError(
+                f"structure {structure!r} takes {len(names)} parameters, got shape {arr.shape}",
+                model=self.name,
+            )
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            raise ParameterError(f"non-finite value {arr[bad[0]].item()!r}", model=self.name,
+                                 parameter=names[bad[0]])
+        # always a copy in float64 (complex128): a plugin never sees the caller's array
+        return np.array(arr, dtype=complex if arr.dtype.kind == "c" else float)
+
+    def forward(self, params, q, structure: str, inputs=None) -> np.ndarray:
+        """Tool pose: ``q`` of shape ``(n,)`` gives ``(4, 4)``, ``(N, n)`` gives ``(N, 4, 4)``.
+
+        Readings of any real dtype (float16, int8, ...) are computed in float64; the plugin
+        gets copies of ``params`` and ``q``, never the caller's arrays. ``inputs``: the
+        per-reading inputs of a model whose pose depends on more than the readings (see
+        :meth:`required_inputs`); validated by :func:`kinmodels.model.inputs.check_inputs`,
+        ignored by a model that requires none."""
+        structure = self.check_model_structure(structure)
+        p = self.check_params(params, structure)
+        qq, single = check_joint_readings(q, len(self.joint_kinds(structure)),
+                                          f"model {self.name!r}: joint readings")
+        qq = np.array(qq, dtype=complex if qq.dtype.kind == "c" else float)
+        if self.required_inputs(structure):
+            checked = check_inputs(self, structure, inputs, qq.shape[0], single=single)
+            out = np.asarray(self._forward_with_inputs(p, qq, structure, checked))
+        else:
+            out = np.asarray(self._forward(p, qq, structure))
+        if out.shape != (qq.shape[0], 4, 4):
+            raise ModelContractError(
+                f"model {self.name!r}: forward returned shape {out.shape}, "
+                f"expected {(qq.shape[0], 4, 4)}"
+            )
+        if p.dtype.kind != "c" and not np.all(np.isfinite(out)):
+            raise ModelContractError(f"model {self.name!r}: forward returned non-finite values")
+        return out[0] if single else out
+
+    def to_screw(self, params, structure) -> Chain:
+        """The canonical chain of these parameters."""
+        structure = self.check_model_structure(structure)
+        p = self.check_params(params, structure)
+        chain = self._to_screw(p, structure)
+        if not isinstance(chain, Chain) or chain.structure != self.joint_kinds(structure):
+            raise ModelContractError(f"model {self.name!r}: to_screw did not return a chain "
+                                     f"of structure {self.joint_kinds(structure)!r}")
+        return chain
+
+    def from_screw(self, chain: Chain) -> np.ndarray:
+        """Exact parameters of ``chain`` in this convention (structure: :meth:`structure_for`).
+
+        The result is checked: its forward kinematics must reproduce the chain's within
+        :data:`EXTRACTION_TOL` of L (and rad) at :func:`extraction_check_readings`, else
+        :class:`~kinmodels.errors.ExtractionError` says by how much it misses (a geometry the
+        convention cannot express exactly in floating point, such as DH near parallel axes)."""
+        if not isinstance(chain, Chain):
+            raise TypeError(f"from_screw takes a Chain, got {type(chain).__name__}")
+        structure = self.check_model_structure(self.structure_for(chain))
+        params = np.asarray(self._from_screw(chain, structure))
+        k = self.parameter_count(structure)
+        if params.shape != (k,):
+            raise ModelContractError(f"model {self.name!r}: from_screw returned shape "
+                                     f"{params.shape}, expected ({k},)")
+        if not np.all(np.isfinite(params)):
+            names = self.parameter_names(structure)
+            bad = int(np.flatnonzero(~np.isfinite(params))[0])
+            raise ExtractionError(f"model {self.name!r}: cannot express this geometry: "
+                                  f"parameter {names[bad]!r} is {params[bad]}")
+        params = params.astype(float)
+        self._check_extraction(params, chain, structure)
+        return params
+
+    def _check_extraction(self, params: np.ndarray, chain: Chain, structure) -> None:
+        """Raise ExtractionError if ``params`` miss ``chain`` by more than EXTRACTION_TOL."""
+        length = chain.characteristic_length()
+        q = extraction_check_readings(chain.structure, length)
+        # largest entry difference of the poses (positions over L): within a factor 2 of the
+        # position error and rotation angle, at a fraction of their cost
+        diff = np.abs(self.forward(params, q, structure) - forward_kinematics(chain, q))
+        misfit = max(float(np.max(diff[:, :3, 3])) / length, float(np.max(diff[:, :3, :3])))
+        if not misfit <= EXTRACTION_TOL:
+            names = self.parameter_names(structure)
+            units = self.parameter_units(structure)
+            scale = np.array([1 / length if u == "m" else 1.0 for u in units])
+            big = int(np.argmax(np.abs(params) * scale))
+            raise ExtractionError(
+                f"model {self.name!r}: cannot express this geometry exactly: the extracted "
+                f"parameters reproduce the chain only to {misfit:.3g} L (tolerance "
+                f"{EXTRACTION_TOL:g} L); the extraction is ill-conditioned here (largest "
+                f"parameter {names[big]!r} = {params[big]:.3g}, L = {length:.3g})")
+
+    def _parameters(self, structure: str) -> tuple[Parameter, ...]:
+        return self._parameter_table(structure)[0]
+
+    def _parameter_table(self, structure):
+        """``(parameters, names, units)`` of a structure, validated once per model instance
+        and structure (a model's parameters are a function of its structure)."""
+        structure = self.check_model_structure(structure)
+        cache = self.__dict__.setdefault("_parameter_cache", {})
+        try:
+            hit = cache.get(structure)
+        except TypeError:  # an unhashable structure: no caching
+            hit, cache = None, {}
+        if hit is not None:
+            return hit
+        params = tuple(self.parameters(structure))
+        for p in params:
+            if not isinstance(p, Parameter):
+                raise ModelContractError(f"model {self.name!r}: parameters returned {p!r}, "
+                                         "expected kinmodels.Parameter entries")
+            if p.unit not in UNITS:
+                raise ModelContractError(f"model {self.name!r}: parameter {p.name!r} has unit "
+                                         f"{p.unit!r}, expected one of {UNITS}")
+        table = (params, tuple(p.name for p in params), tuple(p.unit for p in params))
+        if len(cache) < 64:  # a model sees few structures; bound the memory anyway
+            cache[structure] = table
+        return table
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name!r}>"
+
+
+#: Why completeness and equivalence do not apply to a joint-error model (the seed, "Joints
+#: Comprised of Higher Pairs").
+JOINT_ERROR_NOT_APPLICABLE = (
+    "not applicable to higher-pair models: the number of parameters depends on the function "
+    "chosen for each term of the correction matrix, so completeness and equivalence do not "
+    "apply (Everett, Driels and Mooring)")
+
+
+class JointErrorModel(Model):
+    """Base class of higher-pair (joint-error) models: a lower-pair :attr:`base` convention
+    whose joints carry correction motions that are functions of the joint variable (the seed's
+    eqs. 9-11).
+
+    The parameter vector is the base's parameters followed by the correction coefficients;
+    zero coefficients must give exactly the base's forward kinematics, and ``from_screw`` of a
+    lower-pair chain is the base's extraction with zero coefficients. The harness runs its
+    higher-pair checks (reduction to the base, proportionality of the coefficients, dependence
+    of the coefficients on the base parameters) on every instance, and skips the properties of
+    :meth:`inapplicable_properties`. Subclasses set ``base`` (a :class:`Model`) and implement
+    :meth:`base_parameter_count` and :meth:`coefficient_indices` besides the Model methods.
+    """
+
+    category = "higher-pair"
+    #: The lower-pair model the corrections act on.
+    base: Model
+
+    @abc.abstractmethod
+    def base_parameter_count(self, structure) -> int:
+        """Number of leading entries of the parameter vector that are the base's parameters."""
+
+    @abc.abstractmethod
+    def coefficient_indices(self, structure) -> np.ndarray:
+        """Indices ``(m,)`` (int) of the correction coefficients in the parameter vector."""
+
+    def constant_term_indices(self, structure) -> np.ndarray:
+        """Indices of the coefficients constant in the joint variable (they duplicate base link
+        parameters; :func:`kinmodels.calibration.dependence.dependent_corrections` fixes them first);
+        none by default."""
+        return np.zeros(0, dtype=int)
+
+    def inapplicable_properties(self) -> dict[str, str]:
+        return {"completeness": JOINT_ERROR_NOT_APPLICABLE,
+                "equivalence": JOINT_ERROR_NOT_APPLICABLE}
+
