@@ -211,7 +211,7 @@ def test_bent_bar_and_eccentric_gear_need_the_higher_pair_model():
 
     from kinmodels.plugins.mdh import MDH
 
-    path = (Path(__file__).resolve().parents[1] / "docs" / "examples"
+    path = (Path(__file__).resolve().parents[2] / "docs" / "examples"
             / "higher_pair_identification.py")
     spec = importlib.util.spec_from_file_location("higher_pair_example", path)
     ex = importlib.util.module_from_spec(spec)
@@ -247,7 +247,7 @@ def test_bent_bar_and_eccentric_gear_need_the_higher_pair_model():
 def test_the_docs_worked_example_runs_and_shows_its_figures():
     from pathlib import Path
 
-    page = (Path(__file__).resolve().parents[1] / "docs" / "calibration.md").read_text()
+    page = (Path(__file__).resolve().parents[2] / "docs" / "calibration.md").read_text()
     code = page.split("```python\n", 1)[1].split("```", 1)[0]
     scope: dict = {}
     exec(compile(code, "docs/calibration.md", "exec"), scope)  # noqa: S102 - our own page

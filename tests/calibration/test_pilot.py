@@ -11,7 +11,7 @@ from kinmodels.calibration import calibrate
 from kinmodels.calibration.simulate import simulate
 
 #: The jobs' noise: 0.05 mm per coordinate and 5e-5 rad per rotation component, as in
-#: tests/test_calibration.py.
+#: tests/calibration/test_calibrate.py.
 SIGMA_P = 5e-5
 
 

@@ -141,7 +141,7 @@ def test_the_docs_example_runs_as_written():
     import re
     from pathlib import Path
 
-    page = Path(__file__).resolve().parents[1] / "docs" / "observability.md"
+    page = Path(__file__).resolve().parents[2] / "docs" / "observability.md"
     (code,) = re.findall(r"```python\n(.*?)```", page.read_text(), re.S)
     scope: dict = {}
     exec(compile(code, str(page), "exec"), scope)  # the page's own assertions must hold

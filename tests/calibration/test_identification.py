@@ -23,7 +23,7 @@ from kinmodels.kinematics.screw import pose_from_vector, rot_x, rot_z, trans_x, 
 from kinmodels.kinematics.structure import kinds_of
 from kinmodels.model.registry import load_registry
 
-FIXTURE = str(Path(__file__).resolve().parent / "fixtures" / "conformance_models.py")
+FIXTURE = str(Path(__file__).resolve().parents[1] / "fixtures" / "conformance_models.py")
 
 EPS = np.finfo(float).eps
 #: The step ``identification_jacobian(method="central")`` uses, relative to max(1, |p_j|).

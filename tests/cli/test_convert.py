@@ -83,7 +83,7 @@ def test_factory_calibrated_ur10_dh_table_converts_to_cpc(tmp_path, registry):
     got = read_parameter_table(tmp_path / "cpc.json", cpc.parameter_names("RRRRRR"))
     units = np.array(cpc.parameter_units("RRRRRR"))
     change = np.abs(got - cpc.from_screw(nominal))[units == "m"]
-    assert 1e-5 < change.max() <= 2e-3  # millimetre scale (see tests/test_convert.py)
+    assert 1e-5 < change.max() <= 2e-3  # millimetre scale (see tests/model/test_convert.py)
 
 
 def test_refusal_exits_1_and_writes_nothing(tmp_path, registry):
