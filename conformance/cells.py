@@ -28,17 +28,17 @@ import numpy as np
 from hypothesis import strategies as st
 from hypothesis.errors import InvalidArgument
 
-from kinmodels.errors import KinmodelsError
+from kinmodels.errors import KinmodelsError, ParameterError
 from kinmodels.io.chain_io import chain_to_json
 from kinmodels.kinematics.screw import vector_from_rotation
-from kinmodels.model import contract as model_module
+from kinmodels.model.checked import checked
 
 from . import strategies
 from .cases import Case
 from .completeness import check_completeness
 from .describe import describe_chain
 from .equivalence import check_equivalence
-from .higher_pair import NOT_APPLICABLE, check_higher_pair, dependence_finding
+from .higher_pair import check_higher_pair, dependence_finding
 from .proportionality import check_proportionality
 from .results import PROPERTIES, CellResult, Measurement
 from .sample import SHRINK_DRAWS, SHRINK_EVALUATIONS, measure_family
@@ -89,20 +89,12 @@ check_clock = None
 
 def is_joint_error_model(model) -> bool:
     """Whether the harness runs its higher-pair checks on ``model``."""
-    base = getattr(model_module, "JointErrorModel", None)
-    if base is not None:
-        return isinstance(model, base)
-    return getattr(model, "category", "") == "higher-pair"
+    return checked(model).higher_pair
 
 
 def inapplicable_properties(model) -> dict[str, str]:
     """Property -> the reason it does not apply to ``model`` (the model says)."""
-    method = getattr(model, "inapplicable_properties", None)
-    if callable(method):
-        return dict(method())
-    if is_joint_error_model(model):
-        return {"completeness": NOT_APPLICABLE, "equivalence": NOT_APPLICABLE}
-    return {}
+    return checked(model).inapplicable_properties()
 
 
 def equivalence_partners(models: dict) -> dict:
@@ -113,7 +105,7 @@ def equivalence_partners(models: dict) -> dict:
         try:
             if not is_joint_error_model(m) and "equivalence" not in inapplicable_properties(m):
                 partners[name] = m
-        except (Exception, SystemExit):  # noqa: BLE001 - plugin code, in the gate's process
+        except KinmodelsError:  # a model that cannot say: its own cells record why
             continue
     return partners
 
@@ -226,10 +218,13 @@ def _harness_error_text(exc: BaseException) -> str:
 def measure_cell(model, prop: str, family: str, options: Options, registry=None) -> CellResult:
     """Measure ``prop`` for ``model`` over ``options.samples`` geometries of ``family``.
 
-    Always returns a record; ``SystemExit``, ``KeyboardInterrupt`` and the like raised by the
-    model's code propagate (the worker running the cell charges it as crashed)."""
+    Always returns a record. The model's own exceptions, ``SystemExit`` included, reach the
+    checks as broken contracts (its facade's plugin boundary); ``KeyboardInterrupt`` and a
+    process that dies propagate (the worker running the cell charges the latter as
+    crashed)."""
     if prop not in PROPERTIES:
-        raise ValueError(f"unknown property {prop!r}")
+        raise ParameterError(f"unknown property {prop!r} (known: {', '.join(PROPERTIES)})",
+                             parameter="prop")
     try:
         reasons = inapplicable_properties(model)
     except KinmodelsError as exc:

@@ -43,8 +43,8 @@ from kinmodels.errors import KinmodelsError, ModelContractError
 from kinmodels.kinematics.chain import forward_kinematics, same_robot
 from kinmodels.kinematics.screw import pose_error
 from kinmodels.kinematics.structure import complete_parameter_count
+from kinmodels.model.checked import checked
 
-from .calls import guarded
 from .describe import named_values, tool_orientation
 from .results import Measurement
 
@@ -149,7 +149,7 @@ def rank_report(model, params, structure, length: float, rng: np.random.Generato
     """Rank analysis at ``params`` from ``configurations`` random joint readings (default:
     enough for twice as many pose rows as parameters, at least 8). How the Jacobian was
     differentiated is in the report's ``jacobian`` (see :func:`jacobian_choice`)."""
-    model = guarded(model)
+    model = checked(model)
     kinds = model.joint_kinds(structure)
     k = model.parameter_count(structure)
     n_conf = configurations or max(8, int(np.ceil(2 * k / 3)))
@@ -260,7 +260,7 @@ def check_completeness(model, case, rng: np.random.Generator) -> Measurement:
     """Both completeness measurements on one geometry ``case`` (a strategies.Case). A failing
     measurement's ``details`` carry the model's ``parameters`` (name -> value, where it could
     express the geometry) and the case's ``tool_orientation``."""
-    model = guarded(model)
+    model = checked(model)
     chain, length = case.chain, case.length
     structure = None
     orientation = {"tool_orientation": tool_orientation(chain)}

@@ -27,7 +27,7 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from kinmodels.errors import KinmodelsError, PluginError
+from kinmodels.errors import PluginError, UsageError
 from kinmodels.io.chain_io import load_chain, write_atomic
 from kinmodels.kinematics.structure import check_structure
 from kinmodels.model.registry import load_registry
@@ -50,10 +50,6 @@ from .scoring import failed_cells, gate_failures, score_models
 from .strategies import FAMILIES
 
 EXIT_OK, EXIT_BELOW, EXIT_ERROR = 0, 1, 2
-
-
-class UsageError(KinmodelsError):
-    """Bad arguments to conform (exit code 2)."""
 
 
 @dataclass

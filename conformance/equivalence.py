@@ -14,9 +14,9 @@ from kinmodels.calibration.identification import random_configurations
 from kinmodels.errors import KinmodelsError
 from kinmodels.io.pinocchio_bridge import pinocchio_forward
 from kinmodels.kinematics.screw import pose_error
+from kinmodels.model.checked import checked
 
 from . import partner_memo
-from .calls import guarded
 from .describe import named_values, tool_orientation
 from .results import Measurement
 
@@ -50,8 +50,8 @@ def check_equivalence(model, others: dict, case, rng: np.random.Generator) -> Me
     maps faithfully. A failing measurement's ``details`` carry the model's ``parameters``
     (name -> value) and the case's ``tool_orientation``.
     """
-    model = guarded(model)
-    others = {name: guarded(other) for name, other in others.items()}
+    model = checked(model)
+    others = {name: checked(other) for name, other in others.items()}
     chain, length = case.chain, case.length
     orientation = {"tool_orientation": tool_orientation(chain)}
     q = random_configurations(chain.structure, CONFIGURATIONS, length, rng)

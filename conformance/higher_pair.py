@@ -32,8 +32,8 @@ from kinmodels.calibration.identification import (
 )
 from kinmodels.errors import KinmodelsError
 from kinmodels.kinematics.screw import pose_error
+from kinmodels.model.checked import checked
 
-from .calls import guarded, unguarded
 from .describe import named_values, tool_orientation
 from .proportionality import AMPLIFICATION_BOUND
 from .results import Measurement
@@ -50,7 +50,7 @@ def check_higher_pair(model, case, rng: np.random.Generator) -> Measurement:
     """Checks (a) and (b) on one geometry (see :func:`dependence_finding` for (c)). A failing
     measurement's ``details`` carry the ``parameters`` (name -> value) and the case's
     ``tool_orientation``."""
-    model = guarded(model)
+    model = checked(model)
     chain, length = case.chain, case.length
     orientation = {"tool_orientation": tool_orientation(chain)}
     try:
@@ -115,14 +115,13 @@ def dependence_finding(model, case, rng: np.random.Generator) -> dict:
     from kinmodels.calibration.dependence import dependent_corrections
 
     chain, length = case.chain, case.length
-    model = guarded(model)
+    model = checked(model)
     try:
         structure = model.structure_for(chain)
         params = model.from_screw(chain)
         q = random_configurations(model.joint_kinds(structure), _configuration_count(params),
                                   length, rng)
-        # the core function tests isinstance(model, JointErrorModel): the model itself
-        return _json_ready(dependent_corrections(unguarded(model), params, structure, q,
+        return _json_ready(dependent_corrections(model, params, structure, q,
                                                  length))
     except KinmodelsError as exc:
         return {"error": str(exc)}

@@ -9,7 +9,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from kinmodels.errors import KinmodelsError
+from kinmodels.errors import OutputPathError
 from kinmodels.io.chain_io import unwritable_reason, write_atomic
 
 #: The generated section of a Markdown file that ``conform --markdown`` replaces.
@@ -19,10 +19,6 @@ MARK_END = "<!-- kinmodels conform --all --markdown: end -->"
 
 
 MARKDOWN_SUFFIXES = (".md", ".markdown")
-
-
-class OutputPathError(KinmodelsError):
-    """A report path that cannot or must not be written (exit code 2)."""
 
 
 @dataclass(frozen=True)

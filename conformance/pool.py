@@ -25,7 +25,7 @@ import tempfile
 import time
 from dataclasses import dataclass, replace
 
-from kinmodels.errors import KinmodelsError
+from kinmodels.errors import KinmodelsError, SchedulerError
 
 from . import cells, partner_memo, sample
 from .results import PROPERTIES, CellResult
@@ -249,10 +249,6 @@ def run_local(tasks, registry, options: cells.Options, *, workers: int, on_done=
 # ------------------------------------------------------------------------------- Dask
 #: Seconds to wait for the Dask scheduler to answer before the run is refused.
 SCHEDULER_TIMEOUT = 10
-
-
-class SchedulerError(KinmodelsError):
-    """The Dask scheduler cannot be reached (exit code 2)."""
 
 
 _REMOTE: dict = {}  # setup -> (registry, options), per Dask worker process

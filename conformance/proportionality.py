@@ -27,9 +27,9 @@ from kinmodels.calibration.identification import (
 from kinmodels.errors import KinmodelsError
 from kinmodels.kinematics.screw import pose_error, pose_from_vector
 from kinmodels.kinematics.structure import complete_parameter_count
+from kinmodels.model.checked import checked
 
 from . import partner_memo
-from .calls import guarded
 from .describe import named_values, tool_orientation
 from .results import Measurement
 
@@ -81,7 +81,7 @@ def check_proportionality(model, case, rng: np.random.Generator,
     """The amplification of ``model``'s parameters at ``case``. A failing measurement's
     ``details`` carry the ``parameters`` at the geometry (name -> value), the case's
     ``tool_orientation`` and, for an amplification, the parameter that moved (``moved``)."""
-    model = guarded(model)
+    model = checked(model)
     chain, length = case.chain, case.length
     orientation = {"tool_orientation": tool_orientation(chain)}
     try:

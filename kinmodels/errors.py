@@ -17,13 +17,22 @@ class ChainError(KinmodelsError, ValueError):
 
 
 class StructureError(KinmodelsError, ValueError):
-    """A joint structure string (such as ``"RRPRRR"``) is malformed."""
+    """A joint structure (a string such as ``"RRPRRR"``, or the per-joint choices of a
+    :class:`~kinmodels.kinematics.structure.Structure`) is malformed, or not one a model takes.
+    ``model`` names the model, when one is to blame."""
+
+    def __init__(self, message: str, *, model: str | None = None):
+        super().__init__((f"model {model!r}: " if model else "") + message)
+        self.model = model
 
 
 class ParameterError(KinmodelsError, ValueError):
-    """A model's parameter vector is wrong: its length, a non-finite value, a value out of range.
+    """A model's parameter vector is wrong: its length, a non-finite value, a value out of range;
+    or an argument of a function is (an unknown choice such as ``measurement="poses"``, a noise
+    level that is not positive).
 
-    ``model`` names the convention, ``parameter`` the offending parameter (when one is to blame).
+    ``model`` names the convention, ``parameter`` the offending parameter or argument (when one
+    is to blame).
     """
 
     def __init__(self, message: str, *, model: str | None = None, parameter: str | None = None):
@@ -36,6 +45,11 @@ class ParameterError(KinmodelsError, ValueError):
 
 class ShapeError(KinmodelsError, ValueError):
     """An array argument (joint readings, poses) has the wrong shape."""
+
+
+class ArgumentTypeError(KinmodelsError, TypeError):
+    """An argument of the wrong type (a :class:`~kinmodels.kinematics.chain.Chain` expected,
+    something else given); the message names the function and the type it got."""
 
 
 #: Longest name an error message quotes in full: a mistyped name is short, and a message must
@@ -81,7 +95,12 @@ class UnknownRobotError(UnknownNameError):
 
 
 class ExtractionError(KinmodelsError, ValueError):
-    """A convention cannot express a given geometry (for example an unsupported joint kind)."""
+    """A convention cannot express a given geometry (for example an unsupported joint kind).
+    ``model`` names the convention, when the raiser knows it."""
+
+    def __init__(self, message: str, *, model: str | None = None):
+        super().__init__((f"model {model!r}: " if model else "") + message)
+        self.model = model
 
 
 class ModelContractError(KinmodelsError, RuntimeError):
@@ -99,6 +118,24 @@ class ModelContractError(KinmodelsError, RuntimeError):
         super().__init__(prefix + where + message)
         self.model = model
         self.method = method
+
+
+class RobotContractError(ModelContractError):
+    """A plugin's robot broke its contract: its loader raised, or returned no chain, or its
+    joint limits have the wrong shape. ``robot`` names the robot, ``method`` the method."""
+
+    def __init__(self, message: str, *, robot: str | None = None, method: str | None = None):
+        prefix = f"robot {robot!r}: " if robot else ""
+        where = f"{method}: " if method else ""
+        KinmodelsError.__init__(self, prefix + where + message)
+        self.model = None
+        self.robot = robot
+        self.method = method
+
+
+class NumberTextError(KinmodelsError, ValueError):
+    """A text that should hold a number does not (:func:`kinmodels.numbers.ascii_float`): not
+    an ASCII decimal, or too long to be one. Callers name the file, line or option."""
 
 
 class URDFError(KinmodelsError, ValueError):
@@ -176,3 +213,37 @@ class ReadingInputError(KinmodelsError, ValueError):
 class OutputFileError(KinmodelsError, OSError):
     """An output file cannot be written (its folder is missing or read-only, the disk is
     full); the message names the file and the reason. Nothing of the previous file is lost."""
+
+
+class ParameterTableError(KinmodelsError, ValueError):
+    """A parameter table (:mod:`kinmodels.io.param_tables`) is malformed. ``file``, ``line``
+    and ``column`` (1-based, ``None`` when unknown or the whole file is to blame) and
+    ``parameter`` say where."""
+
+    def __init__(self, message: str, *, file: str, line: int | None = None,
+                 column: int | None = None, parameter: str | None = None):
+        where = [str(file)] + ([f"line {line}"] if line is not None else []) + (
+            [f"column {column}"] if column is not None else [])
+        what = f"parameter {parameter!r}: " if parameter is not None else ""
+        super().__init__(", ".join(where) + ": " + what + message)
+        self.file, self.line, self.column, self.parameter = str(file), line, column, parameter
+
+
+class ReportError(KinmodelsError, ValueError):
+    """A calibration report (:mod:`kinmodels.calibration.report`) cannot be written: an unknown
+    suffix, readings that do not match the result."""
+
+
+class UsageError(KinmodelsError):
+    """Bad arguments to ``kinmodels conform`` (:mod:`kinmodels.conformance.conform`; exit
+    code 2)."""
+
+
+class OutputPathError(KinmodelsError):
+    """A report path of a conformance run (:mod:`kinmodels.conformance.outputs`) that cannot or
+    must not be written (exit code 2)."""
+
+
+class SchedulerError(KinmodelsError):
+    """The Dask scheduler of a conformance run (:mod:`kinmodels.conformance.pool`) cannot be
+    reached (exit code 2)."""

@@ -17,10 +17,12 @@ named on the command line as a module or ``.py`` file::
 
 **Loading a plugin runs its code**, with the rights of the user: importing it, then its hooks.
 Load only plugins you trust. What the registry guards against is a plugin that is *broken*:
-one that raises anything while importing or registering (``SystemExit`` and
-``KeyboardInterrupt`` included) is recorded as a failed plugin, its partial registrations are
-withdrawn and the other plugins load on; what it prints while loading goes to standard error,
-so it cannot corrupt a command's output.
+one that raises anything while importing or registering (``SystemExit`` included) is
+recorded as a failed plugin, its partial registrations are withdrawn and the other plugins load
+on; what it prints while loading goes to standard error, so it cannot corrupt a command's
+output. A ``KeyboardInterrupt`` is the user's Ctrl-C, whoever raised it: it ends the loading
+and the command (exit 130), as in pluggy and pytest. Every call into a plugin's code runs
+through the one boundary of :mod:`kinmodels.boundary`.
 
 Hooks are called through pluggy, by keyword: an implementation may declare only the arguments
 it uses (``def register_models(): ...`` is valid), in any order, under the names below. The

@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 import re
 
+from kinmodels.errors import NumberTextError
+
 _DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
 _SPECIAL = re.compile(r"[+-]?(?:nan|inf|infinity)", re.ASCII | re.IGNORECASE)
 #: Longest numeric text read: a double has 17 significant digits, and a 400-digit integer
@@ -19,17 +21,18 @@ MAX_NUMBER_TEXT = 100
 
 
 def ascii_float(text: str) -> float:
-    """The value of ``text`` (surrounding ASCII spaces and tabs ignored); ``ValueError`` for
+    """The value of ``text`` (surrounding ASCII spaces and tabs ignored);
+    :class:`~kinmodels.errors.NumberTextError` (a ``ValueError``) for
     anything that is not an ASCII decimal number, ``nan`` or ``inf``. Too large a magnitude
     gives ``inf``, as ``float`` does."""
     if not isinstance(text, str):
-        raise ValueError(f"not text: {text!r}")
+        raise NumberTextError(f"not text: {text!r}")
     s = text.strip(" \t")
     if len(s) > MAX_NUMBER_TEXT:
-        raise ValueError(f"a number of {len(s)} characters")
+        raise NumberTextError(f"a number of {len(s)} characters")
     if _DECIMAL.fullmatch(s) or _SPECIAL.fullmatch(s):
         return float(s)
-    raise ValueError(f"not an ASCII decimal number: {text!r}")
+    raise NumberTextError(f"not an ASCII decimal number: {text!r}")
 
 
 def number_or_none(cell) -> float | None:

@@ -21,7 +21,8 @@ from typing import Callable
 
 import numpy as np
 
-from kinmodels.errors import ModelContractError, RobotDataError
+from kinmodels.boundary import call_plugin
+from kinmodels.errors import CalibrationError, RobotContractError, RobotDataError
 from kinmodels.hookspecs import hookimpl
 from kinmodels.kinematics.chain import Chain
 from kinmodels.kinematics.dh_table import dh_link_transform, screw_from_dh
@@ -70,14 +71,31 @@ class Robot:
             if self.limits_loader is None:
                 limits = np.full((n, 2), np.nan)
             else:
-                limits = np.array(self.limits_loader(), dtype=float)
+                limits = np.array(call_plugin(self.name, "joint_limits", self.limits_loader,
+                                              robot=True), dtype=float)
                 stated = ~np.isnan(limits).any(axis=1) if limits.shape == (n, 2) else None
                 if stated is None or np.any(limits[stated, 0] > limits[stated, 1]):
-                    raise ModelContractError(f"robot {self.name!r}: joint limits must be "
-                                             f"({n}, 2) with lower <= upper, got "
-                                             f"{limits.tolist()}")
+                    raise RobotContractError(f"joint limits must be ({n}, 2) with lower <= "
+                                             f"upper, got {limits.tolist()}", robot=self.name,
+                                             method="joint_limits")
             self._cache["limits"] = limits
         return self._cache["limits"].copy()
+
+    def reference_poses(self, q) -> np.ndarray:
+        """:attr:`reference` at readings ``q`` ``(n,)`` or ``(N, n)``: poses ``(4, 4)`` or
+        ``(N, 4, 4)``, checked (finite, that shape); :class:`RobotContractError` otherwise,
+        and for a robot without a reference."""
+        if self.reference is None:
+            raise RobotContractError("states no reference forward kinematics", robot=self.name,
+                                     method="reference")
+        q = np.asarray(q, dtype=float)
+        out = np.asarray(call_plugin(self.name, "reference", self.reference, q, robot=True),
+                         dtype=float)
+        expected = (4, 4) if q.ndim == 1 else (len(q), 4, 4)
+        if out.shape != expected or not np.all(np.isfinite(out)):
+            raise RobotContractError(f"expected finite poses of shape {expected}, got shape "
+                                     f"{out.shape}", robot=self.name, method="reference")
+        return out
 
     def urdf_path(self) -> Path | None:
         """The absolute path of :attr:`urdf`, ``None`` for a robot not read from a URDF."""
@@ -106,10 +124,10 @@ class Robot:
         """The robot's canonical chain (loaded on the first call, then cached; chains are
         immutable, so every caller may share it)."""
         if "chain" not in self._cache:
-            chain = self.loader()
+            chain = call_plugin(self.name, "chain", self.loader, robot=True)
             if not isinstance(chain, Chain):
-                raise ModelContractError(f"robot {self.name!r}: loader returned "
-                                         f"{type(chain).__name__}, not a Chain")
+                raise RobotContractError(f"loader returned {type(chain).__name__}, not a Chain",
+                                         robot=self.name, method="chain")
             self._cache["chain"] = chain
         return self._cache["chain"]
 
@@ -266,3 +284,102 @@ def register_robots(register):
     """Register the built-in catalogue."""
     for robot in BUILTIN_ROBOTS:
         register(robot)
+
+
+# ------------------------------------------------------------------ the nominal robot
+@dataclass(frozen=True, eq=False)
+class NominalRobot:
+    """The nominal robot of a calibration, a simulation or a plan, as :func:`resolve_nominal`
+    finds it.
+
+    ``chain``: its canonical :class:`Chain`. ``joint_limits`` ``(n, 2)`` (lower, upper; rad or
+    m) as its source states them, a row of NaN for a joint without (a continuous joint, a
+    source that states none); ``limits_source`` names that source in words. ``torques``: the
+    holding torques of gravity and a payload, ``torques(q (N, n), payload_mass (N,) or None,
+    payload_com (N, 3) or None) -> (N, n)``, or ``None`` where the source has no inertias, with
+    the reason in ``torques_missing``. ``label``: the robot in messages (its name, the file).
+    """
+
+    chain: Chain
+    joint_limits: np.ndarray
+    limits_source: str
+    torques: Callable | None = field(default=None, repr=False)
+    torques_missing: str | None = None
+    label: str = ""
+
+
+def _joint_attribute_limits(chain: Chain) -> np.ndarray:
+    """The limits ``(n, 2)`` a chain's joints carry as ``lower``/``upper``, NaN without."""
+    own = [(getattr(j, "lower", None), getattr(j, "upper", None)) for j in chain.joints]
+    return np.array([(np.nan, np.nan) if None in pair else pair for pair in own], float)
+
+
+def resolve_nominal(robot: Robot | None = None, *, chain: Chain | str | Path | None = None,
+                    urdf: str | Path | None = None, tip: str | None = None,
+                    base: str | None = None) -> NominalRobot:
+    """The nominal robot of exactly one of: a catalogue ``robot`` (a :class:`Robot`, such as
+    ``registry.robot("ur10")``); a ``chain`` (a :class:`Chain` or a chain file's path); a
+    ``urdf`` with the ``tip`` frame ending the chain and optionally the ``base`` frame starting
+    it (default the URDF's root; a frame off the tip's path, such as a head camera's, walks
+    the joints between them backwards).
+
+    Its joint limits are those the source states (:meth:`Robot.joint_limits`, the URDF's, the
+    chain's joints' own); its torques come from a URDF's inertias (:meth:`Robot.torque_function`,
+    :func:`kinmodels.io.pinocchio_bridge.urdf_joint_torques`) along the chain from the root,
+    so a chain from another ``base`` has none. Raises
+    :class:`~kinmodels.errors.CalibrationError` for another combination of arguments, and the
+    loaders' errors (:class:`~kinmodels.errors.ChainFileError`,
+    :class:`~kinmodels.errors.URDFError`) for a file that is not a robot."""
+    if sum(x is not None for x in (robot, chain, urdf)) != 1:
+        raise CalibrationError("the nominal robot is exactly one of a catalogue robot, a chain "
+                               "(or chain file) or a URDF with its tip frame")
+    if (tip is not None or base is not None) and urdf is None:
+        raise CalibrationError("tip and base name frames of a URDF: give the URDF too")
+    if robot is not None:
+        torques = robot.torque_function()
+        return NominalRobot(robot.chain(), robot.joint_limits(), robot.limits_source, torques,
+                            None if torques is not None else
+                            f"robot {robot.name!r} is not read from a URDF (no inertias)",
+                            robot.name)
+    if chain is not None:
+        from kinmodels.io.chain_io import load_chain
+
+        loaded = chain if isinstance(chain, Chain) else load_chain(chain)
+        return NominalRobot(loaded, _joint_attribute_limits(loaded), "the chain's joints",
+                            None, "a chain has no inertias",
+                            "" if isinstance(chain, Chain) else str(chain))
+    if tip is None:
+        raise CalibrationError(f"the URDF {str(urdf)!r} needs the tip frame ending the chain")
+    from kinmodels.io.pinocchio_bridge import chain_from_urdf
+    from kinmodels.io.urdf_out import urdf_joint_limits
+
+    loaded = chain_from_urdf(urdf, tip, base_frame=base)
+    limits = urdf_joint_limits(urdf, loaded.names)
+    if base is not None:
+        return NominalRobot(loaded, limits, f"the URDF {urdf}", None,
+                            "joint torques come from the chain from the URDF's root, and this "
+                            f"one starts at {base!r}", str(urdf))
+    from kinmodels.io.pinocchio_bridge import urdf_joint_torques
+
+    names = loaded.names
+
+    def torques(q, payload_mass=None, payload_com=None):
+        return urdf_joint_torques(urdf, tip, names, q, payload_mass, payload_com)
+
+    return NominalRobot(loaded, limits, f"the URDF {urdf}", torques, None, str(urdf))
+
+
+def stated_limits(chain: Chain, robot: Robot | None = None, urdf: str | Path | None = None
+                  ) -> tuple[np.ndarray, str]:
+    """Limits ``(n, 2)`` of ``chain``'s joints as its source states them (the ``urdf``, a
+    catalogue ``robot``'s :meth:`Robot.joint_limits`, else the chain's joints' own), a row of
+    NaN where it states none; and that source in words."""
+    if urdf is not None:
+        from kinmodels.io.urdf_out import urdf_joint_limits
+
+        return urdf_joint_limits(urdf, chain.names), f"the URDF {urdf}"
+    if robot is not None:
+        limits = robot.joint_limits()
+        if limits.shape == (chain.n, 2):
+            return limits, robot.limits_source
+    return _joint_attribute_limits(chain), "the chain's joints"

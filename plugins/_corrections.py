@@ -298,8 +298,9 @@ class BaseExtension:
         nb = self.base_parameter_count(structure)
         base = self.base.from_screw(chain)
         if base.shape != (nb,):
-            raise ModelContractError(f"model {self.name!r}: base {self.base.name!r} extracted "
-                                     f"{base.shape} parameters, expected ({nb},)")
+            raise ModelContractError(f"base {self.base.name!r} extracted {base.shape} "
+                                     f"parameters, expected ({nb},)", model=self.name,
+                                     method="from_screw")
         return np.concatenate([base, np.zeros(self.parameter_count(structure) - nb)])
 
 

@@ -203,17 +203,17 @@ class CPC(SerialLinkModel):
         for j, s in zip(chain.joints, signs):
             b = s * (frame[:3, :3].T @ j.axis)
             if 1 + b[2] < SINGULAR_TOL:
-                raise ExtractionError(f"model {self.name!r}: joint {j.name!r} is antiparallel "
-                                      "to the previous link z (b_z = -1, the CPC singularity)")
+                raise ExtractionError(f"joint {j.name!r} is antiparallel to the previous link "
+                                      "z (b_z = -1, the CPC singularity)", model=self.name)
             v = self._link(b, frame, j)
             out += [b, v[:3, 3]]
             frame = frame @ v
         rel = inverse_transform(frame) @ chain.tool
         b = rel[:3, 2]
         if 1 + b[2] < SINGULAR_TOL:
-            raise ExtractionError(f"model {self.name!r}: the tool z is antiparallel to the last "
-                                  "link z (b_z = -1, the CPC singularity) and reversing the "
-                                  "last link frame would make that link singular")
+            raise ExtractionError("the tool z is antiparallel to the last link z (b_z = -1, the "
+                                  "CPC singularity) and reversing the last link frame would "
+                                  "make that link singular", model=self.name)
         m = cpc_rotation(b).T @ rel[:3, :3]
         out += [b, rel[:3, 3], [np.arctan2(m[1, 0], m[0, 0])]]
         return np.concatenate(out)

@@ -87,8 +87,8 @@ class Hayati(SerialLinkModel):
     def check_model_structure(self, structure):
         structure = super().check_model_structure(structure)
         if structure.choices[-1] == "beta":
-            raise StructureError(f"model 'hayati': structure {str(structure)!r}: the last joint "
-                                 "has no next axis, so its link cannot be a beta link")
+            raise StructureError(f"structure {str(structure)!r}: the last joint has no next "
+                                 "axis, so its link cannot be a beta link", model=self.name)
         return structure
 
     @staticmethod

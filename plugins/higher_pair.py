@@ -319,13 +319,13 @@ def _base_link_derivatives(base, params, structure):
 # --------------------------------------------------------------------------- names
 def corrected_model_from_name(name: str, lookup) -> CorrectedModel:
     """The model a name ``BASE+FAMILY`` describes: ``BASE`` a registered lower-pair
-    SerialLinkModel (``lookup(base_name)`` gives it; a registry, whose ``model`` is used, is
-    accepted too); ``FAMILY`` ``poly:D`` (or ``polyD``), ``harmonic:K`` (or ``harmonicK``) or
+    SerialLinkModel (``lookup(base_name)`` gives it; a registry, whose ``convention`` is
+    used, is accepted too); ``FAMILY`` ``poly:D`` (or ``polyD``), ``harmonic:K`` (or ``harmonicK``) or
     ``piecewise:D:b1,b2,...``, applied to every joint with all six terms. Raises
     :class:`~kinmodels.errors.UnknownModelError` for an unknown base and
     :class:`~kinmodels.errors.CorrectionError` for a malformed family or one beyond the bounds
     (:data:`MAX_DEGREE`, :data:`MAX_ORDER`, :data:`MAX_BREAKPOINTS`)."""
-    lookup = getattr(lookup, "model", lookup)
+    lookup = getattr(lookup, "convention", lookup)
     if not isinstance(name, str) or "+" not in name:
         raise CorrectionError(f"{name!r} is not a corrected-model name: {NAME_GRAMMAR}")
     base_name, _, spec = name.partition("+")

@@ -157,29 +157,29 @@ class POE(Model):
             if kind == "R":
                 if abs(nw - 1) > SCALE_TOLERANCE:
                     raise ExtractionError(
-                        f"model {self.name!r}: joint {i} (revolute) has |w| = {nw:.12g}: a "
-                        f"joint-scale error (|w| != 1 beyond tolerance {SCALE_TOLERANCE:g}), "
-                        "which a lower-pair chain cannot hold")
+                        f"joint {i} (revolute) has |w| = {nw:.12g}: a joint-scale error "
+                        f"(|w| != 1 beyond tolerance {SCALE_TOLERANCE:g}), which a lower-pair "
+                        "chain cannot hold", model=self.name)
                 pitch = float(np.dot(w, v))
                 if abs(pitch) > PITCH_TOLERANCE * scale:
                     raise ExtractionError(
-                        f"model {self.name!r}: joint {i} (revolute) has w . v = {pitch:.6g}: a "
-                        f"pitch (helical motion, tolerance {PITCH_TOLERANCE:g} x length scale "
-                        f"{scale:.6g}), which a lower-pair chain cannot hold")
+                        f"joint {i} (revolute) has w . v = {pitch:.6g}: a pitch (helical "
+                        f"motion, tolerance {PITCH_TOLERANCE:g} x length scale {scale:.6g}), "
+                        "which a lower-pair chain cannot hold", model=self.name)
                 xi_b = ad @ xi
                 u = xi_b[3:]
                 joints.append(Joint("R", u, np.cross(u, xi_b[:3]), f"j{i}"))
             else:
                 if nw > SCALE_TOLERANCE:
                     raise ExtractionError(
-                        f"model {self.name!r}: joint {i} (prismatic) has |w| = {nw:.6g}: a "
-                        f"prismatic joint with rotation (tolerance {SCALE_TOLERANCE:g}), which "
-                        "a lower-pair chain cannot hold")
+                        f"joint {i} (prismatic) has |w| = {nw:.6g}: a prismatic joint with "
+                        f"rotation (tolerance {SCALE_TOLERANCE:g}), which a lower-pair chain "
+                        "cannot hold", model=self.name)
                 if abs(nv - 1) > SCALE_TOLERANCE:
                     raise ExtractionError(
-                        f"model {self.name!r}: joint {i} (prismatic) has |v| = {nv:.12g}: a "
-                        f"joint-scale error (|v| != 1 beyond tolerance {SCALE_TOLERANCE:g}), "
-                        "which a lower-pair chain cannot hold")
+                        f"joint {i} (prismatic) has |v| = {nv:.12g}: a joint-scale error "
+                        f"(|v| != 1 beyond tolerance {SCALE_TOLERANCE:g}), which a lower-pair "
+                        "chain cannot hold", model=self.name)
                 joints.append(Joint("P", b[:3, :3] @ v, np.zeros(3), f"j{i}"))
         return Chain(tuple(joints), b @ pose_from_params(tool))
 

@@ -35,6 +35,7 @@ def corrected_forward_reference(model, params, q, structure) -> np.ndarray:
     joint twist is ``(0, q_i e_z)`` (R) or ``(q_i e_z, 0)`` (P), also through ``pin.exp6``.
     ``q``: ``(n,)`` or ``(N, n)``. Returns ``(4, 4)`` or ``(N, 4, 4)``.
     """
+    model = getattr(model, "convention", model)  # the plugin's own object: its link constants
     structure = model.check_model_structure(structure)
     p = np.asarray(model.check_params(params, structure), dtype=float)
     kinds = model.joint_kinds(structure)

@@ -1,6 +1,7 @@
 """The built wheel installs the package under ``kinmodels`` only, and every built-in plugin
 imports from it in a fresh virtual environment."""
 
+import shutil
 import subprocess
 import sys
 import venv
@@ -15,8 +16,14 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("dist")
-    subprocess.run([sys.executable, "-m", "build", "--wheel", "--outdir", str(out), str(ROOT)],
-                   check=True, capture_output=True, text=True, timeout=600)
+    # a copy of the sources: setuptools keeps a build/ folder in the tree it builds, and a
+    # module deleted since the last build would stay in the wheel
+    source = tmp_path_factory.mktemp("source") / "kinmodels"
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "dist", "*.egg-info", "__pycache__", ".hypothesis",
+        ".pytest_cache"))
+    subprocess.run([sys.executable, "-m", "build", "--wheel", "--outdir", str(out),
+                    str(source)], check=True, capture_output=True, text=True, timeout=600)
     (whl,) = out.glob("kinmodels-*.whl")
     return whl
 
@@ -26,10 +33,15 @@ def test_wheel_holds_only_the_kinmodels_package(wheel):
     names = zipfile.ZipFile(wheel).namelist()
     top = {n.split("/")[0] for n in names}
     assert {t for t in top if not t.endswith(".dist-info")} == {"kinmodels"}
-    for sub in ("plugins", "conformance"):
-        sources = sorted(p.name for p in (ROOT / sub).glob("*.py"))
+    # every subpackage, as the source tree lays it out (a subpackage missing from
+    # pyproject.toml's package list would install without its modules)
+    folders = {sub: ROOT / sub for sub in ("plugins", "conformance")}
+    folders.update({d.name: d for d in (ROOT / "kinmodels").iterdir()
+                    if (d / "__init__.py").is_file()})
+    for sub, folder in folders.items():
+        sources = sorted(p.name for p in folder.glob("*.py"))
         packaged = sorted(n.split("/")[-1] for n in names if n.startswith(f"kinmodels/{sub}/"))
-        assert packaged == sources
+        assert packaged == sources, sub
     meta = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith("METADATA")))
     requires = {line.split(":", 1)[1].split(";")[0].strip().split(">")[0].split("=")[0]
                 for line in meta.decode().splitlines() if line.startswith("Requires-Dist:")}

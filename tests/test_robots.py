@@ -130,7 +130,7 @@ def test_robot_is_frozen_and_loads_once():
         robot.name = "other"
     assert robot == Robot("counted", "a robot", "test", lambda: chain)  # loader not compared
     bad = Robot("bad", "returns no chain", "test", lambda: 42)
-    with pytest.raises(ModelContractError, match="robot 'bad': loader returned int"):
+    with pytest.raises(ModelContractError, match="robot 'bad': chain: loader returned int"):
         bad.chain()
 
 

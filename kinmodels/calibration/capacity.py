@@ -16,12 +16,12 @@ from kinmodels.io.measurements import Measurements, quaternion_from_rotation
 
 def capacity_check(s, problem: Problem | None = None, stages=None,
                    x=None) -> None:
-    """Refuse too few readings for the unknowns of :class:`~.setup.Setup` ``s``, saying how
-    many are needed: those of
-    ``problem`` and ``stages`` at ``x`` (a level's own; default the model's fit at a robot
-    near the nominal)."""
+    """Refuse too few readings for the unknowns of the
+    :class:`~.setup.CalibrationProblem` ``s``, saying how many are needed: those of
+    ``problem`` and ``stages`` at ``x`` ``(size,)`` (a level's own; default the model's fit
+    at a robot near the nominal)."""
     geometric = problem is None
-    problem = s.problem if geometric else problem
+    problem = s.train_problem if geometric else problem
     stages = s.stages if stages is None else stages
     size = sum(len(stage) for stage in stages)  # the unknowns this fit may choose
     rows = max(int(problem.mask().sum(axis=1).max()), 1)

@@ -19,6 +19,7 @@ from kinmodels.calibration.identification import (
 )
 from kinmodels.errors import CorrectionError
 from kinmodels.model import JointErrorModel
+from kinmodels.model.checked import checked
 
 
 def _greedy(unit: np.ndarray, order, tol: float) -> list[int]:
@@ -52,9 +53,11 @@ def dependent_corrections(model: JointErrorModel, params, structure, q, length: 
     with that mask (equal to the number freed: no dependent column is left). ``"summary"`` is
     one line for a report.
     """
-    if not isinstance(model, JointErrorModel):
+    model = checked(model)
+    if not model.higher_pair:
         raise CorrectionError(f"dependent_corrections takes a joint-error model "
-                              f"(kinmodels.model.JointErrorModel), got {type(model).__name__}")
+                              f"(kinmodels.model.JointErrorModel), got "
+                              f"{type(model.convention).__name__}")
     names = model.parameter_names(structure)
     jac = identification_jacobian(model, params, q, structure, length=length,
                                   measurement=measurement)
@@ -62,8 +65,8 @@ def dependent_corrections(model: JointErrorModel, params, structure, q, length: 
     rank, sing = numerical_rank(jac)
     dependent = dependent_columns(jac, rank) if rank < k else []
     nb = model.base_parameter_count(structure)
-    constants = model.constant_term_indices(structure)
-    varying = [j for j in model.coefficient_indices(structure) if j not in set(constants)]
+    constants = [int(j) for j in model.constant_term_indices(structure)]
+    varying = [int(j) for j in model.coefficient_indices(structure) if j not in set(constants)]
     unit = unit_columns(jac)
     tol = RANK_RTOL * (sing[0] if sing.size else 0.0)
 

@@ -49,10 +49,10 @@ def diagnose(result, train, kinds: str, length: float) -> list[str]:
     (joint kinds ``kinds``, characteristic length ``length``)."""
     out = []
     if not result.converged:
-        out.append(f"the solver stopped after {result.iterations} evaluations without meeting "
+        out.append(f"the solver stopped after {result.nfev} evaluations without meeting "
                    f"its tolerances ({result.message}); the start may be too far from the robot "
                    "or the problem too poorly conditioned: check the nominal robot, raise the "
-                   "evaluation limit (--max-evaluations) or fix the strongly correlated "
+                   "evaluation limit (--max-nfev, max_nfev) or fix the strongly correlated "
                    "parameters; the parameters, errors and deviations reported are those of an "
                    "unfinished fit")
     held = [e for e in result.estimates if e.status == "held" and e.kind == "model"]

@@ -31,7 +31,9 @@ import numpy as np
 import scipy.linalg  # noqa: F401 - loads the LAPACK that single_threaded() limits
 import scipy.optimize
 
+from kinmodels.errors import ParameterError
 from kinmodels.kinematics.screw import pose_error, vee
+from kinmodels.model.checked import checked
 
 #: Complex-step size. The derivative is exact to round-off for any step this small.
 COMPLEX_STEP = 1e-30
@@ -108,7 +110,7 @@ def pose_rows(poses: np.ndarray, derivative: np.ndarray, length: float) -> np.nd
 def _complex_step_column(model, params, q, structure, direction):
     """``(N, 6)`` pose derivative along ``direction`` by complex step (unscaled rows)."""
     p = params.astype(complex) + 1j * COMPLEX_STEP * direction
-    out = np.asarray(model._forward(p, q, structure))
+    out = np.asarray(model.forward(p, q, structure))
     poses = np.real(out)
     return pose_rows(poses, np.imag(out) / COMPLEX_STEP, 1.0)
 
@@ -157,16 +159,12 @@ def jacobian_method(model, params, q, structure) -> JacobianChoice:
 def _raw_columns(model, params, q, structure, method, scales):
     """``(N, 6, k)`` unscaled rows (position derivative, rotation rate) and the choice."""
     if method in ("auto", "analytic"):
-        jac = model.pose_jacobian(params, q, structure)
+        jac = model.pose_jacobian(params, q, structure)  # checked by the model's facade
         if jac is not None:
-            jac = np.asarray(jac, dtype=float)
-            if jac.shape != (q.shape[0], 6, params.size):
-                from kinmodels.errors import ModelContractError
-                raise ModelContractError(f"model {model.name!r}: pose_jacobian returned shape "
-                                         f"{jac.shape}, expected {(q.shape[0], 6, params.size)}")
             return jac, JacobianChoice("analytic", "the model's exact pose Jacobian")
         if method == "analytic":
-            raise ValueError(f"model {model.name!r} offers no analytic parameter Jacobian")
+            raise ParameterError("method 'analytic': the model offers no analytic parameter "
+                                 "Jacobian", model=model.name)
         choice = _check_complex_step(model, params, q, structure, scales)
         method = choice.method
     elif method == "complex-step":
@@ -174,7 +172,8 @@ def _raw_columns(model, params, q, structure, method, scales):
     elif method == "central":
         choice = JacobianChoice("central", "asked for")
     else:
-        raise ValueError(f"unknown method {method!r}")
+        raise ParameterError(f"unknown method {method!r}; expected 'auto', 'analytic', "
+                             "'complex-step' or 'central'", parameter="method")
     k = params.size
     cols = []
     eye = np.eye(k)
@@ -199,7 +198,9 @@ def identification_jacobian(model, params, q, structure, *, length: float = 1.0,
     ``return_method`` the result is ``(jac, JacobianChoice)``.
     """
     if measurement not in ("pose", "position"):
-        raise ValueError(f"measurement is 'pose' or 'position', not {measurement!r}")
+        raise ParameterError(f"is 'pose' or 'position', not {measurement!r}",
+                             parameter="measurement")
+    model = checked(model)  # every call below runs the model's code in the plugin boundary
     structure = model.check_model_structure(structure)
     params = np.asarray(model.check_params(params, structure), dtype=float)
     # copies: the model's code below never sees (and cannot change) the caller's readings

@@ -11,7 +11,8 @@ from kinmodels.errors import MeasurementFileError, ReadingInputError
 from kinmodels.model.inputs import directions_from_sequence
 
 
-def complete_inputs(meas, model, structure, torques=None, payload=None):
+def complete_inputs(meas, model, structure, torques=None, payload=None,
+                    torques_missing=None):
     """``meas`` (:class:`~kinmodels.io.measurements.Measurements`) with the inputs ``model``
     requires for ``structure`` added where the file did not carry them: directions from the
     ``sequence``; torques from ``torques(q, payload_mass, payload_com)`` (such as
@@ -19,7 +20,8 @@ def complete_inputs(meas, model, structure, torques=None, payload=None):
     centre of mass (3,) m in the tool frame)`` for every reading, else none. A missing input
     is a :class:`~kinmodels.errors.MeasurementFileError` naming the file and the columns
     (directions, temperature) or a :class:`~kinmodels.errors.ReadingInputError` (torques
-    with no way to compute them)."""
+    with no way to compute them; ``torques_missing`` says why the robot gives none, as
+    :attr:`kinmodels.robots.NominalRobot.torques_missing`)."""
     inputs = dict(meas.inputs)
     n = meas.joint_count
     where = dict(file=meas.source, line=meas.header_line or None)
@@ -47,10 +49,11 @@ def complete_inputs(meas, model, structure, torques=None, payload=None):
                                        column_name="temperature", **where)
         elif name == "torque":
             if torques is None:
+                why = f" ({torques_missing})" if torques_missing else ""
                 raise ReadingInputError(
                     f"needs joint torques for the readings of {meas.source}: give columns "
                     f"tau1..tau{n}, or a robot with a URDF (its inertias give the torques of "
-                    "gravity and the payload)", model=model.name, input="torque")
+                    f"gravity and the payload){why}", model=model.name, input="torque")
             inputs[name] = np.asarray(torques(meas.q, inputs.get("payload_mass"),
                                               inputs.get("payload_com")), dtype=float)
     return replace(meas, inputs=inputs)

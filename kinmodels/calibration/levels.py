@@ -37,6 +37,8 @@ class JointOffsets(SerialLinkModel):
     ``s_i Ad(M_{i-1}') e_z`` (``e_z`` the unit rotation, or translation, along z)."""
 
     name = "joint-offsets"
+    #: a calibration level, not a convention (:func:`~.restart.complete_convention`)
+    category = "calibration level"
     summary = "the nominal robot with joint offsets T(q + o)"
     reference = ("the seed (Everett, Driels and Mooring): Level 1 calibration, the joint "
                  "transducer's zero")
@@ -44,10 +46,6 @@ class JointOffsets(SerialLinkModel):
     def __init__(self, nominal: Chain):
         self.nominal = nominal
         self._consts, self._signs = line_constants(nominal.axes, nominal.points, nominal.tool)
-
-    def inapplicable_properties(self) -> dict[str, str]:
-        reason = "a calibration level: the nominal robot with joint offsets, not a convention"
-        return {"completeness": reason, "equivalence": reason}
 
     def parameters(self, structure):
         return tuple(Parameter(f"offset{i}", "rad" if k == "R" else "m", i, "offset")

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinmodels.errors import ShapeError
+from kinmodels.errors import ParameterError, ShapeError
 
 #: The literature's five indices and the three design criteria, in display order.
 INDEX_NAMES = ("O1", "O2", "O3", "O4", "O5", "D", "A", "E")
@@ -128,10 +128,15 @@ def row_noise(configurations: int, *, measurement: str = "pose", position_sigma:
     / length`` for the position rows (identification divides positions by ``L``) and
     ``rotation_sigma`` (rad) for the rotation rows of a pose measurement."""
     if measurement not in ("pose", "position"):
-        raise ValueError(f"measurement is 'pose' or 'position', not {measurement!r}")
-    if not position_sigma > 0 or (measurement == "pose" and not (rotation_sigma or 0) > 0):
-        raise ValueError("noise standard deviations must be positive (position_sigma, and "
-                         "rotation_sigma for a pose measurement)")
+        raise ParameterError(f"is 'pose' or 'position', not {measurement!r}",
+                             parameter="measurement")
+    if not position_sigma > 0:
+        raise ParameterError(f"a noise standard deviation must be positive, got "
+                             f"{position_sigma!r}", parameter="position_sigma")
+    if measurement == "pose" and not (rotation_sigma or 0) > 0:
+        raise ParameterError(f"a pose measurement needs a positive noise standard deviation "
+                             f"of its rotations, got {rotation_sigma!r}",
+                             parameter="rotation_sigma")
     per = [position_sigma / length] * 3
     if measurement == "pose":
         per += [rotation_sigma] * 3
@@ -147,7 +152,7 @@ def parameter_covariance(jacobian, noise) -> np.ndarray:
     jac = _check_jacobian(jacobian)
     sig = np.broadcast_to(np.asarray(noise, dtype=float), (jac.shape[0],))
     if not np.all(sig > 0):
-        raise ValueError("noise standard deviations must be positive")
+        raise ParameterError("noise standard deviations must be positive", parameter="noise")
     norms = column_norms(jac / sig[:, None])
     white = jac / sig[:, None] / norms
     m = jac.shape[1]

@@ -40,6 +40,7 @@ from kinmodels.calibration.identification import (
     singular_values,
     zero_columns,
 )
+from kinmodels.errors import ShapeError
 
 #: The factor either way of the tolerances within which a decision must not change: a
 #: two-decade gap. Genuine singular values of the catalogue are >= 0.05 relative and
@@ -91,9 +92,9 @@ def column_noise(jac: np.ndarray, moved: np.ndarray) -> np.ndarray:
     zero column."""
     jac, moved = np.asarray(jac, dtype=float), np.asarray(moved, dtype=float)
     if jac.shape != moved.shape:
-        raise ValueError(f"Jacobians of shapes {jac.shape} and {moved.shape} do not compare")
+        raise ShapeError(f"Jacobians of shapes {jac.shape} and {moved.shape} do not compare")
     if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(moved))):
-        raise ValueError("a Jacobian with non-finite entries has no rank to decide")
+        raise ShapeError("a Jacobian with non-finite entries has no rank to decide")
     norms = np.linalg.norm(jac, axis=0)
     change = np.linalg.norm(moved - jac, axis=0)
     out = np.full(norms.shape, np.inf)

@@ -29,15 +29,11 @@ import numpy as np
 
 from kinmodels.calibration.diagnosis import change
 from kinmodels.calibration.result import position_mm
-from kinmodels.errors import KinmodelsError
+from kinmodels.errors import ReportError
 from kinmodels.io.chain_io import write_atomic
 
 #: Resolution of the figures: legible tick labels at a page's width.
 _PNG_DPI = 110
-
-
-class ReportError(KinmodelsError, ValueError):
-    """A report cannot be written: an unknown suffix, readings that do not match the result."""
 
 
 def _finite(values: np.ndarray) -> np.ndarray:

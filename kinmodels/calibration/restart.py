@@ -33,18 +33,31 @@ from kinmodels.calibration.solve import (
 )
 
 
+def complete_convention(model, structure) -> bool:
+    """Whether ``model`` in ``structure`` is a lower-pair convention of the joint readings
+    alone, as it declares itself (:attr:`~kinmodels.model.Model.category` ``"lower-pair"``,
+    not a higher-pair or non-geometric model, and no
+    :meth:`~kinmodels.model.Model.required_inputs`): such conventions are complete, and all
+    describe the same robots."""
+    return model.category == "lower-pair" and not model.required_inputs(structure)
+
+
 def certifiable(model, structure, fixed_model: bool, priors_on_model: bool,
                 lower_pair: bool) -> bool:
-    """Whether the stationarity test applies: a complete lower-pair convention of the readings
-    alone, no model parameter held by the user, no prior on one, no constraint rows."""
-    return not (model.required_inputs(structure) or model.inapplicable_properties()
-                or fixed_model or priors_on_model or lower_pair)
+    """Whether the stationarity test applies: a complete lower-pair convention
+    (:func:`complete_convention`), no model parameter held by the user, no prior on one, no
+    constraint rows."""
+    return complete_convention(model, structure) and not (fixed_model or priors_on_model
+                                                          or lower_pair)
 
 
 def restart_if_stuck(model, structure, nominal, problem, fit, stages, scales, extra, f_scale,
-                     max_iterations, certify: bool):
+                     max_nfev, certify: bool):
     """``(fit, note)``: the fit kept (``fit`` or a restarted one) and, for a restart, the
-    sentence saying so (``None`` otherwise)."""
+    sentence saying so (``None`` otherwise). ``fit`` is ``model``'s (in ``structure``, from
+    the ``nominal`` chain) of ``problem`` in ``stages``, with ``scales``, ``extra`` rows,
+    ``f_scale`` and ``max_nfev`` as :func:`~.solve.fit_from`'s; ``certify``: whether the
+    stationarity test applies (:func:`certifiable`), else the stall test decides."""
     if nominal is None:
         return fit, None
     variance = residual_variance(fit.sol, len(fit.chosen))
@@ -61,7 +74,7 @@ def restart_if_stuck(model, structure, nominal, problem, fit, stages, scales, ex
         return fit, None
 
     def fitter(*args):
-        return fit_from(*args, "linear", f_scale, max_iterations)
+        return fit_from(*args, "linear", f_scale, max_nfev)
 
     nominal_start = fit.x.copy()
     nominal_start[:problem.k] = fit.start[:problem.k]  # the nominal robot, the fit's frames
@@ -69,8 +82,7 @@ def restart_if_stuck(model, structure, nominal, problem, fit, stages, scales, ex
         start = pilot_start(model, structure, nominal, problem, origin, stages, fitter)
         if start is None:
             continue
-        other = fit_from(problem, start, stages, scales, extra, "linear", f_scale,
-                         max_iterations)
+        other = fit_from(problem, start, stages, scales, extra, "linear", f_scale, max_nfev)
         if significantly_better(other, fit):
             why = (f"one step of a proportional model from its robot would lower the "
                    f"chi-square by {gain / variance:.3g} times the residual variance"

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from kinmodels.errors import CalibrationError
 from kinmodels.kinematics.chain import Chain
 from kinmodels.model.convert import structure_text
 
@@ -170,8 +171,9 @@ class CalibrationResult:
     ``identified`` the names of those fitted, with ``covariance``/``correlation``
     ``(p, p)`` in that order (SI units). ``residual_scale`` is the RMS normalised residual
     (1 when the stated noise is right); ``condition_number`` that of the unit-column
-    Jacobian of the identified unknowns. ``identification_time`` (s) covers selection, fit
-    and uncertainty, not reading files or validation.
+    Jacobian of the identified unknowns; ``nfev`` the residual evaluations of the fit kept
+    (scipy's ``nfev``, bounded by ``FitOptions.max_nfev``). ``identification_time`` (s)
+    covers selection, fit and uncertainty, not reading files or validation.
     """
 
     model_name: str
@@ -195,7 +197,7 @@ class CalibrationResult:
     sigma_orientation: float
     loss: str
     converged: bool
-    iterations: int
+    nfev: int
     message: str
     jacobian_method: str
     train_before: ErrorStats
@@ -219,6 +221,11 @@ class CalibrationResult:
     extra: dict = field(default_factory=dict)
 
     @property
+    def iterations(self) -> int:
+        """:attr:`nfev` by another name, for readers of it (:mod:`.report`)."""
+        return self.nfev
+
+    @property
     def held_out_scale(self) -> float | None:
         """The held-out RMS of normalised residuals (1 at the stated noise; ``None`` without
         held-out readings): what ``--fail-above`` judges."""
@@ -230,10 +237,13 @@ class CalibrationResult:
         return next((lv for lv in self.levels if lv.level == "frames"), None)
 
     def estimate(self, name: str) -> Estimate:
+        """The estimate of the unknown ``name``; :class:`~kinmodels.errors.CalibrationError`
+        for a name that is none of them."""
         for e in self.estimates:
             if e.name == name:
                 return e
-        raise KeyError(name)
+        raise CalibrationError(f"no unknown {name!r} (unknowns: "
+                               f"{', '.join(e.name for e in self.estimates)})")
 
     @property
     def held(self) -> dict[str, str]:
@@ -243,12 +253,12 @@ class CalibrationResult:
     def predict_positions(self, q, marker: str) -> np.ndarray:
         """The calibrated robot's positions of ``marker`` in the instrument's frame at joint
         readings ``q`` ``(N, n)``: ``(N, 3)``, ``frame T(q) m`` of :attr:`chain`
-        (:class:`ValueError` where no chain is the calibrated robot, as for a higher-pair
-        model)."""
+        (:class:`~kinmodels.errors.CalibrationError` where no chain is the calibrated robot,
+        as for a higher-pair model)."""
         from kinmodels.kinematics.chain import forward_kinematics
 
         if self.chain is None:
-            raise ValueError(f"{self.model_name}: no chain is the calibrated robot")
+            raise CalibrationError(f"{self.model_name}: no chain is the calibrated robot")
         pose = self.frame @ forward_kinematics(self.chain, np.atleast_2d(q))
         return pose[:, :3, 3] + pose[:, :3, :3] @ np.asarray(self.markers[marker])[:3]
 
@@ -260,11 +270,11 @@ class CalibrationResult:
 
         stats = _stats_dict
         return {
-            "schema": "kinmodels.calibration", "schema_version": 1,
+            "schema": "kinmodels.calibration", "schema_version": 2,
             "model": self.model_name, "structure": structure_text(self.structure),
             "measurement": self.kind,
             "identification_time_s": self.identification_time,
-            "converged": self.converged, "iterations": self.iterations, "message": self.message,
+            "converged": self.converged, "nfev": self.nfev, "message": self.message,
             "jacobian_method": self.jacobian_method, "loss": self.loss,
             "rank": self.rank, "condition_number": _finite(self.condition_number),
             "residual_scale": self.residual_scale,

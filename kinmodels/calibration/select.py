@@ -23,6 +23,7 @@ import numpy as np
 import scipy.stats
 
 from kinmodels.calibration.fit import calibrate
+from kinmodels.calibration.restart import complete_convention
 from kinmodels.calibration.solve import SIGNIFICANCE
 from kinmodels.calibration.validate import DEFAULT_FOLDS, held_out_score, one_standard_error_choice
 
@@ -84,26 +85,28 @@ def _candidate(level, label, fit, complete=False) -> Candidate:
                      score, se, complete)
 
 
-def select(models, measurements, *, folds: int = DEFAULT_FOLDS, **options) -> Selection:
-    """Fit the frames-only and joint-offset levels and each of ``models`` (``[(model,
-    nominal_params, structure), ...]``) to ``measurements`` and cross-validate all on the
-    same ``folds``; ``options`` are :func:`~.fit.calibrate`'s (the test rows and
-    ``validation`` are not used for the choice: they stay for the final check)."""
-    options = {k: v for k, v in options.items() if k not in ("kfold", "cross_validation",
-                                                              "level", "validation")}
-    train = measurements.subset(measurements.sets == "train")
+def select(problems, *, folds: int = DEFAULT_FOLDS) -> Selection:
+    """Fit the frames-only and joint-offset levels and the model of each of ``problems``
+    (:class:`~.setup.CalibrationProblem`, one per model, on the same readings) to their
+    training readings and cross-validate all on the same ``folds`` (the test rows and
+    validation readings are not used for the choice: they stay for the final check; each
+    problem's level and validation options give way to the selection's)."""
     candidates, results = [], {}
-    for i, (model, params, structure) in enumerate(models):
-        result = calibrate(model, params, structure, train, kfold=folds, baselines=i == 0,
-                           **options)
-        results[model.name] = result
+    for i, problem in enumerate(problems):
+        given = problem.given.measurements
+        train = given.subset(given.sets == "train")
+        result = calibrate(problem.with_changes(
+            measurements=train, keep_validation=False, level="geometric", kfold=folds,
+            cross_validation=None, baselines=i == 0))
+        results[problem.model.name] = result
         if i == 0:
             candidates += [_candidate(lv.level, lv.label, lv) for lv in result.levels[:-1]]
         # a complete lower-pair convention whose fit is a lower-pair chain (unconstrained POE
         # twists fit pitches and scales no such robot has: not comparable)
-        complete = result.chain is not None and not (
-            model.required_inputs(structure) or model.inapplicable_properties())
-        candidates.append(_candidate("geometric", model.name, result.levels[-1], complete))
+        complete = result.chain is not None and complete_convention(problem.model,
+                                                                    problem.structure)
+        candidates.append(_candidate("geometric", problem.model.name, result.levels[-1],
+                                     complete))
     best = min(range(len(candidates)), key=lambda j: candidates[j].score)
     chosen = one_standard_error_choice([(c.score, c.se) for c in candidates],
                                        [c.unknowns for c in candidates])

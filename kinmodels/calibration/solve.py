@@ -61,8 +61,9 @@ class Objective:
         return np.multiply(full[:, self.chosen], self.scales)
 
 
-def solve(obj: Objective, loss: str, f_scale: float, max_iterations: int):
-    """scipy's least squares of ``obj`` from its start: the trust-region reflective method
+def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int):
+    """scipy's least squares of ``obj`` from its start (at most ``max_nfev`` residual
+    evaluations, ``loss`` and ``f_scale`` as scipy's): the trust-region reflective method
     with an exact subproblem (an SVD of the small Jacobian per step), the plain or a robust
     loss, on unknowns already scaled (:func:`~.problem.unknown_scales`: ``x_scale=1``).
 
@@ -74,7 +75,7 @@ def solve(obj: Objective, loss: str, f_scale: float, max_iterations: int):
     none, 7 here, to the same chi-square."""
     z0 = np.zeros(len(obj.chosen))
     return scipy.optimize.least_squares(obj.fun, z0, jac=obj.jac, method="trf",
-                                        max_nfev=max_iterations, xtol=SOLVER_TOL,
+                                        max_nfev=max_nfev, xtol=SOLVER_TOL,
                                         ftol=SOLVER_TOL, gtol=1e-3 * SOLVER_TOL, x_scale=1.0,
                                         loss=loss, f_scale=f_scale)
 
@@ -109,7 +110,7 @@ def _choose(obj, x, jac, stages, scales):
     return choose_unknowns(jac, stages, weak=round_off_columns(jac, moved))
 
 
-def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_iterations) -> Fit:
+def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_nfev) -> Fit:
     """Choose the unknowns at ``start`` (the others held at their values there), solve, and
     choose again at the solution: if the rank grew there (a nominal robot with exactly
     parallel axes, a true one without), solve again with the added unknowns. Always, not
@@ -123,7 +124,7 @@ def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_iteration
     chosen, rank = _choose(obj, x, obj.full_jacobian(x), stages, scales)
     for attempt in range(2):
         obj = Objective(problem, x, chosen, scales[chosen], extra, columns)
-        sol = solve(obj, loss, f_scale, max_iterations)
+        sol = solve(obj, loss, f_scale, max_nfev)
         x = obj.full(sol.x)
         jac_end = obj.full_jacobian(x)
         if attempt == 1:

@@ -67,7 +67,7 @@ def pooled(parts: list) -> tuple[ErrorStats, np.ndarray]:
     return stats, np.sum(normalized ** 2, axis=1)
 
 
-def cross_validate(problem, x, chosen, scales, extra, folds, loss, f_scale, max_iterations,
+def cross_validate(problem, x, chosen, scales, extra, folds, loss, f_scale, max_nfev,
                    fold=None):
     """Errors pooled over ``folds`` fits of ``chosen`` unknowns, each leaving one fold out and
     predicting it; each fit starts from ``x`` (the fit of all readings, so a fold converges
@@ -82,7 +82,7 @@ def cross_validate(problem, x, chosen, scales, extra, folds, loss, f_scale, max_
         test = problem.with_readings(problem.meas.subset(fold == f))
         if chosen:
             obj = Objective(train, x, chosen, scales[chosen], extra, sorted(chosen))
-            xf = obj.full(solve(obj, loss, f_scale, max_iterations).x)
+            xf = obj.full(solve(obj, loss, f_scale, max_nfev).x)
             if extra.twists:
                 from kinmodels.calibration.constraints import project_lower_pair
 

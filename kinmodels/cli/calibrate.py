@@ -1,9 +1,14 @@
 """The ``calibrate`` command: a thin layer over :mod:`kinmodels.calibration`.
 
-Every input is read and validated, and every output rendered to text, before the first file
-is written; each file is written atomically. Bad input exits with code 2 and writes nothing;
-a gate (``--fail-above``, ``--max-error``) not met exits with code 1, after writing the
-``--json`` and ``--report`` that show why (not the calibrated chain or URDF).
+The command reads its options into the nominal robot
+(:func:`~kinmodels.cli.inputs.nominal_of`), the model's start
+(:func:`kinmodels.calibration.nominal.nominal_start`) and the
+:class:`~kinmodels.calibration.FitOptions`, builds the
+:class:`~kinmodels.calibration.CalibrationProblem` and calibrates it. Every input is read and
+validated, and every output rendered to text, before the first file is written; each file is
+written atomically. Bad input exits with code 2 and writes nothing; a gate (``--fail-above``,
+``--max-error``) not met exits with code 1, after writing the ``--json`` and ``--report`` that
+show why (not the calibrated chain or URDF).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import click
 import numpy as np
 
 from kinmodels.calibration.levels import LEVELS
+from kinmodels.calibration.options import LOSSES, FitOptions
 from kinmodels.calibration.sanity import CHECKS
 from kinmodels.cli.calibrate_text import gates_failed, print_result, print_selection
 from kinmodels.cli.common import CheckFailed, KinmodelsCLIError, guard, make_console, registry_of
@@ -24,59 +30,31 @@ from kinmodels.cli.inputs import (
     angle_of,
     checked_outputs,
     length_of,
-    nominal_chain,
+    nominal_of,
     parse_markers,
     parse_payload,
     parse_pose,
     parse_quantity,
-    parsed_structure,
-    stated_joint_limits,
-    structure_from_names,
-    torques_if_needed,
     write_all,
 )
 from kinmodels.numbers import ascii_float
 
-__all__ = ["calibrate_cmd", "parse_quantity"]
+__all__ = ["calibrate_cmd", "parse_quantity", "fit_options"]
 
-
-def nominal_model(ctx, model, source: dict, params_file, structure, n_joints):
-    """The nominal parameters and structure of ``model``, and the nominal robot's joint
-    limits ``(n, 2)`` (NaN where none is stated; all NaN for a ``--params`` table), from one of
-    ``source``'s ``--robot``, ``--chain``, ``--urdf`` (with ``tip`` and ``base``), or a table."""
-    robot, chain_file, urdf = source["robot"], source["chain"], source["urdf"]
-    if params_file is None:
-        chain = nominal_chain(ctx, robot, chain_file, urdf, source["tip"], source["base"])
-        own = model.structure_for(chain)
-        if structure and parsed_structure(model, structure) != own:
-            raise KinmodelsCLIError(f"--structure {structure!r} differs from the one "
-                                    f"{model.name!r} uses for this robot ({own!r}); give "
-                                    "--params for a parameter table in that structure")
-        limits = stated_joint_limits(ctx, robot, chain, urdf)[0]
-        return model.from_screw(chain), own, limits
-    if any(x is not None for x in (robot, chain_file, urdf)):
-        raise KinmodelsCLIError("give one of --robot, --chain, --urdf or --params")
-    from kinmodels.io.param_tables import read_parameter_table, table_structure
-
-    text = (structure or table_structure(params_file)
-            or structure_from_names(model, params_file) or "R" * n_joints)
-    structure = parsed_structure(model, text)
-    n = len(model.joint_kinds(structure))
-    return (read_parameter_table(params_file, model.parameter_names(structure)), structure,
-            np.full((n, 2), np.nan))
+_PRIOR = re.compile(r"^([^=]+)=([^,]+),(.+)$")
 
 
 def _parse_priors(entries) -> dict:
     out = {}
     for entry in entries:
-        m = re.match(r"^([^=]+)=([^,]+),(.+)$", entry.strip())
+        m = _PRIOR.match(entry.strip())
         try:
-            mean, std = ascii_float(m.group(2)), ascii_float(m.group(3))
-            if not (np.isfinite(mean) and np.isfinite(std) and std > 0):
-                raise ValueError
-        except (AttributeError, ValueError):
+            mean, std = (ascii_float(m.group(2)), ascii_float(m.group(3))) if m else (0.0, 0.0)
+        except ValueError:
+            mean = std = 0.0
+        if not (m and np.isfinite(mean) and np.isfinite(std) and std > 0):
             raise KinmodelsCLIError(f"--prior: expected NAME=MEAN,STD (SI units, finite, "
-                                    f"STD > 0), got {entry!r}") from None
+                                    f"STD > 0), got {entry!r}")
         out[m.group(1).strip()] = (mean, std)
     return out
 
@@ -85,6 +63,35 @@ def _positive(value, what):
     if value is not None and not (np.isfinite(value) and value > 0):
         raise KinmodelsCLIError(f"{what}: a finite number > 0, got {value!r}")
     return value
+
+
+def _max_nfev(max_nfev, max_evaluations):
+    """``--max-nfev``, or its former spelling ``--max-evaluations`` (not both)."""
+    if max_evaluations is None:
+        return max_nfev
+    if max_nfev is not None:
+        raise KinmodelsCLIError("--max-evaluations is --max-nfev: give one of them")
+    return max_evaluations
+
+
+def fit_options(opts: dict, *, cross_validation: bool | None = None) -> FitOptions:
+    """The :class:`~kinmodels.calibration.FitOptions` of ``calibrate``'s parsed options
+    ``opts`` (its click parameters by name; any not given keep their defaults), each read
+    with its units and named in its message."""
+    def get(name, default=None):
+        return opts.get(name, default)
+
+    return FitOptions(
+        sigma_position=length_of(get("sigma_position", "0.1mm"), "--sigma-position"),
+        sigma_orientation=angle_of(get("sigma_orientation"), "--sigma-orientation"),
+        markers=parse_markers(get("markers", ())), frame=parse_pose(get("frame_text"), "--frame"),
+        fix=get("fix", ()), free=get("free", ()), priors=_parse_priors(get("priors", ())),
+        lower_pair=bool(get("lower_pair", False)), level=get("level", "geometric"),
+        loss=get("loss", "linear"),
+        max_nfev=_max_nfev(get("max_nfev"), get("max_evaluations")),
+        payload=parse_payload(get("payload"), "--payload"), accept=get("accept", ()),
+        exclude_outliers=_positive(get("exclude_outliers"), "--exclude-outliers"),
+        kfold=get("kfold"), cross_validation=cross_validation)
 
 
 @click.command("calibrate")
@@ -121,8 +128,8 @@ def _positive(value, what):
 @click.option("--free", "free", multiple=True, metavar="NAME",
               help="Choose this unknown before any other.")
 @click.option("--prior", "priors", multiple=True, metavar="NAME=MEAN,STD")
-@click.option("--loss", default="linear", show_default=True,
-              type=click.Choice(["linear", "soft_l1", "huber", "cauchy", "arctan"]))
+@click.option("--loss", default="linear", show_default=True, type=click.Choice(LOSSES),
+              help="The solver's loss (scipy.optimize.least_squares's loss; f_scale 3 sigma).")
 @click.option("--lower-pair", is_flag=True,
               help="Hold unconstrained twists (poe) to unit rotation and no pitch.")
 @click.option("--level", type=click.Choice(LEVELS), default="geometric", show_default=True,
@@ -150,100 +157,105 @@ def _positive(value, what):
               help="Write a report (.md or .html).")
 @click.option("--payload", help="Payload of readings whose file states none: MASS,x,y,z (kg; "
                                 "centre of mass in the tool frame, m or [mm]).")
-@click.option("--max-evaluations", type=click.IntRange(1),
-              help="Limit on the solver's residual evaluations per fit (default "
-                   "kinmodels.calibration.MAX_EVALUATIONS, 2000).")
+@click.option("--max-nfev", type=click.IntRange(1),
+              help="Limit on the solver's residual evaluations per fit (FitOptions.max_nfev, "
+                   "scipy.optimize.least_squares's max_nfev; the result's nfev counts them; "
+                   "default kinmodels.calibration.MAX_NFEV, 2000). --max-evaluations, its "
+                   "former name, still works.")
+@click.option("--max-evaluations", type=click.IntRange(1), hidden=True,
+              deprecated="use --max-nfev")
 @click.pass_context
 @guard
 def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, urdf_out,
                   report_path, select_level, fail_above, max_error, **opts) -> None:
     """Identify MODEL's parameters from measured points, poses or plane contacts."""
-    from kinmodels.calibration import calibrate
-    from kinmodels.io.chain_io import chain_to_json
+    from kinmodels.calibration import CalibrationProblem, calibrate
+    from kinmodels.calibration.nominal import nominal_start
     from kinmodels.io.measurements import load_measurements
-    from kinmodels.strict_json import strict_dumps
 
     if report_path and Path(report_path).suffix.lower() not in (".md", ".html", ".htm"):
         raise KinmodelsCLIError(f"--report: {report_path!r} must end in .md or .html")
-    source = {k: opts.pop(k) for k in ("robot", "chain_file", "urdf", "tip", "base")}
-    source["chain"] = source.pop("chain_file")
     checked_outputs({"--measurements": meas_file, "--validate": validate_file,
-                     "--chain": source["chain"], "--urdf": source["urdf"],
+                     "--chain": opts["chain_file"], "--urdf": opts["urdf"],
                      "--params": opts["params_file"]},
                     {"-o": output, "--json": json_path, "--urdf-out": urdf_out,
                      "--report": report_path})
-    gates = {"fail_above": _positive(fail_above, "--fail-above"),
-             "max_error": _positive(length_of(max_error, "--max-error"), "--max-error")}
-    _positive(opts["exclude_outliers"], "--exclude-outliers")
+    if select_level and ctx.get_parameter_source("level").name != "DEFAULT":
+        raise KinmodelsCLIError("--select chooses the level from the data: give it or "
+                                "--level, not both")
+    limits = {"fail_above": _positive(fail_above, "--fail-above"),
+              "max_error": _positive(length_of(max_error, "--max-error"), "--max-error")}
+    # the level chosen, and a gate, judge readings the fit did not use
+    gated = select_level or any(v is not None for v in limits.values())
+    options = fit_options(opts, cross_validation=True if gated else None)
     registry = registry_of(ctx)
     model = registry.model(model_name)
     meas = load_measurements(meas_file, kind_columns=registry.kind_columns())
     validation = (load_measurements(validate_file, kind_columns=registry.kind_columns())
                   if validate_file else None)
-    nominal, structure, limits = nominal_model(ctx, model, source, opts.pop("params_file"),
-                                               opts.pop("structure"), meas.joint_count)
-    torques = torques_if_needed(ctx, "torque" in model.required_inputs(structure), source)
-    payload = parse_payload(opts.pop("payload"), "--payload")
-    kw = dict(validation=validation, kfold=opts.pop("kfold"),
-              sigma_position=length_of(opts.pop("sigma_position"), "--sigma-position"),
-              sigma_orientation=angle_of(opts.pop("sigma_orientation"), "--sigma-orientation"),
-              fix=opts.pop("fix"), free=opts.pop("free"), priors=_parse_priors(opts.pop("priors")),
-              loss=opts.pop("loss"), markers=parse_markers(opts.pop("markers")),
-              frame=parse_pose(opts.pop("frame_text"), "--frame"),
-              lower_pair=opts.pop("lower_pair"), payload=payload,
-              max_iterations=opts.pop("max_evaluations"), torques=torques,
-              joint_limits=limits, accept=opts.pop("accept"),
-              kind=registry.reading_kinds.get(meas.kind),
-              exclude_outliers=opts.pop("exclude_outliers"))
-    level = opts.pop("level")
+    table = opts["params_file"]
+    if table is not None and any(opts[k] is not None for k in ("robot", "chain_file", "urdf")):
+        raise KinmodelsCLIError("give one of --robot, --chain, --urdf or --params")
+    nominal = None if table is not None else nominal_of(registry, opts)
+    start = nominal_start(model, nominal, table=table, structure=opts["structure"],
+                          joint_count=meas.joint_count)
+    problem = CalibrationProblem.from_measurements(model, nominal, meas, options, start=start,
+                                                   validation=validation,
+                                                   kind=registry.reading_kinds.get(meas.kind))
     console = make_console()
-    if select_level and click.get_current_context().get_parameter_source("level").name \
-            != "DEFAULT":
-        raise KinmodelsCLIError("--select chooses the level from the data: give it or "
-                                "--level, not both")
     if select_level:
         from kinmodels.calibration.select import select
 
-        selection = select([(model, nominal, structure)], meas, **kw)
+        selection = select([problem])
         print_selection(selection, console)
-        level = selection.choice.level
-        kw["cross_validation"] = True  # the chosen level reports its folds, as chosen
-    if any(v is not None for v in gates.values()):
-        kw["cross_validation"] = True  # a gate judges readings the fit did not use
-    result = calibrate(model, nominal, structure, meas, level=level, **kw)
-    failed = gates_failed(result, **gates)
-    if (output or urdf_out) and result.chain is None and not failed:
-        raise KinmodelsCLIError(f"model {model_name!r}: no lower-pair chain is the calibrated "
-                                "robot (its joint corrections vary with the readings): no "
-                                "chain or URDF written; --json or --report alone keep its "
-                                "parameters")
-    outputs = []
-    if output and not failed:
-        outputs.append((output, chain_to_json(result.chain) + "\n"))
-    if json_path:
-        data = result.to_dict() | {"command": "kinmodels " + " ".join(sys.argv[1:]),
-                                   "measurements": meas_file, "validate": validate_file,
-                                   "gates": {"failed": failed, **gates}}
-        outputs.append((json_path, strict_dumps(data, indent=2) + "\n"))
-    if urdf_out and not failed:
-        from kinmodels.io.urdf_out import urdf_from_chain
-
-        outputs.append((urdf_out, urdf_from_chain(result.chain, name=f"{model_name}_calibrated",
-                                                  limits=limits)))
+        problem = problem.with_changes(level=selection.choice.level)
+    result = calibrate(problem)
+    gates = {"failed": gates_failed(result, **limits), **limits}
+    paths = {"-o": output, "--json": json_path, "--urdf-out": urdf_out}
+    outputs = _outputs(result, problem, paths, gates,
+                       {"measurements": meas_file, "validate": validate_file})
     print_result(result, console)
     written = []
     if report_path:  # first: it computes the most, so a failure leaves nothing written
         from kinmodels.calibration.report import write_report
 
-        skipped = [p for p in (output, urdf_out) if p] if failed else []
+        skipped = [p for p in (output, urdf_out) if p] if gates["failed"] else []
         written += [str(p) for p in write_report(result, report_path, measurements=meas,
-                                                 gates={"failed": failed, **gates,
-                                                        "not_written": skipped})]
+                                                 gates=gates | {"not_written": skipped})]
     write_all(outputs)
-    written += [path for path, _ in outputs]
-    for path in written:
+    for path in written + [path for path, _ in outputs]:
         click.echo(f"wrote {path}")
-    if failed:
+    if gates["failed"]:
         skipped = [p for p in (output, urdf_out) if p]
-        raise CheckFailed("; ".join(failed) + (f"; not written: {', '.join(skipped)}"
-                                               if skipped else ""))
+        raise CheckFailed("; ".join(gates["failed"]) + (f"; not written: {', '.join(skipped)}"
+                                                        if skipped else ""))
+
+
+def _outputs(result, problem, paths: dict, gates: dict, sources: dict) -> list[tuple[str, str]]:
+    """The ``(path, text)`` of the outputs ``paths`` asks for (``{option: path or None}``):
+    the calibrated chain and URDF unless a gate failed (``gates["failed"]``), the JSON with the
+    input ``sources`` and the gates."""
+    from kinmodels.io.chain_io import chain_to_json
+    from kinmodels.strict_json import strict_dumps
+
+    failed = gates["failed"]
+    output, urdf_out = paths["-o"], paths["--urdf-out"]
+    if (output or urdf_out) and result.chain is None and not failed:
+        raise KinmodelsCLIError(f"model {result.model_name!r}: no lower-pair chain is the "
+                                "calibrated robot (its joint corrections vary with the "
+                                "readings): no chain or URDF written; --json or --report alone "
+                                "keep its parameters")
+    outputs = []
+    if output and not failed:
+        outputs.append((output, chain_to_json(result.chain) + "\n"))
+    if paths["--json"]:
+        data = result.to_dict() | {"command": "kinmodels " + " ".join(sys.argv[1:]),
+                                   **sources, "gates": gates}
+        outputs.append((paths["--json"], strict_dumps(data, indent=2) + "\n"))
+    if urdf_out and not failed:
+        from kinmodels.io.urdf_out import urdf_from_chain
+
+        outputs.append((urdf_out, urdf_from_chain(result.chain,
+                                                  name=f"{result.model_name}_calibrated",
+                                                  limits=problem.joint_limits)))
+    return outputs

@@ -68,9 +68,9 @@ def print_result(result, console) -> None:
     if result.validation_after is not None:
         line(f"held out ({result.validation_source}), frames only", result.validation_before)
         line(f"held out ({result.validation_source}), calibrated ", result.validation_after)
-    plural = "" if result.iterations == 1 else "s"
+    plural = "" if result.nfev == 1 else "s"
     console.print(f"identification {result.identification_time:.3f} s, "
-                  f"{result.iterations} evaluation{plural}, Jacobian {result.jacobian_method}, "
+                  f"{result.nfev} evaluation{plural}, Jacobian {result.jacobian_method}, "
                   f"condition number {result.condition_number:.3g}, residual "
                   f"{result.residual_scale:.3g} x stated noise")
     for d in result.diagnoses:

@@ -14,7 +14,6 @@ from kinmodels.cli.common import (
     KinmodelsCLIError,
     guard,
     make_console,
-    plugin_call,
     raise_if_named_plugin_failed,
     registry_of,
 )
@@ -65,8 +64,7 @@ def models_cmd(ctx: click.Context, structure: str, long_form: bool) -> None:
     rows, problems = [], []
     for name, model in sorted(reg.models.items()):
         try:
-            count = str(plugin_call(model.parameter_count, structure, model=name,
-                                     method="parameter_count"))
+            count = str(model.parameter_count(structure))
         except KinmodelsError as exc:  # a faulty plugin must not break the listing
             count = "error"
             problems.append(str(exc))
@@ -105,7 +103,7 @@ def robots_cmd(ctx: click.Context) -> None:
         table.add_column(col, overflow="fold")
     for name, robot in sorted(reg.robots.items()):
         try:
-            structure = plugin_call(robot.chain, what=f"robot {name!r}", method="chain").structure
+            structure = robot.chain().structure
         except KinmodelsError as exc:  # a faulty robot must not break the listing
             structure = f"[red]error: {exc}[/red]"
         table.add_row(name, structure, robot.summary, robot.source)

@@ -9,14 +9,12 @@ what was wrong, never a traceback); 130 interrupted (``KeyboardInterrupt``).
 
 from __future__ import annotations
 
-import contextlib
 import functools
-import sys
 
 import click
 from rich.console import Console
 
-from kinmodels.errors import ChainFileError, KinmodelsError, ModelContractError
+from kinmodels.errors import ChainFileError, KinmodelsError
 
 EXIT_CHECK_FAILED = 1
 EXIT_USAGE = 2
@@ -85,23 +83,6 @@ def guard(fn):
     return wrapper
 
 
-def plugin_call(fn, *args, model: str | None = None, method: str, what: str | None = None):
-    """``fn(*args)``, plugin code: what it prints goes to standard error, and an exception of
-    its own (not a :class:`KinmodelsError`; ``SystemExit`` included, so a plugin cannot end the
-    command with a code of its choice) becomes a :class:`ModelContractError` naming the model
-    (or ``what``, such as ``"robot 'ur5'"``) and the method."""
-    try:
-        with contextlib.redirect_stdout(sys.stderr):
-            return fn(*args)
-    except KinmodelsError:
-        raise
-    except (Exception, SystemExit) as exc:  # noqa: BLE001 - any failure of plugin code
-        message = f"raised {type(exc).__name__}: {exc}"
-        if what is not None:
-            raise ModelContractError(f"{what}: {method}: {message}") from exc
-        raise ModelContractError(message, model=model, method=method) from exc
-
-
 def chain_of(ctx, robot: str | None, chain_file: str | None):
     from kinmodels.io.chain_io import load_chain
     from kinmodels.kinematics.structure import MAX_JOINTS
@@ -114,7 +95,6 @@ def chain_of(ctx, robot: str | None, chain_file: str | None):
             raise ChainFileError(f"{chain_file}: joints: {chain.n} joints; models take at most "
                                  f"{MAX_JOINTS}")
         return chain
-    return plugin_call(registry_of(ctx).robot(robot).chain, what=f"robot {robot!r}",
-                        method="chain")
+    return registry_of(ctx).robot(robot).chain()
 
 

@@ -7,20 +7,10 @@ from __future__ import annotations
 import click
 
 from kinmodels.calibration.sanity import CHECKS
-from kinmodels.cli.calibrate import nominal_model
+from kinmodels.cli.calibrate import fit_options
 from kinmodels.cli.calibrate_text import print_selection
 from kinmodels.cli.common import KinmodelsCLIError, guard, make_console, registry_of
-from kinmodels.cli.inputs import (
-    POSE_HELP,
-    angle_of,
-    checked_outputs,
-    length_of,
-    parse_markers,
-    parse_payload,
-    parse_pose,
-    torques_if_needed,
-    write_all,
-)
+from kinmodels.cli.inputs import POSE_HELP, checked_outputs, nominal_of, write_all
 
 __all__ = ["compare_cmd"]
 
@@ -56,6 +46,7 @@ def compare_cmd(ctx, model_names, robot, chain_file, urdf, tip, base, meas_file,
     """Fit frames only, joint offsets and each MODEL to the same readings, cross-validate
     them on the same folds, and name the fewest unknowns within one standard error of the
     best held-out score."""
+    from kinmodels.calibration import CalibrationProblem
     from kinmodels.calibration.select import select
     from kinmodels.io.measurements import load_measurements
     from kinmodels.strict_json import strict_dumps
@@ -64,24 +55,18 @@ def compare_cmd(ctx, model_names, robot, chain_file, urdf, tip, base, meas_file,
                     {"--json": json_path})
     if len(set(model_names)) != len(model_names):
         raise KinmodelsCLIError(f"each MODEL once, got {list(model_names)}")
+    options = fit_options(dict(sigma_position=sigma_position,
+                               sigma_orientation=sigma_orientation, markers=markers,
+                               frame_text=frame_text, payload=payload, accept=accept))
     registry = registry_of(ctx)
     meas = load_measurements(meas_file, kind_columns=registry.kind_columns())
-    source = {"robot": robot, "chain": chain_file, "urdf": urdf, "tip": tip, "base": base}
-    models, limits = [], None
-    for name in model_names:
-        model = registry.model(name)
-        nominal, structure, limits = nominal_model(ctx, model, source, None, None,
-                                                   meas.joint_count)
-        models.append((model, nominal, structure))
-    torques = torques_if_needed(ctx, any("torque" in m.required_inputs(s)  # the robot's
-                                         for m, _, s in models), source)
-    selection = select(models, meas, folds=kfold, torques=torques,
-                       payload=parse_payload(payload, "--payload"),
-                       sigma_position=length_of(sigma_position, "--sigma-position"),
-                       sigma_orientation=angle_of(sigma_orientation, "--sigma-orientation"),
-                       markers=parse_markers(markers), frame=parse_pose(frame_text, "--frame"),
-                       joint_limits=limits, accept=accept,
-                       kind=registry.reading_kinds.get(meas.kind))
+    nominal = nominal_of(registry, dict(robot=robot, chain_file=chain_file, urdf=urdf, tip=tip,
+                                        base=base))
+    kind = registry.reading_kinds.get(meas.kind)
+    problems = [CalibrationProblem.from_measurements(registry.model(name), nominal, meas,
+                                                     options, kind=kind)
+                for name in model_names]
+    selection = select(problems, folds=kfold)
     print_selection(selection, make_console())
     if json_path:
         write_all([(json_path, strict_dumps(selection.to_dict(), indent=2) + "\n")])

@@ -10,7 +10,6 @@ structure): nothing is written.
 
 from __future__ import annotations
 
-import functools
 from pathlib import Path
 
 import click
@@ -20,7 +19,6 @@ from kinmodels.cli.common import (
     KinmodelsCLIError,
     chain_of,
     guard,
-    plugin_call,
     registry_of,
 )
 from kinmodels.errors import ExtractionError
@@ -120,12 +118,8 @@ def convert_cmd(ctx, from_model, params_file, structure, chain_file, urdf, tip, 
 
         limits = stated_joint_limits(ctx, robot, source_chain(source), urdf)[0]
     try:
-        # plugin code runs inside (to_screw, from_screw, forward): its own exceptions become
-        # ModelContractError naming the conversion
-        result = plugin_call(functools.partial(
-            convert, source, model or target, fmt=fmt, urdf_name=name,
-            samples=samples or CHECK_SAMPLES, seed=seed, limits=limits), method="convert",
-            what=f"convert {described} to {target!r}")
+        result = convert(source, model or target, fmt=fmt, urdf_name=name,
+                         samples=samples or CHECK_SAMPLES, seed=seed, limits=limits)
     except ExtractionError as exc:
         raise CheckFailed(f"{exc}; nothing written") from None
     report = (f"{described} -> {result.target}"

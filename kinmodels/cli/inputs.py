@@ -1,8 +1,10 @@
-"""What the ``simulate``, ``calibrate`` and ``plan`` commands read from their options: numbers
-with units, markers, payloads, the nominal robot and its joint limits, and the check that no
-output would overwrite an input or another output.
+"""What the ``simulate``, ``calibrate``, ``compare`` and ``plan`` commands read from their
+options: numbers with units, markers, payloads, the nominal robot (its options' combination:
+the robot itself is :func:`kinmodels.robots.resolve_nominal`'s), and the check that no output
+would overwrite an input or another output.
 
 Every reader raises :class:`~kinmodels.cli.main.KinmodelsCLIError` (exit 2) naming the option.
+``structure_from_names`` is :func:`kinmodels.calibration.nominal.structure_from_names`.
 """
 
 from __future__ import annotations
@@ -14,10 +16,15 @@ from pathlib import Path
 import click
 import numpy as np
 
+from kinmodels.calibration.nominal import structure_from_names
 from kinmodels.cli.common import KinmodelsCLIError, registry_of
-from kinmodels.errors import KinmodelsError
 from kinmodels.io.measurements import ANGLE_UNITS, LENGTH_UNITS
 from kinmodels.numbers import ascii_float
+
+__all__ = ["parse_quantity", "length_of", "angle_of", "finite_option", "has_units", "POSE_HELP",
+           "parse_pose", "parse_markers", "parse_payload", "per_joint", "nominal_of",
+           "stated_joint_limits", "structure_from_names", "read_configurations",
+           "checked_outputs", "write_all"]
 
 _QUANTITY = re.compile(r"^\s*([-+0-9.eE]+)\s*([a-z]*)\s*$")
 
@@ -162,112 +169,37 @@ def per_joint(text, what, units, n):
     return np.array(values * n if len(values) == 1 else values)
 
 
-def parsed_structure(model, text):
-    """``--structure`` or a table's ``"structure"`` (plain kinds, ``RRR:2=beta``, or the
-    printed form) as the model's structure."""
-    from kinmodels.model.convert import parse_structure
+def nominal_of(registry, source: dict):
+    """The nominal robot (:func:`kinmodels.robots.resolve_nominal`) of exactly one of the
+    options in ``source`` (click's parsed options by name, others ignored): ``robot`` (a name
+    in ``registry``), ``chain_file``, ``urdf`` (with ``tip``, and ``base`` for a chain that
+    starts elsewhere than the URDF's root)."""
+    from kinmodels.robots import resolve_nominal
 
-    if not isinstance(text, str):
-        raise KinmodelsCLIError(f"structure: expected text such as 'RRRRRR', got {text!r}")
-    return parse_structure(model, text)
+    robot, chain_file, urdf, tip, base = (source.get(k) for k in ("robot", "chain_file", "urdf",
+                                                                  "tip", "base"))
 
-
-def structure_from_names(model, params_file) -> str | None:
-    """The all-revolute structure whose parameter names are exactly the table's (what
-    ``convert`` writes for such a robot, per-joint options included, as hayati's ``beta``),
-    else None: the names decide the joint count and each joint's option."""
-    import itertools
-
-    from kinmodels.io.param_tables import table_names
-    from kinmodels.model.convert import structure_text
-
-    names = set(table_names(params_file))
-    options = model.joint_choice.options if model.joint_choice is not None else (None,)
-    for n in range(1, len(names) + 1):
-        for combo in itertools.product(options, repeat=n if options != (None,) else 0):
-            try:  # some options are not allowed on some joints (beta on the last)
-                struct = model.make_structure("R" * n, dict(enumerate(combo, start=1)) or None)
-                if set(model.parameter_names(struct)) == names:
-                    return structure_text(struct)
-            except KinmodelsError:
-                continue
-    return None
-
-
-def nominal_chain(ctx, robot, chain_file, urdf, tip, base=None):
-    """The nominal chain of exactly one of ``--robot``, ``--chain``, ``--urdf`` (``--tip``,
-    and ``--base`` for a chain that starts elsewhere than the URDF's root)."""
-    from kinmodels.io.chain_io import load_chain
-
-    given = [x is not None for x in (robot, chain_file, urdf)]
-    if sum(given) != 1:
+    if sum(x is not None for x in (robot, chain_file, urdf)) != 1:
         raise KinmodelsCLIError("give exactly one of --robot NAME, --chain FILE or --urdf FILE")
     if base is not None and not urdf:
         raise KinmodelsCLIError("--base names a frame of a URDF: give --urdf FILE --tip FRAME")
-    if chain_file:
-        return load_chain(chain_file)
-    if urdf:
-        if not tip:
-            raise KinmodelsCLIError("--urdf needs --tip FRAME")
-        from kinmodels.io.pinocchio_bridge import chain_from_urdf
-
-        return chain_from_urdf(urdf, tip, base_frame=base)
-    return registry_of(ctx).robot(robot).chain()
+    if urdf and not tip:
+        raise KinmodelsCLIError("--urdf needs --tip FRAME")
+    if robot is not None:
+        return resolve_nominal(registry.robot(robot))
+    if chain_file is not None:
+        return resolve_nominal(chain=chain_file)
+    return resolve_nominal(urdf=urdf, tip=tip, base=base)
 
 
 def stated_joint_limits(ctx, robot, chain, urdf_file=None) -> tuple[np.ndarray, str]:
-    """Limits ``(n, 2)`` of the chain's joints as the nominal robot's source states them (the
-    URDF given, a catalogue robot's :meth:`~kinmodels.robots.Robot.joint_limits`, else the
-    chain's own joints), a row of NaN where it states none; and that source in words."""
-    if urdf_file is not None:
-        from kinmodels.io.urdf_out import urdf_joint_limits
+    """Limits ``(n, 2)`` of the chain's joints as the nominal robot's source states them
+    (:func:`kinmodels.robots.stated_limits`; ``robot`` a name in the session's registry), a
+    row of NaN where it states none; and that source in words."""
+    from kinmodels.robots import stated_limits
 
-        return urdf_joint_limits(urdf_file, chain.names), f"the URDF {urdf_file}"
-    if robot is not None:
-        entry = registry_of(ctx).robot(robot)
-        limits = entry.joint_limits()
-        if limits.shape == (chain.n, 2):
-            return limits, entry.limits_source
-    own = [(getattr(j, "lower", None), getattr(j, "upper", None)) for j in chain.joints]
-    return (np.array([(np.nan, np.nan) if None in pair else pair for pair in own], float),
-            "the chain's joints")
-
-
-def joint_limits_for(ctx, robot: str | None, chain, urdf_file=None) -> tuple[np.ndarray, str]:
-    """Joint limits ``(n, 2)`` for drawing configurations, and where they come from:
-    :func:`stated_joint_limits`, completed where none is stated by [-pi, pi] rad for a
-    revolute joint and [-L/2, L/2] for a prismatic one (L the chain's characteristic
-    length)."""
-    from kinmodels.calibration.simulate import default_limits
-
-    limits, source = stated_joint_limits(ctx, robot, chain, urdf_file)
-    missing = np.isnan(limits).any(axis=1)
-    if missing.all():
-        return default_limits(chain), "default ([-pi, pi] rad, [-L/2, L/2])"
-    limits[missing] = default_limits(chain)[missing]
-    return limits, source + (" ([-pi, pi] for its joints without limits)"
-                             if missing.any() else "")
-
-
-def torque_function(ctx, robot, urdf, tip):
-    """Joint torques of gravity and a payload, from the robot's URDF (None without one)."""
-    from kinmodels.io.pinocchio_bridge import chain_from_urdf, urdf_joint_torques
-
-    if urdf:
-        names = chain_from_urdf(urdf, tip).names
-        return lambda q, mass=None, com=None: urdf_joint_torques(urdf, tip, names, q, mass, com)
-    return registry_of(ctx).robot(robot).torque_function() if robot else None
-
-
-def torques_if_needed(ctx, needed: bool, source: dict):
-    """The robot's joint torques (:func:`torque_function`) when a model ``needed`` them;
-    refused with ``--base``: they come from the chain from the URDF's root."""
-    if not needed:
-        return None
-    if source["base"] is not None:
-        raise KinmodelsCLIError("--base: joint torques come from the chain from the URDF's "
-                                "root, and a model of torques needs that chain")
-    return torque_function(ctx, source["robot"], source["urdf"], source["tip"])
+    entry = registry_of(ctx).robot(robot) if robot is not None and urdf_file is None else None
+    return stated_limits(chain, entry, urdf_file)
 
 
 def read_configurations(path, n: int) -> np.ndarray:

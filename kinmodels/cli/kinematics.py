@@ -3,7 +3,6 @@ catalogue robot's canonical chain written to a file. Registered on :func:`kinmod
 
 from __future__ import annotations
 
-import functools
 import json
 import re
 
@@ -17,10 +16,9 @@ from kinmodels.cli.common import (
     chain_of,
     guard,
     make_console,
-    plugin_call,
     registry_of,
 )
-from kinmodels.errors import ModelContractError, quoted
+from kinmodels.errors import quoted
 from kinmodels.kinematics.chain import SAME_ROBOT_TOLERANCE
 from kinmodels.numbers import ascii_float
 
@@ -82,18 +80,12 @@ def fk_cmd(ctx, model_name, robot, chain_file, q_text, as_json) -> None:
     model = registry_of(ctx).model(model_name)
     chain = chain_of(ctx, robot, chain_file)
     q = _parse_q(q_text, chain.n)
-    call = functools.partial(plugin_call, model=model_name)
-    structure = call(model.structure_for, chain, method="structure_for")
-    params = call(model.from_screw, chain, method="from_screw")
-    pose = call(model.forward, params, q, structure, method="forward")
+    structure = model.structure_for(chain)
+    params = model.from_screw(chain)
+    pose = model.forward(params, q, structure)
     entry = registry_of(ctx).robot(robot) if robot else None
     if entry is not None and entry.reference is not None:
-        ref = np.asarray(plugin_call(entry.reference, q, what=f"robot {robot!r}",
-                                      method="reference"), dtype=float)
-        against = entry.reference_label
-        if ref.shape != (4, 4) or not np.all(np.isfinite(ref)):
-            raise ModelContractError(f"robot {robot!r}: reference: expected a finite 4x4 pose, "
-                                     f"got shape {ref.shape}")
+        ref, against = entry.reference_poses(q), entry.reference_label
     else:
         ref, against = pinocchio_forward(chain, q), "Pinocchio"
     with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
@@ -161,8 +153,7 @@ def export_cmd(ctx, robot: str, output: str) -> None:
     replaced (atomically); any other existing file is left alone, exit 2."""
     from kinmodels.io.chain_io import save_chain
 
-    chain = plugin_call(registry_of(ctx).robot(robot).chain, what=f"robot {robot!r}",
-                         method="chain")
+    chain = registry_of(ctx).robot(robot).chain()
     try:
         _refuse_to_replace_other_files(output)
         save_chain(chain, output)

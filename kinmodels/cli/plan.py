@@ -17,10 +17,9 @@ from kinmodels.cli.common import (
     chain_of,
     guard,
     make_console,
-    plugin_call,
     registry_of,
 )
-from kinmodels.cli.inputs import angle_of, checked_outputs, joint_limits_for, length_of
+from kinmodels.cli.inputs import angle_of, checked_outputs, length_of
 from kinmodels.numbers import ascii_float
 
 
@@ -86,8 +85,10 @@ def plan_cmd(ctx, model_name, robot, chain_file, urdf_file, tip, count, candidat
     """Choose K measurement configurations for MODEL that maximise an observability index
     (greedy start, then exchanges); print the index and the predicted parameter standard
     deviations for K random candidates (before) and for the chosen ones (after)."""
+    from kinmodels.calibration.nominal import drawing_limits
     from kinmodels.calibration.planning import candidate_configurations, plan_configurations
     from kinmodels.io.chain_io import write_atomic
+    from kinmodels.robots import resolve_nominal
 
     checked_outputs({"--chain": chain_file, "--urdf": urdf_file}, {"-o": output})
     position_noise = length_of(position_noise, "--position-noise")
@@ -96,22 +97,24 @@ def plan_cmd(ctx, model_name, robot, chain_file, urdf_file, tip, count, candidat
                           ("--rotation-noise", rotation_noise)):
         if not value > 0:
             raise KinmodelsCLIError(f"{option}: must be positive, got {value:g}")
-    model = registry_of(ctx).model(model_name)
+    registry = registry_of(ctx)
+    model = registry.model(model_name)
     if urdf_file is not None:
-        from kinmodels.io.pinocchio_bridge import chain_from_urdf
-
         if robot is not None or chain_file is not None or tip is None:
             raise KinmodelsCLIError("--urdf FILE needs --tip FRAME, and no --robot or --chain")
-        chain = chain_from_urdf(urdf_file, tip)
+        nominal = resolve_nominal(urdf=urdf_file, tip=tip)
     else:
         chain = chain_of(ctx, robot, chain_file)
+        nominal = resolve_nominal(registry.robot(robot)) if robot is not None else \
+            resolve_nominal(chain=chain)
+    chain = nominal.chain
     if marker is not None:
         tool = np.array(chain.tool)
         tool[:3, 3] += tool[:3, :3] @ _marker(marker)
         chain = chain.with_tool(tool)
-    structure = plugin_call(model.structure_for, chain, model=model_name, method="structure_for")
-    params = plugin_call(model.from_screw, chain, model=model_name, method="from_screw")
-    limits, source = joint_limits_for(ctx, robot, chain, urdf_file)
+    structure = model.structure_for(chain)
+    params = model.from_screw(chain)
+    limits, source = drawing_limits(nominal)
     cand = candidate_configurations(limits, candidates, np.random.default_rng(seed))
     plan = plan_configurations(model, params, structure, cand, count, index=index,
                                measurement=measurement, position_sigma=position_noise,

@@ -17,16 +17,14 @@ from kinmodels.cli.inputs import (
     POSE_HELP,
     angle_of,
     checked_outputs,
-    joint_limits_for,
     length_of,
-    nominal_chain,
+    nominal_of,
     parse_markers,
     parse_payload,
     parse_pose,
     parse_quantity,
     per_joint,
     read_configurations,
-    torque_function,
     write_all,
 )
 from kinmodels.io.measurements import ANGLE_UNITS, LENGTH_UNITS
@@ -90,6 +88,7 @@ def simulate_cmd(ctx, robot, chain_file, urdf, tip, base, output, count, configu
                  seed, payload, test_payload, compliance, backlash, temperature,
                  expansion) -> None:
     """Simulate a calibration job: a true robot near the nominal one, and noisy readings."""
+    from kinmodels.calibration.nominal import drawing_limits
     from kinmodels.calibration.simulate import simulate
     from kinmodels.io.chain_io import chain_to_json
     from kinmodels.io.measurements import measurements_text
@@ -101,10 +100,13 @@ def simulate_cmd(ctx, robot, chain_file, urdf, tip, base, output, count, configu
                      configurations_file},
                     {"-o": output, "the truth": f"{stem}.truth.json",
                      "the true parameters": f"{stem}.truth-params.json"})
-    chain = nominal_chain(ctx, robot, chain_file, urdf, tip, base)
+    reg = registry_of(ctx)
+    nominal = nominal_of(reg, dict(robot=robot, chain_file=chain_file, urdf=urdf, tip=tip,
+                                   base=base))
+    chain = nominal.chain
     configurations = (None if configurations_file is None
                       else read_configurations(configurations_file, chain.n))
-    limits, limits_source = joint_limits_for(ctx, robot, chain, urdf)
+    limits, limits_source = drawing_limits(nominal)
     marker_map = parse_markers(markers)
     if kind != "pose" and any(len(v) == 6 for v in marker_map.values()):
         raise KinmodelsCLIError(f"--marker: a marker's rotation is measured by pose readings "
@@ -134,7 +136,7 @@ def simulate_cmd(ctx, robot, chain_file, urdf, tip, base, output, count, configu
         if base is not None:
             raise KinmodelsCLIError("--compliance: joint torques come from a chain from the "
                                     "URDF's root, not from --base")
-        errors["torques"] = torque_function(ctx, robot, urdf, tip)
+        errors["torques"] = nominal.torques
         if errors["torques"] is None:
             raise KinmodelsCLIError("--compliance needs joint torques: a catalogue robot or "
                                     "--urdf (its inertias)")
@@ -152,7 +154,6 @@ def simulate_cmd(ctx, robot, chain_file, urdf, tip, base, output, count, configu
              "frame": sim.frame.tolist(),
              "planes": {k: {"normal": n.tolist(), "offset": d}
                         for k, (n, d) in (sim.planes or {}).items()}}
-    reg = registry_of(ctx)
     for name in models or ("dh",):
         model = reg.model(name)
         structure = model.structure_for(sim.true_chain)

@@ -28,24 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
-from kinmodels.errors import KinmodelsError
+from kinmodels.errors import ParameterError, ParameterTableError, ShapeError
 from kinmodels.io.chain_io import write_atomic
 from kinmodels.numbers import ascii_float
 
 FORMATS = ("json", "csv")
-
-
-class ParameterTableError(KinmodelsError, ValueError):
-    """A parameter table is malformed. ``file``, ``line`` and ``column`` (1-based, ``None``
-    when unknown or the whole file is to blame) and ``parameter`` say where."""
-
-    def __init__(self, message: str, *, file: str, line: int | None = None,
-                 column: int | None = None, parameter: str | None = None):
-        where = [str(file)] + ([f"line {line}"] if line is not None else []) + (
-            [f"column {column}"] if column is not None else [])
-        what = f"parameter {parameter!r}: " if parameter is not None else ""
-        super().__init__(", ".join(where) + ": " + what + message)
-        self.file, self.line, self.column, self.parameter = str(file), line, column, parameter
 
 
 def table_format(path: str | os.PathLike, text: str | None = None) -> str:
@@ -83,7 +70,8 @@ def parse_parameter_table(text: str, names, *, source: str = "<table>",
                           fmt: str = "json") -> np.ndarray:
     """:func:`read_parameter_table` of a string in format ``fmt`` (``"json"`` or ``"csv"``)."""
     if fmt not in FORMATS:
-        raise ValueError(f"unknown table format {fmt!r}; expected one of {FORMATS}")
+        raise ParameterError(f"unknown table format {fmt!r}; expected one of {FORMATS}",
+                             parameter="fmt")
     entries = _json_entries(text, source) if fmt == "json" else _csv_entries(text, source)
     return _values_in_order(entries, tuple(names), source)
 
@@ -221,14 +209,15 @@ def table_text(names, values, fmt: str = "json") -> str:
     precision (``repr`` of the float, which reads back exactly)."""
     names, values = tuple(names), np.asarray(values, dtype=float)
     if values.shape != (len(names),):
-        raise ValueError(f"{len(names)} names but values of shape {values.shape}")
+        raise ShapeError(f"{len(names)} names but values of shape {values.shape}")
     if not np.all(np.isfinite(values)):
-        raise ValueError("a parameter table holds finite values only")
+        raise ParameterError("a parameter table holds finite values only")
     if fmt == "json":
         return json.dumps({n: float(v) for n, v in zip(names, values)}, indent=2) + "\n"
     if fmt == "csv":
         return "name,value\n" + "".join(f"{n},{float(v)!r}\n" for n, v in zip(names, values))
-    raise ValueError(f"unknown table format {fmt!r}; expected one of {FORMATS}")
+    raise ParameterError(f"unknown table format {fmt!r}; expected one of {FORMATS}",
+                         parameter="fmt")
 
 
 def write_parameter_table(path: str | os.PathLike, names, values, fmt: str | None = None) -> None:

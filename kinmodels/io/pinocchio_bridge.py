@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from kinmodels.errors import URDFError
+from kinmodels.errors import ArgumentTypeError, ParameterError, URDFError
 from kinmodels.kinematics.chain import Chain, Joint, check_joint_readings
 
 #: Name of the operational frame that :func:`model_from_chain` puts at the tool pose ``T0``.
@@ -77,7 +77,8 @@ def model_from_chain(chain: Chain) -> tuple[pin.Model, int]:
     ``T(q)``. The configuration vector equals the chain's joint readings (nq = nv = n).
     """
     if not isinstance(chain, Chain):
-        raise TypeError(f"model_from_chain expects a Chain, got {type(chain).__name__}")
+        raise ArgumentTypeError(f"model_from_chain expects a Chain, got "
+                                f"{type(chain).__name__}")
     model = pin.Model()
     model.name = "kinmodels_chain"
     parent, prev = 0, np.zeros(3)
@@ -110,11 +111,12 @@ def pinocchio_forward(target, q) -> np.ndarray:
         try:
             model, frame_id = target
         except (TypeError, ValueError):
-            raise TypeError("pinocchio_forward expects a Chain or a (model, frame_id) pair, "
-                            f"got {type(target).__name__}") from None
+            raise ArgumentTypeError("pinocchio_forward expects a Chain or a (model, frame_id) "
+                                    f"pair, got {type(target).__name__}") from None
         frame_id = int(frame_id)
         if not 0 <= frame_id < model.nframes:
-            raise ValueError(f"frame id {frame_id} out of range (model has {model.nframes})")
+            raise ParameterError(f"{frame_id} is out of range (the model has {model.nframes} "
+                                 "frames)", parameter="frame_id")
     qq, single = check_joint_readings(q, model.nq, "configuration")
     data = model.createData()
     out = np.empty((qq.shape[0], 4, 4))
@@ -237,7 +239,7 @@ def readings_to_configuration(model: pin.Model, joint_names, readings) -> np.nda
     out = np.tile(pin.neutral(model), (qq.shape[0], 1))
     for k, name in enumerate(names):
         if not model.existJointName(name):
-            raise ValueError(f"model has no joint {name!r}")
+            raise URDFError(f"model has no joint {name!r}")
         jm = model.joints[model.getJointId(name)]
         if jm.nq == 1:
             out[:, jm.idx_q] = qq[:, k]
@@ -245,7 +247,7 @@ def readings_to_configuration(model: pin.Model, joint_names, readings) -> np.nda
             out[:, jm.idx_q] = np.cos(qq[:, k])
             out[:, jm.idx_q + 1] = np.sin(qq[:, k])
         else:
-            raise ValueError(f"joint {name!r} ({jm.shortname()}) is not a one-dof joint")
+            raise URDFError(f"joint {name!r} ({jm.shortname()}) is not a one-dof joint")
     return out[0] if single else out
 
 

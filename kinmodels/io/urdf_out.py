@@ -28,7 +28,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from kinmodels.errors import ChainError
+from kinmodels.errors import ArgumentTypeError, ChainError
 from kinmodels.io.chain_io import write_atomic
 from kinmodels.kinematics.chain import Chain
 
@@ -152,7 +152,7 @@ def urdf_from_chain(chain: Chain, *, name: str, joint_names=None, limits=None,
     Raises :class:`~kinmodels.errors.ChainError` for bad names or limits.
     """
     if not isinstance(chain, Chain):
-        raise TypeError(f"urdf_from_chain expects a Chain, got {type(chain).__name__}")
+        raise ArgumentTypeError(f"urdf_from_chain expects a Chain, got {type(chain).__name__}")
     names = list(chain.names if joint_names is None else joint_names)
     if len(names) != chain.n or len(set(names)) != chain.n:
         raise ChainError(f"joint_names: expected {chain.n} distinct names, got {names}")

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 
+from kinmodels.errors import ParameterError
+
 #: Below this sine of the angle between two lines (rad) they are treated as parallel when a
 #: construction (the common normal) is undefined for exactly parallel lines.
 PARALLEL_SINE = 1e-12
@@ -73,7 +75,9 @@ def perpendicular_unit(z, hint=None) -> np.ndarray:
         n = norm3(x)
         if n > 1e-9:
             return x / n
-    raise ValueError("no perpendicular found")  # unreachable for a unit z
+    # reached only for a z that is not finite
+    raise ParameterError(f"no unit vector is perpendicular to {z.tolist()} (a finite unit "
+                         "vector expected)", parameter="z")
 
 
 def frame(origin, z, x) -> np.ndarray:

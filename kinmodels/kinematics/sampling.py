@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from kinmodels.errors import ShapeError
+from kinmodels.errors import ParameterError, ShapeError
 from kinmodels.kinematics.chain import Chain
 from kinmodels.kinematics.screw import pose_from_vector, rotation_about_axis, rotation_from_vector
 from kinmodels.kinematics.structure import check_structure
@@ -157,11 +157,11 @@ def perturb_chain(chain: Chain, direction, size: float) -> Chain:
         raise ShapeError(f"direction: structure {chain.structure!r} has {k} geometry "
                          f"directions (4R + 2P + 6); got shape {d.shape}")
     if not np.all(np.isfinite(d)) or abs(np.linalg.norm(d) - 1) > 1e-9:
-        raise ValueError(f"direction must be a finite unit vector; its norm is "
-                         f"{np.linalg.norm(d)!r}")
+        raise ParameterError(f"must be a finite unit vector; its norm is "
+                             f"{np.linalg.norm(d)!r}", parameter="direction")
     if (isinstance(size, bool) or not isinstance(size, (int, float, np.integer, np.floating))
             or not math.isfinite(size) or size < 0):
-        raise ValueError(f"size must be a finite number >= 0, got {size!r}")
+        raise ParameterError(f"must be a finite number >= 0, got {size!r}", parameter="size")
     delta = float(size) * d
     L = chain.characteristic_length()
     tilts, shifts, pos = np.zeros((chain.n, 2)), np.zeros((chain.n, 2)), 0
@@ -192,16 +192,18 @@ def random_chain(
     """
     check_structure(structure)
     if relation not in RELATIONS:
-        raise ValueError(f"relation must be one of {RELATIONS}, got {relation!r}")
+        raise ParameterError(f"must be one of {RELATIONS}, got {relation!r}",
+                             parameter="relation")
     n = len(structure)
     axes = random_unit(rng, n)
     points = rng.uniform(-length, length, size=(n, 3))
     if relation != "generic":
         if n < 2:
-            raise ValueError(f"relation {relation!r} needs at least two joints")
+            raise ParameterError(f"{relation!r} needs at least two joints, the structure "
+                                 f"{structure!r} has {n}", parameter="relation")
         i = int(rng.integers(0, n - 1)) if pair is None else pair
         if not 0 <= i < n - 1:
-            raise ValueError(f"pair must be in [0, {n - 2}], got {pair}")
+            raise ParameterError(f"must be in [0, {n - 2}], got {pair}", parameter="pair")
         # the draws, in the order random_chain has always made them
         sign, helper, along, slide = 1.0, None, 0.0, 0.0
         if relation in ("parallel", "coincident"):

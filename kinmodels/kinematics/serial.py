@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from kinmodels.errors import ParameterError
 from kinmodels.kinematics.geometry import cross_last
 
 #: Row of the unit twist ``(v, w)`` of each elementary factor, and the axis it acts on.
@@ -180,8 +181,8 @@ def link_product(consts, kinds: str, q: np.ndarray, corrections: dict | None = N
     consts = np.asarray(consts)
     nconf = q.shape[0]
     if corrections and frames is not None:
-        raise ValueError("link_product: frames are not recorded for corrected joints "
-                         "(use link_frames)")
+        raise ParameterError("link_product: frames are not recorded for corrected joints "
+                             "(use link_frames)")
     if signs is not None:
         q = q * np.asarray(signs, dtype=float)
     if corrections or (nconf < _SMALL_BATCH and frames is None):

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from kinmodels.errors import StructureError, quoted
+from kinmodels.errors import ParameterError, StructureError, quoted
 
 #: The most joints a structure may have. Serial arms used in calibration have at most eight.
 MAX_JOINTS = 32
@@ -58,8 +58,8 @@ class JointChoice:
 
     def __post_init__(self):
         if not self.options or len(set(self.options)) != len(self.options):
-            raise ValueError(f"joint choice {self.label!r}: options must be distinct and "
-                             f"non-empty, got {self.options!r}")
+            raise StructureError(f"joint choice {self.label!r}: options must be distinct and "
+                                 f"non-empty, got {self.options!r}")
 
     @property
     def default(self) -> str:
@@ -119,6 +119,11 @@ class Structure:
         return f"{self.kinds} ({', '.join(chosen)})" if chosen else self.kinds
 
 
+#: What a model's methods take as a structure: joint kinds (``"RRPRRR"``) or, for a model
+#: with a per-joint choice, a :class:`Structure`.
+StructureLike = str | Structure
+
+
 def kinds_of(structure) -> str:
     """The plain ``R``/``P`` string of a plain structure or a :class:`Structure`."""
     return structure.kinds if isinstance(structure, Structure) else structure
@@ -138,4 +143,5 @@ def complete_parameter_count(structure, *, measurement: str = "pose") -> int:
         return 4 * r + 2 * p + 6
     if measurement == "position":
         return 4 * r + 2 * p + 3
-    raise ValueError(f"measurement is 'pose' or 'position', not {measurement!r}")
+    raise ParameterError(f"is 'pose' or 'position', not {measurement!r}",
+                         parameter="measurement")

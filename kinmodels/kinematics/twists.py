@@ -150,11 +150,11 @@ def link_pose_jacobian(consts, kinds: str, q: np.ndarray, derivatives, k: int,
     tw = np.concatenate([np.asarray(t, dtype=float).reshape(-1, 6) for _, t in derivatives])
     pairs = links * k + idx
     if idx.size and (idx.min() < 0 or idx.max() >= k or np.unique(pairs).size != idx.size):
-        raise ModelContractError(f"link_derivatives must give each link unique parameter "
-                                 f"indices in [0, {k})")
+        # no method named here: the caller (SerialLinkModel.pose_jacobian) adds the model
+        # and the method, link_derivatives, whose output this is
+        raise ModelContractError(f"each link needs unique parameter indices in [0, {k})")
     if tw.shape != (idx.size, 6):
-        raise ModelContractError(f"link_derivatives gave {tw.shape[0]} twists for "
-                                 f"{idx.size} indices")
+        raise ModelContractError(f"{tw.shape[0]} twists for {idx.size} parameter indices")
     lin, ang = np.zeros((nl, 3, k)), np.zeros((nl, 3, k))
     lin[links, :, idx] = tw[:, :3]
     ang[links, :, idx] = tw[:, 3:]

@@ -1,62 +1,43 @@
-"""A model with the per-reading inputs of one set of readings fixed (:func:`bind_inputs`)."""
+"""A model with the per-reading inputs of one set of readings fixed (:func:`bind_inputs`).
+
+Code written for ``forward(params, q, structure)`` (identification's Jacobians, the complex
+step) then evaluates a model of joint torques, approach directions or temperature on those
+readings. The bound model is the model's checked facade with ``forward`` and ``pose_jacobian``
+given the inputs, so every other method is the model's own, through the same boundary.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from kinmodels.model.contract import Model
-from kinmodels.model.inputs import check_inputs
+from kinmodels.model.checked import CheckedModel, checked
 
 
-def bind_inputs(model, structure, inputs):
+class InputBoundModel(CheckedModel):
+    """``model`` with ``inputs`` (name -> one row per reading) fixed: see :func:`bind_inputs`.
+    It requires no further inputs (:meth:`required_inputs` is empty)."""
+
+    __slots__ = ("inputs",)
+
+    def __init__(self, model, inputs: dict):
+        super().__init__(checked(model).convention)
+        self.inputs = inputs
+
+    def forward(self, params, q, structure, inputs=None) -> np.ndarray:
+        return super().forward(params, q, structure, self.inputs)
+
+    def pose_jacobian(self, params, q, structure, inputs=None) -> np.ndarray | None:
+        return super().pose_jacobian(params, q, structure, self.inputs)
+
+    def required_inputs(self, structure) -> tuple[str, ...]:
+        return ()
+
+
+def bind_inputs(model, structure, inputs: dict):
     """``model`` with the per-reading ``inputs`` of one set of readings fixed: a model whose
-    ``forward(params, q, structure)`` (and ``_forward``) evaluates ``model`` with ``inputs``
-    on readings ``q`` of exactly those rows. ``model`` itself if it requires no inputs for
-    ``structure``."""
-    class InputBoundModel(Model):
-        """A model with the inputs of one set of readings fixed (see :func:`bind_inputs`)."""
-
-        name = model.name
-        summary = model.summary
-        reference = model.reference
-        category = model.category
-        joint_choice = model.joint_choice
-
-        def parameters(self, structure):
-            return model.parameters(structure)
-
-        def parameter_info(self, structure):
-            return model.parameter_info(structure)
-
-        def check_model_structure(self, structure):
-            return model.check_model_structure(structure)
-
-        def joint_kinds(self, structure):
-            return model.joint_kinds(structure)
-
-        def structure_for(self, chain):
-            return model.structure_for(chain)
-
-        def inapplicable_properties(self):
-            return model.inapplicable_properties()
-
-        def _forward(self, params, q, structure):
-            checked = check_inputs(model, structure, inputs, q.shape[0])
-            return model._forward_with_inputs(params, q, structure, checked)
-
-        def pose_jacobian(self, params, q, structure):
-            # a model's exact Jacobian given inputs: the optional method
-            # pose_jacobian_with_inputs(params, q, structure, inputs) -> (N, 6, k) | None
-            exact = getattr(model, "pose_jacobian_with_inputs", None)
-            if exact is None:
-                return None
-            checked = check_inputs(model, structure, inputs, np.shape(q)[0])
-            return exact(params, np.asarray(q, dtype=float), structure, checked)
-
-        def _to_screw(self, params, structure):
-            return model._to_screw(params, structure)
-
-        def _from_screw(self, chain, structure):
-            return model._from_screw(chain, structure)
-
-    return InputBoundModel() if model.required_inputs(structure) else model
+    ``forward(params, q, structure)`` and ``pose_jacobian(params, q, structure)`` evaluate
+    ``model`` with ``inputs`` on readings ``q`` of exactly those rows. ``model`` itself if it
+    requires no inputs for ``structure``."""
+    if not checked(model).required_inputs(structure):
+        return model
+    return InputBoundModel(model, inputs)

@@ -1,18 +1,25 @@
-"""The base class a kinematic convention implements.
+"""The contract of a kinematic convention: the hooks a plugin implements.
 
-A convention (DH, POE, CPC, ...) is a :class:`Model`. It is independent of any one robot: every
-method takes the joint *structure*, a string such as ``"RRPRRR"``, because a flat parameter
-vector alone does not say which joints slide. A model that makes a documented choice per joint
-for a given chain (Hayati-Mirmirani's beta links between nearly parallel axes, CPC's reversed
-link frames) declares it as :attr:`Model.joint_choice` and takes a
+A convention (DH, POE, CPC, ...) is a :class:`Model` subclass. It is independent of any one
+robot: every method takes the joint *structure* (:data:`~kinmodels.kinematics.structure.
+StructureLike`), a string such as ``"RRPRRR"``, because a flat parameter vector alone does not
+say which joints slide. A model that makes a documented choice per joint for a given chain
+(Hayati-Mirmirani's beta links between nearly parallel axes, CPC's reversed link frames)
+declares it as :attr:`Model.joint_choice` and takes a
 :class:`~kinmodels.kinematics.structure.Structure` (kinds plus one choice per joint);
 :meth:`Model.structure_for` gives the structure it uses for a chain.
 
-Public methods validate their input and the plugin's output and raise typed errors naming the
-model and the parameter; a convention implements the underscored methods. Conventions whose
-forward kinematics is a product ``M_0 J_1(q_1) M_1 ... J_n(q_n) M_n`` of constant transforms and
-joint motions about/along a local z axis subclass :class:`SerialLinkModel` and get ``forward``
-and ``to_screw`` from their link constants.
+What a convention implements is declared in :data:`HOOKS`: four required ones
+(``parameters``, ``_forward``, ``_to_screw``, ``_from_screw``) and optional ones whose
+defaults here say what "not offered" means (no per-joint choice, no inputs, no analytic
+Jacobian). The methods of :data:`FINAL` validate the input and the hooks' output and raise
+typed errors naming the model and the parameter; a convention may not replace them. The
+registry wraps every registered model in :class:`kinmodels.model.checked.CheckedModel`, which
+runs each of them inside the one plugin boundary (:mod:`kinmodels.boundary`). Conventions whose
+forward kinematics is a product ``M_0 J_1(q_1) M_1 ... J_n(q_n) M_n`` of constant transforms
+and joint motions about/along a local z axis subclass
+:class:`~kinmodels.model.serial_link.SerialLinkModel` and get ``_forward`` and ``_to_screw``
+from their link constants.
 """
 
 from __future__ import annotations
@@ -23,10 +30,22 @@ from typing import ClassVar
 
 import numpy as np
 
-from kinmodels.errors import ExtractionError, ModelContractError, ParameterError, StructureError
+from kinmodels.errors import (
+    ChainError,
+    ExtractionError,
+    ModelContractError,
+    ParameterError,
+    StructureError,
+)
 from kinmodels.kinematics.chain import Chain, check_joint_readings, forward_kinematics
 from kinmodels.kinematics.screw import vee
-from kinmodels.kinematics.structure import JointChoice, Structure, check_structure, kinds_of
+from kinmodels.kinematics.structure import (
+    JointChoice,
+    Structure,
+    StructureLike,
+    check_structure,
+    kinds_of,
+)
 from kinmodels.model.inputs import check_inputs
 
 UNITS = ("m", "rad", "1")
@@ -45,6 +64,26 @@ def extraction_check_readings(kinds: str, length: float) -> np.ndarray:
     prismatic = np.array([k == "P" for k in kinds])
     q[:, prismatic] *= 0.3 * length
     return q
+
+
+#: The hooks of a convention: name -> whether a convention must implement it (the others
+#: have defaults in :class:`Model`, :class:`JointErrorModel` or
+#: :class:`~kinmodels.model.serial_link.SerialLinkModel`).
+HOOKS = {
+    "parameters": True, "_forward": True, "_to_screw": True, "_from_screw": True,
+    "structure_for": False, "check_model_structure": False, "joint_kinds": False,
+    "required_inputs": False, "_forward_with_inputs": False, "error_parameters": False,
+    "parameter_jacobian": False, "pose_jacobian": False, "pose_jacobian_with_inputs": False,
+    "inapplicable_properties": False,
+    # a joint-error model's
+    "base_parameter_count": True, "coefficient_indices": True, "constant_term_indices": False,
+    # a serial-link convention's
+    "link_constants": True, "joint_signs": False, "link_derivatives": False,
+}
+#: The methods kinmodels calls that check a convention's hooks: a convention may not replace
+#: them (:func:`kinmodels.model.checked.checked_model` refuses a model that does).
+FINAL = ("parameter_info", "parameter_names", "parameter_units", "parameter_count",
+         "check_params", "forward", "to_screw", "from_screw", "make_structure")
 
 
 @dataclass(frozen=True)
@@ -88,21 +127,21 @@ class Model(abc.ABC):
 
     # ----------------------------------------------------------------- to implement
     @abc.abstractmethod
-    def parameters(self, structure: str) -> tuple[Parameter, ...]:
+    def parameters(self, structure: StructureLike) -> tuple[Parameter, ...]:
         """The parameter vector's entries, in order, for a (validated) structure."""
 
     @abc.abstractmethod
-    def _forward(self, params: np.ndarray, q: np.ndarray, structure: str) -> np.ndarray:
+    def _forward(self, params: np.ndarray, q: np.ndarray, structure: StructureLike) -> np.ndarray:
         """Tool poses ``(N, 4, 4)`` for params ``(k,)`` and joint readings ``(N, n)``.
 
         Must accept complex ``params`` (complex-step differentiation)."""
 
     @abc.abstractmethod
-    def _to_screw(self, params: np.ndarray, structure: str) -> Chain:
+    def _to_screw(self, params: np.ndarray, structure: StructureLike) -> Chain:
         """The canonical chain the parameters describe."""
 
     @abc.abstractmethod
-    def _from_screw(self, chain: Chain, structure: str) -> np.ndarray:
+    def _from_screw(self, chain: Chain, structure: StructureLike) -> np.ndarray:
         """Exact parameters ``(k,)`` of ``chain`` by the convention's own rules."""
 
     def structure_for(self, chain: Chain):
@@ -192,21 +231,29 @@ class Model(abc.ABC):
         drot = np.moveaxis(jac[:, :3, :3], -1, 1) @ rot_t  # (N, k, 3, 3)
         return np.concatenate([jac[:, :3, 3], np.moveaxis(vee(drot), 1, -1)], axis=1)
 
+    def pose_jacobian_with_inputs(self, params, q, structure, inputs: dict
+                                  ) -> np.ndarray | None:
+        """Optional exact pose Jacobian ``(N, 6, k)`` of a model with
+        :meth:`required_inputs`, given the validated per-reading ``inputs`` (as for
+        :meth:`_forward_with_inputs`); ``None`` (the default): not offered, and identification
+        uses a checked complex step of :meth:`forward` with the inputs."""
+        return None
+
     # ----------------------------------------------------------------- public API
-    def parameter_info(self, structure: str) -> tuple[Parameter, ...]:
+    def parameter_info(self, structure: StructureLike) -> tuple[Parameter, ...]:
         """The validated :class:`Parameter` entries for ``structure``."""
         return self._parameters(structure)
 
-    def parameter_names(self, structure: str) -> tuple[str, ...]:
+    def parameter_names(self, structure: StructureLike) -> tuple[str, ...]:
         return self._parameter_table(structure)[1]
 
-    def parameter_units(self, structure: str) -> tuple[str, ...]:
+    def parameter_units(self, structure: StructureLike) -> tuple[str, ...]:
         return self._parameter_table(structure)[2]
 
-    def parameter_count(self, structure: str) -> int:
+    def parameter_count(self, structure: StructureLike) -> int:
         return len(self._parameters(structure))
 
-    def check_params(self, params, structure: str) -> np.ndarray:
+    def check_params(self, params, structure: StructureLike) -> np.ndarray:
         """Validate a parameter vector for ``structure``; returns it as a float/complex array."""
         structure = self.check_model_structure(structure)
         names = self.parameter_names(structure)
@@ -225,7 +272,7 @@ class Model(abc.ABC):
         # always a copy in float64 (complex128): a plugin never sees the caller's array
         return np.array(arr, dtype=complex if arr.dtype.kind == "c" else float)
 
-    def forward(self, params, q, structure: str, inputs=None) -> np.ndarray:
+    def forward(self, params, q, structure: StructureLike, inputs=None) -> np.ndarray:
         """Tool pose: ``q`` of shape ``(n,)`` gives ``(4, 4)``, ``(N, n)`` gives ``(N, 4, 4)``.
 
         Readings of any real dtype (float16, int8, ...) are computed in float64; the plugin
@@ -244,12 +291,12 @@ class Model(abc.ABC):
         else:
             out = np.asarray(self._forward(p, qq, structure))
         if out.shape != (qq.shape[0], 4, 4):
-            raise ModelContractError(
-                f"model {self.name!r}: forward returned shape {out.shape}, "
-                f"expected {(qq.shape[0], 4, 4)}"
-            )
+            raise ModelContractError(f"returned shape {out.shape}, expected "
+                                     f"{(qq.shape[0], 4, 4)}", model=self.name,
+                                     method="forward")
         if p.dtype.kind != "c" and not np.all(np.isfinite(out)):
-            raise ModelContractError(f"model {self.name!r}: forward returned non-finite values")
+            raise ModelContractError("returned non-finite values", model=self.name,
+                                     method="forward")
         return out[0] if single else out
 
     def to_screw(self, params, structure) -> Chain:
@@ -258,8 +305,9 @@ class Model(abc.ABC):
         p = self.check_params(params, structure)
         chain = self._to_screw(p, structure)
         if not isinstance(chain, Chain) or chain.structure != self.joint_kinds(structure):
-            raise ModelContractError(f"model {self.name!r}: to_screw did not return a chain "
-                                     f"of structure {self.joint_kinds(structure)!r}")
+            raise ModelContractError(f"did not return a chain of structure "
+                                     f"{self.joint_kinds(structure)!r}", model=self.name,
+                                     method="to_screw")
         return chain
 
     def from_screw(self, chain: Chain) -> np.ndarray:
@@ -270,13 +318,13 @@ class Model(abc.ABC):
         :class:`~kinmodels.errors.ExtractionError` says by how much it misses (a geometry the
         convention cannot express exactly in floating point, such as DH near parallel axes)."""
         if not isinstance(chain, Chain):
-            raise TypeError(f"from_screw takes a Chain, got {type(chain).__name__}")
+            raise ChainError(f"from_screw takes a Chain, got {type(chain).__name__}")
         structure = self.check_model_structure(self.structure_for(chain))
         params = np.asarray(self._from_screw(chain, structure))
         k = self.parameter_count(structure)
         if params.shape != (k,):
-            raise ModelContractError(f"model {self.name!r}: from_screw returned shape "
-                                     f"{params.shape}, expected ({k},)")
+            raise ModelContractError(f"returned shape {params.shape}, expected ({k},)",
+                                     model=self.name, method="from_screw")
         if not np.all(np.isfinite(params)):
             names = self.parameter_names(structure)
             bad = int(np.flatnonzero(~np.isfinite(params))[0])
@@ -305,7 +353,7 @@ class Model(abc.ABC):
                 f"{EXTRACTION_TOL:g} L); the extraction is ill-conditioned here (largest "
                 f"parameter {names[big]!r} = {params[big]:.3g}, L = {length:.3g})")
 
-    def _parameters(self, structure: str) -> tuple[Parameter, ...]:
+    def _parameters(self, structure: StructureLike) -> tuple[Parameter, ...]:
         return self._parameter_table(structure)[0]
 
     def _parameter_table(self, structure):
@@ -322,11 +370,12 @@ class Model(abc.ABC):
         params = tuple(self.parameters(structure))
         for p in params:
             if not isinstance(p, Parameter):
-                raise ModelContractError(f"model {self.name!r}: parameters returned {p!r}, "
-                                         "expected kinmodels.Parameter entries")
+                raise ModelContractError(f"returned {p!r}, expected kinmodels.Parameter "
+                                         "entries", model=self.name, method="parameters")
             if p.unit not in UNITS:
-                raise ModelContractError(f"model {self.name!r}: parameter {p.name!r} has unit "
-                                         f"{p.unit!r}, expected one of {UNITS}")
+                raise ModelContractError(f"parameter {p.name!r} has unit "
+                                         f"{p.unit!r}, expected one of {UNITS}",
+                                         model=self.name, method="parameters")
         table = (params, tuple(p.name for p in params), tuple(p.unit for p in params))
         if len(cache) < 64:  # a model sees few structures; bound the memory anyway
             cache[structure] = table

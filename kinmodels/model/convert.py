@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kinmodels.errors import ExtractionError, StructureError
+from kinmodels.errors import ArgumentTypeError, ExtractionError, ParameterError, StructureError
 from kinmodels.io.chain_io import chain_from_json, chain_to_json
 from kinmodels.io.param_tables import table_text
 from kinmodels.kinematics.chain import SAME_ROBOT_TOLERANCE, Chain, forward_kinematics
@@ -119,7 +119,8 @@ def source_chain(source) -> Chain:
         return source
     if isinstance(source, Table):
         return source.model.to_screw(source.params, source.structure)
-    raise TypeError(f"a conversion source is a Table or a Chain, got {type(source).__name__}")
+    raise ArgumentTypeError(f"a conversion source is a Table or a Chain, got "
+                            f"{type(source).__name__}")
 
 
 def check_readings(chain: Chain, count: int = CHECK_SAMPLES, seed: int = 0) -> np.ndarray:
@@ -184,7 +185,8 @@ def convert(source, target, *, fmt: str = "json", urdf_name: str = "robot",
             text = urdf_from_chain(chain, name=urdf_name, limits=limits)
             poses = _urdf_poses(text, chain, q)
         else:
-            raise ValueError(f"target {target!r}: expected a Model or one of {OUTPUT_KINDS}")
+            raise ParameterError(f"{target!r}: expected a Model or one of {OUTPUT_KINDS}",
+                                 parameter="target")
         name = target
     else:
         name = target.name

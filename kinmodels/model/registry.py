@@ -2,24 +2,24 @@
 
 Plugins come from the entry-point group ``kinmodels`` (the built-in conventions use it too) and
 from modules or ``.py`` files named by the user. Each plugin is loaded, registered and asked for
-its models on its own: a plugin that fails to import, has a misspelled hook, raises while
-registering (any exception, ``SystemExit`` and ``KeyboardInterrupt`` included), or registers an
-invalid or clashing model is recorded as a :class:`PluginFailure` with its name and
-distribution, its partial registrations are withdrawn, and the others load on. What plugins
-print while they load goes to standard error. Set ``KINMODELS_STRICT_PLUGINS=1`` to make any
-such failure raise :class:`PluginError`.
+its models on its own, through the one plugin boundary (:mod:`kinmodels.boundary`): a plugin
+that fails to import, has a misspelled hook, raises while registering (any exception,
+``SystemExit`` included), or registers an invalid or clashing model is recorded as a
+:class:`PluginFailure` with its name and distribution, its partial registrations are
+withdrawn, and the others load on. What plugins print while they load goes to standard error.
+A ``KeyboardInterrupt`` is the user's and ends the loading, as everywhere. Every registered
+model is kept behind its checked facade (:class:`~kinmodels.model.checked.CheckedModel`). Set
+``KINMODELS_STRICT_PLUGINS=1`` to make any failure raise :class:`PluginError`.
 
 Loading a plugin runs its code: this isolates broken plugins, not hostile ones.
 """
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import importlib
 import importlib.metadata as md
 import importlib.util
-import inspect
 import os
 import re
 import sys
@@ -30,14 +30,17 @@ from pathlib import Path
 import pluggy
 
 from kinmodels import hookspecs
+from kinmodels.boundary import call_plugin
 from kinmodels.errors import (
     MAX_SHOWN_NAME,
     KinmodelsError,
+    ModelContractError,
     PluginError,
     UnknownModelError,
     UnknownRobotError,
     quoted,
 )
+from kinmodels.model.checked import CheckedModel, checked_model
 from kinmodels.model.contract import Model
 
 ENTRY_POINT_GROUP = "kinmodels"
@@ -99,7 +102,7 @@ class Registry:
         self.strict = _strict_from_env() if strict is None else strict
         self.plugins: dict[str, PluginInfo] = {}
         self.failures: list[PluginFailure] = []
-        self.models: dict[str, Model] = {}
+        self.models: dict[str, CheckedModel] = {}
         self.robots: dict[str, object] = {}
         #: Third-party reading kinds (:mod:`kinmodels.model.kinds`) by name.
         self.reading_kinds: dict[str, object] = {}
@@ -111,7 +114,7 @@ class Registry:
         self._derived: set[str] | None = None
 
     # ------------------------------------------------------------------ lookup
-    def model(self, name: str) -> Model:
+    def model(self, name: str) -> CheckedModel:
         """The model ``name``: a registered one, else the first model the plugins'
         :func:`~kinmodels.hookspecs.model_from_name` hook builds from the name (such as
         ``mdh+poly:2``), cached here; :class:`UnknownModelError` if there is none.
@@ -136,7 +139,7 @@ class Registry:
         self.model_plugin[name] = plugin_name
         return model
 
-    def _model_from_name(self, name: str) -> tuple[str, Model] | None:
+    def _model_from_name(self, name: str) -> tuple[str, CheckedModel] | None:
         hook = self.pm.hook.model_from_name
         # pluggy's call order (tryfirst/trylast, then the last registered first); each plugin
         # asked on its own, so the model and any failure are charged to the plugin that
@@ -145,18 +148,18 @@ class Registry:
             plugin_name = self.pm.get_name(impl.plugin) or repr(impl.plugin)
             caller = self._plugin_hook(impl.plugin, "model_from_name")
             try:
-                model = caller(name=name, lookup=self.model)
-            except KinmodelsError:
-                raise
-            except (Exception, SystemExit) as exc:  # noqa: BLE001 - charged to the plugin
+                model = call_plugin(plugin_name, "model_from_name", caller, name=name,
+                                    lookup=self.convention)
+            except ModelContractError as exc:
+                raised = getattr(exc, "raised", exc)
                 raise PluginError(f"plugin {plugin_name!r}: model_from_name({name!r}) raised "
-                                  f"{type(exc).__name__}: {exc}") from exc
+                                  f"{type(raised).__name__}: {raised}") from exc
             if model is None:
                 continue
-            if not isinstance(model, Model) or model.name != name:
+            if not isinstance(model, (Model, CheckedModel)) or model.name != name:
                 raise PluginError(f"plugin {plugin_name!r}: model_from_name({name!r}) returned "
                                   f"{model!r}, not a kinmodels.Model named {name!r} or None")
-            return plugin_name, model
+            return plugin_name, checked_model(model)
         return None
 
     def robot(self, name: str):
@@ -179,11 +182,9 @@ class Registry:
             dist = getattr(ep, "dist", None)
             info = PluginInfo(ep.name, dist.name if dist else None,
                               dist.version if dist else None, "entry point", ep.value)
-            try:
-                with _plugin_output_to_stderr():
-                    obj = ep.load()
-            except BaseException as exc:  # noqa: BLE001 - a broken plugin must not break the rest
-                self._fail(info, "import", exc)
+            obj, error = self._run(info, "import", ep.load)
+            if error is not None:
+                self._fail(info, "import", error)
                 continue
             self.add_plugin(obj, info)
 
@@ -200,11 +201,9 @@ class Registry:
         else:
             info = PluginInfo(target, None, None, "module", target)
             load = functools.partial(importlib.import_module, target)
-        try:
-            with _plugin_output_to_stderr():
-                obj = load()
-        except BaseException as exc:  # noqa: BLE001 - SystemExit at import is a failure too
-            self._fail(info, "import", exc)
+        obj, error = self._run(info, "import", load)
+        if error is not None:
+            self._fail(info, "import", error)
             return None
         if self.pm.is_registered(obj):
             return next((p for p in self.plugins.values() if p.target == info.target), None)
@@ -223,8 +222,7 @@ class Registry:
                 continue
             self._derived.add(name)
             obj = self.pm.get_plugin(name)
-            with _plugin_output_to_stderr():
-                error = self._collect(obj, info, "register_derived_models", "model")
+            error = self._collect(obj, info, "register_derived_models", "model")
             if error is not None:
                 self.pm.unregister(obj)
                 self._withdraw(info)
@@ -235,25 +233,24 @@ class Registry:
         """Register one plugin object and collect its models and robots."""
         if info.name in self.plugins:
             info.name = f"{info.name}@{info.target}"
-        with _plugin_output_to_stderr():
-            try:
-                self.pm.register(obj, name=info.name)
-                self.pm.check_pending()
-                if not self.pm.get_hookcallers(obj):
-                    raise PluginError(NO_HOOKS)
-            except BaseException as exc:  # noqa: BLE001 - includes pluggy.PluginValidationError
-                if self.pm.is_registered(obj):
-                    self.pm.unregister(obj)
-                self._fail(info, "validate", exc)
+        try:
+            self.pm.register(obj, name=info.name)
+            self.pm.check_pending()
+            if not self.pm.get_hookcallers(obj):
+                raise PluginError(NO_HOOKS)
+        except Exception as exc:  # noqa: BLE001 - includes pluggy.PluginValidationError
+            if self.pm.is_registered(obj):
+                self.pm.unregister(obj)
+            self._fail(info, "validate", exc)
+            return None
+        for hook_name, kind in (("register_models", "model"), ("register_robots", "robot"),
+                                ("register_reading_kinds", "kind")):
+            error = self._collect(obj, info, hook_name, kind)
+            if error is not None:
+                self.pm.unregister(obj)
+                self._withdraw(info)
+                self._fail(info, hook_name, error)
                 return None
-            for hook_name, kind in (("register_models", "model"), ("register_robots", "robot"),
-                                    ("register_reading_kinds", "kind")):
-                error = self._collect(obj, info, hook_name, kind)
-                if error is not None:
-                    self.pm.unregister(obj)
-                    self._withdraw(info)
-                    self._fail(info, hook_name, error)
-                    return None
         self.plugins[info.name] = info
         return info
 
@@ -263,25 +260,42 @@ class Registry:
         others = [p for p in self.pm.get_plugins() if p is not plugin]
         return self.pm.subset_hook_caller(hook_name, remove_plugins=others)
 
+    def _run(self, info: PluginInfo, stage: str, function, *args, **kwargs):
+        """``(result, None)`` of plugin code run through the boundary, or ``(None, error)``:
+        what the plugin raised, or the :class:`KinmodelsError` kinmodels raised about it."""
+        try:
+            return call_plugin(info.name, stage, function, *args, **kwargs), None
+        except KinmodelsError as exc:
+            return None, getattr(exc, "raised", exc)
+
     def _collect(self, obj, info: PluginInfo, hook_name: str, kind: str) -> BaseException | None:
         """Call one plugin's ``hook_name`` and accept what it registers; the exception that
         stopped it, if any (its accepted items stay in ``info``, for withdrawal)."""
         staged: list = []
-        try:
-            kwargs = ({"lookup": self._registered_model}
-                      if hook_name == "register_derived_models" else {})
-            self._plugin_hook(obj, hook_name)(register=staged.append, **kwargs)
-            for item in staged:
-                self._accept(item, info, kind)
-        except BaseException as exc:  # noqa: BLE001 - SystemExit while registering included
-            return exc
+        kwargs = {"lookup": self._registered_convention} if kind == "model" else {}
+        hook = self._plugin_hook(obj, hook_name)
+        _, error = self._run(info, hook_name, hook, register=staged.append,
+                             **(kwargs if hook_name == "register_derived_models" else {}))
+        if error is not None:
+            return error
+        for item in staged:
+            _, error = self._run(info, hook_name, self._accept, item, info, kind)
+            if error is not None:
+                return error
         return None
 
-    def _registered_model(self, name: str) -> Model:
+    def _registered_convention(self, name: str) -> Model:
+        """A registered model's convention (the plugin's object, for a derived model to
+        build on); :class:`UnknownModelError` if there is none."""
         try:
-            return self.models[name]
+            return self.models[name].convention
         except (KeyError, TypeError):
             raise UnknownModelError(str(name), list(self.models)) from None
+
+    def convention(self, name: str) -> Model:
+        """The plugin's own object of the model ``name`` (:meth:`model`'s convention), for
+        code that builds a model on another (the ``lookup`` of ``model_from_name``)."""
+        return self.model(name).convention
 
     def _accept(self, item, info: PluginInfo, kind: str) -> None:
         table, owner, names = {
@@ -293,13 +307,7 @@ class Registry:
 
             check_reading_kind(item, self.kind_columns())
         if kind == "model":
-            if inspect.isclass(item) and issubclass(item, Model):
-                item = item()
-            if not isinstance(item, Model):
-                raise PluginError(f"register() was given {item!r}, not a kinmodels.Model")
-            for attr in ("summary", "reference"):
-                if not isinstance(getattr(item, attr, None), str) or not getattr(item, attr):
-                    raise PluginError(f"model {item.name!r} has no {attr}")
+            item = checked_model(item)
         name = getattr(item, "name", None)
         if not isinstance(name, str) or not _NAME.match(name):
             raise PluginError(f"{kind} name {name!r} is not a lower-case identifier "
@@ -323,8 +331,6 @@ class Registry:
     def _fail(self, info: PluginInfo, stage: str, exc: BaseException) -> None:
         if isinstance(exc, SystemExit):
             error = f"SystemExit({exc.code!r}): the plugin tried to end the process"
-        elif not isinstance(exc, Exception):
-            error = f"{type(exc).__name__} raised by the plugin"
         else:
             error = f"{type(exc).__name__}: {exc}"
         if len(error) > MAX_FAILURE_MESSAGE:  # the whole text stays in ``detail``
@@ -348,18 +354,10 @@ def is_file_target(target: str) -> bool:
     return target.endswith(".py") or any(sep in target for sep in seps)
 
 
-@contextlib.contextmanager
-def _plugin_output_to_stderr():
-    """Send what plugin code prints to standard error, so that it cannot mix into a
-    command's output (``kinmodels fk --json``)."""
-    with contextlib.redirect_stdout(sys.stderr):
-        yield
-
-
 def _import_file(path: Path):
     """Import a loose ``.py`` file under a private module name."""
     if not path.is_file():
-        raise FileNotFoundError(f"no such plugin file: {path}")
+        raise PluginError(f"no such plugin file: {path}")
     mod_name = "kinmodels_user_" + re.sub(r"\W", "_", str(path.resolve()))
     if mod_name in sys.modules:
         return sys.modules[mod_name]

@@ -16,6 +16,7 @@ from kinmodels.errors import ModelContractError
 from kinmodels.kinematics import serial as _serial
 from kinmodels.kinematics import twists as _twists
 from kinmodels.kinematics.chain import Chain, Joint
+from kinmodels.kinematics.structure import StructureLike
 from kinmodels.model.contract import Model
 
 
@@ -29,7 +30,7 @@ class SerialLinkModel(Model):
     """
 
     @abc.abstractmethod
-    def link_constants(self, params: np.ndarray, structure: str) -> list[np.ndarray]:
+    def link_constants(self, params: np.ndarray, structure: StructureLike) -> list[np.ndarray]:
         """The ``n + 1`` constant transforms ``M_0 ... M_n`` (each ``(4, 4)``).
 
         Must be complex-step safe: only analytic numpy operations on ``params``."""
@@ -62,7 +63,8 @@ class SerialLinkModel(Model):
             return _twists.link_pose_jacobian(consts, self.joint_kinds(structure), q, derivs,
                                               params.size, self.joint_signs(structure))
         except ModelContractError as e:
-            raise ModelContractError(f"model {self.name!r}: {e}") from None
+            raise ModelContractError(str(e), model=self.name,
+                                     method="link_derivatives") from None
 
     def checked_link_derivatives(self, params, structure) -> list | None:
         """:meth:`link_derivatives` where they still describe this model's link product, one
@@ -74,8 +76,8 @@ class SerialLinkModel(Model):
         derivs = self.link_derivatives(params, structure)
         expected = len(self.joint_kinds(structure)) + 1
         if derivs is not None and len(derivs) != expected:
-            raise ModelContractError(f"model {self.name!r}: link_derivatives returned "
-                                     f"{len(derivs)} entries, expected {expected}")
+            raise ModelContractError(f"returned {len(derivs)} entries, expected {expected}",
+                                     model=self.name, method="link_derivatives")
         return derivs
 
     def _checked_constants(self, params, structure):
@@ -89,9 +91,9 @@ class SerialLinkModel(Model):
         if arr is None or arr.shape != (n + 1, 4, 4) or arr.dtype.kind not in "fiuc":
             shapes = ([np.shape(c) for c in consts] if isinstance(consts, (list, tuple))
                       else type(consts).__name__)
-            raise ModelContractError(
-                f"model {self.name!r}: link_constants returned {shapes}, expected {n + 1} "
-                f"transforms (4, 4) for {n} joints")
+            raise ModelContractError(f"returned {shapes}, expected {n + 1} transforms (4, 4) "
+                                     f"for {n} joints", model=self.name,
+                                     method="link_constants")
         return arr
 
     def _forward(self, params, q, structure):
@@ -99,7 +101,7 @@ class SerialLinkModel(Model):
                                     self.joint_kinds(structure), q, None,
                                     self.joint_signs(structure))
 
-    def joint_frames(self, params, structure: str) -> np.ndarray:
+    def joint_frames(self, params, structure: StructureLike) -> np.ndarray:
         """Frames ``F_1 ... F_n`` ``(n, 4, 4)`` at zero readings; then the tool pose ``(4, 4)``."""
         consts = self._checked_constants(np.asarray(params, dtype=float), structure)
         frames, acc = [], consts[0]

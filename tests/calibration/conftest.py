@@ -8,13 +8,16 @@ share reaches them as fixtures.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from kinmodels.calibration import calibrate
+from kinmodels.calibration import CalibrationProblem, FitOptions, calibrate
 from kinmodels.calibration.simulate import simulate
 from kinmodels.kinematics.screw import pose_from_vector
 from kinmodels.model.registry import load_registry
+from kinmodels.robots import resolve_nominal
 
 #: The camera recordings' noise: 2 mm per coordinate and 2 mrad per rotation component.
 CAMERA_SIGMA = 2e-3
@@ -47,15 +50,19 @@ def camera_job(registry):
 
 @pytest.fixture(scope="package")
 def fit(registry):
-    """``fit(name, robot, measurements, **calibrate options)`` from the robot's nominal, with
-    its joint limits and the camera's noise unless told otherwise."""
+    """``fit(name, robot, measurements, **options)`` from the robot's nominal
+    (:func:`~kinmodels.robots.resolve_nominal`: its joint limits and torques), with the
+    camera's noise unless told otherwise: ``joint_limits`` replaces the robot's,
+    ``validation`` holds readings out, the other keywords are
+    :class:`~kinmodels.calibration.FitOptions` fields."""
 
-    def run(name, robot, meas, **kw):
-        model = registry.model(name)
-        chain = robot.chain()
-        args = dict(sigma_position=CAMERA_SIGMA, sigma_orientation=CAMERA_SIGMA,
-                    joint_limits=robot.joint_limits())
-        return calibrate(model, model.from_screw(chain), model.structure_for(chain), meas,
-                         **(args | kw))
+    def run(name, robot, meas, *, joint_limits=None, validation=None, **kw):
+        nominal = resolve_nominal(robot)
+        if joint_limits is not None:
+            nominal = dataclasses.replace(nominal, joint_limits=np.asarray(joint_limits))
+        options = FitOptions(**(dict(sigma_position=CAMERA_SIGMA,
+                                     sigma_orientation=CAMERA_SIGMA) | kw))
+        return calibrate(CalibrationProblem.from_measurements(
+            registry.model(name), nominal, meas, options, validation=validation))
 
     return run

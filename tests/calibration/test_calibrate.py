@@ -6,11 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kinmodels.calibration import calibrate
+from kinmodels.calibration import CalibrationProblem, FitOptions, calibrate
 from kinmodels.calibration.problem import Problem
 from kinmodels.calibration.simulate import simulate
 from kinmodels.errors import CalibrationError, MeasurementFileError
 from kinmodels.model.registry import load_registry
+from kinmodels.robots import resolve_nominal
 
 #: The acceptance job's noise: 0.05 mm per coordinate, and 5e-5 rad per rotation component
 #: (the same noise at the PUMA's ~1 m reach).
@@ -43,11 +44,16 @@ def _job(chain, **kw):
     return simulate(chain, **(args | kw))
 
 
+def _calibrated(model, nominal, meas, *, start=None, **options):
+    """``model`` calibrated on ``meas`` from the ``nominal`` chain (or ``start``), with these
+    :class:`FitOptions`."""
+    return calibrate(CalibrationProblem.from_measurements(model, nominal, meas,
+                                                          FitOptions(**options), start=start))
+
+
 def _fit(registry, name, chain, meas, **kw):
-    model = registry.model(name)
-    structure = model.structure_for(chain)
-    return calibrate(model, model.from_screw(chain), structure, meas, sigma_position=SIGMA_P,
-                     sigma_orientation=SIGMA_R, markers=MARKER, **kw)
+    return _calibrated(registry.model(name), chain, meas, sigma_position=SIGMA_P,
+                       sigma_orientation=SIGMA_R, markers=MARKER, **kw)
 
 
 @pytest.mark.parametrize("name", ["dh", "mdh"])
@@ -158,9 +164,8 @@ def test_three_markers_kfold_and_correlations(registry, puma):
     markers = {"a": [0.1, 0, 0.05], "b": [-0.05, 0.087, 0.05], "c": [-0.05, -0.087, 0.05]}
     sim = simulate(puma, count=60, kind="point", markers=markers, position_noise=SIGMA_P,
                    seed=6)
-    model = registry.model("mdh")
-    result = calibrate(model, model.from_screw(puma), model.structure_for(puma),
-                       sim.measurements, sigma_position=SIGMA_P, markers=markers, kfold=3)
+    result = _calibrated(registry.model("mdh"), puma, sim.measurements,
+                         sigma_position=SIGMA_P, markers=markers, kfold=3)
     assert result.validation_source == "3-fold"
     assert result.validation_after.position_rms < 1.2 * np.sqrt(3) * SIGMA_P
     assert result.validation_before.position_rms > 10 * result.validation_after.position_rms
@@ -195,9 +200,9 @@ def test_poe_held_to_lower_pairs(registry, puma):
         _fit(registry, "dh", puma, sim.measurements, lower_pair=True)
     # a start that no lower-pair chain holds (the unconstrained fit) is a start like any other
     model = registry.model("poe")
-    again = calibrate(model, free.params, model.structure_for(puma), sim.measurements,
-                      sigma_position=SIGMA_P, sigma_orientation=SIGMA_R, markers=free.markers,
-                      frame=free.frame)
+    again = _calibrated(model, None, sim.measurements,
+                        start=(free.params, model.structure_for(puma)), sigma_position=SIGMA_P,
+                        sigma_orientation=SIGMA_R, markers=free.markers, frame=free.frame)
     assert abs(again.validation_after.position_rms - free.validation_after.position_rms) \
         < 1e-3 * SIGMA_P
 
@@ -231,10 +236,10 @@ def test_bent_bar_and_eccentric_gear_need_the_higher_pair_model():
     clean = simulate(ex.nominal_chain(), position_noise=0.0, **job).measurements
     drawn = np.sqrt(np.mean(np.sum((meas.positions - clean.positions)[test] ** 2, axis=1)))
     kw = dict(sigma_position=noise[0], sigma_orientation=noise[1])
-    lower = calibrate(mdh, nominal, structure, meas, **kw)
+    lower = _calibrated(mdh, None, meas, start=(nominal, structure), **kw)
     model = ex.higher_pair_model()
     p0 = np.concatenate([nominal, np.zeros(len(model.coefficient_indices(structure)))])
-    higher = calibrate(model, p0, structure, meas, **kw)
+    higher = _calibrated(model, None, meas, start=(p0, structure), **kw)
     # 34 unknowns from 360 equations add ~5% to the RMS; 40 held-out poses scatter it by ~6%
     assert higher.validation_after.position_rms < (1 + 2 * FLOOR_MARGIN) * drawn
     assert lower.validation_after.position_rms > 4 * higher.validation_after.position_rms
@@ -280,19 +285,17 @@ SEVERAL = 3.0
 def ur10_job(registry):
 
     robot = registry.robot("ur10")
-    chain, torques = robot.chain(), robot.torque_function()
+    chain, torques = robot.chain(), resolve_nominal(robot).torques
     sim = simulate(chain, count=150, test_count=100, position_noise=UR10_SIGMA,
                    orientation_noise=UR10_SIGMA, kind="pose", markers={"t": [0, 0, 0.1]},
                    seed=1, compliance=UR10_COMPLIANCE * 1e-6, backlash=np.full(6, UR10_BACKLASH),
                    torques=torques, payload=(5.0, np.array([0.05, 0.0, 0.1])),
                    test_payload=(12.0, np.array([0.0, 0.05, 0.15])))
 
-    def run(name):
-        model = registry.model(name)
-        return calibrate(model, model.from_screw(chain), model.structure_for(chain),
-                         sim.measurements, sigma_position=UR10_SIGMA,
-                         sigma_orientation=UR10_SIGMA, markers={"t": [0, 0, 0.1]},
-                         torques=torques)
+    def run(name):  # the nominal's torques: the robot's URDF, as the simulation's
+        return _calibrated(registry.model(name), resolve_nominal(robot), sim.measurements,
+                           sigma_position=UR10_SIGMA, sigma_orientation=UR10_SIGMA,
+                           markers={"t": [0, 0, 0.1]})
 
     return run("mdh"), run("mdh+compliance+backlash")
 
@@ -321,8 +324,8 @@ def test_compliances_and_backlash_recovered_within_three_sigma(ur10_job):
 
 def test_a_bad_evaluation_limit_is_refused(registry, puma):
     meas = _job(puma, count=10, test_count=0).measurements
-    with pytest.raises(CalibrationError, match="max_iterations"):
-        _fit(registry, "dh", puma, meas, max_iterations=0)
+    with pytest.raises(CalibrationError, match="max_nfev"):
+        _fit(registry, "dh", puma, meas, max_nfev=0)
 
 
 def test_a_model_of_per_joint_choices_reports_its_structure_as_text(registry, puma):
@@ -347,19 +350,16 @@ def test_changes_of_angles_wrap_and_an_overstated_noise_is_named(registry, puma)
     assert abs(change(turned) - 0.0035) < 1e-12
     assert change(Estimate("d1", "m", "model", 0.0, 2 * np.pi, 0.0, "identified")) == 2 * np.pi
     sim = _job(puma, count=40, test_count=0)
-    model = registry.model("cpc")
-    result = calibrate(model, model.from_screw(puma), model.structure_for(puma),
-                       sim.measurements, sigma_position=0.05, sigma_orientation=0.05,
-                       markers=MARKER)  # 50 mm stated for 0.05 mm drawn
+    result = _calibrated(registry.model("cpc"), puma, sim.measurements, sigma_position=0.05,
+                         sigma_orientation=0.05, markers=MARKER)  # 50 mm for 0.05 mm drawn
     assert any("larger than the real one" in d for d in result.diagnoses), result.diagnoses
 
 
 def test_a_marker_the_readings_do_not_have_is_refused(registry, puma):
     sim = _job(puma, count=20, test_count=0)
-    model = registry.model("cpc")
     with pytest.raises(CalibrationError, match=r"markers \['x'\] given"):
-        calibrate(model, model.from_screw(puma), model.structure_for(puma), sim.measurements,
-                  sigma_position=SIGMA_P, markers={"x": [0, 0, 0.1]})
+        _calibrated(registry.model("cpc"), puma, sim.measurements, sigma_position=SIGMA_P,
+                    markers={"x": [0, 0, 0.1]})
 
 
 def test_kfold_beside_held_out_readings_says_it_was_not_run(registry, puma):

@@ -7,12 +7,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from kinmodels.calibration import calibrate
+from kinmodels.calibration import CalibrationProblem, FitOptions, calibrate
 from kinmodels.calibration.simulate import simulate
 
 #: The jobs' noise: 0.05 mm per coordinate and 5e-5 rad per rotation component, as in
 #: tests/calibration/test_calibrate.py.
 SIGMA_P = 5e-5
+
+
+def _calibrated(model, chain, meas, **options):
+    """``model`` calibrated from the nominal ``chain`` with these FitOptions."""
+    return calibrate(CalibrationProblem.from_measurements(model, chain, meas,
+                                                          FitOptions(**options)))
 
 
 #: A fit that stops early leaves residuals several times the noise: the 20-reading PUMA job
@@ -28,12 +34,11 @@ def test_default_evaluation_limit_converges_a_20_reading_puma_job(registry):
     meas = simulate(puma, count=20, kind="point", seed=0, limits=limits,
                     position_noise=SIGMA_P).measurements
     model = registry.model("dh")
-    nominal, structure = model.from_screw(puma), model.structure_for(puma)
-    cut = calibrate(model, nominal, structure, meas, sigma_position=SIGMA_P, max_iterations=2)
-    assert not cut.converged and any("stopped after 2 evaluations" in d for d in cut.diagnoses)
+    cut = _calibrated(model, puma, meas, sigma_position=SIGMA_P, max_nfev=2)
+    assert not cut.converged and cut.nfev == 2
+    assert any("stopped after 2 evaluations" in d for d in cut.diagnoses)
     for limit in (100, None):
-        result = calibrate(model, nominal, structure, meas, sigma_position=SIGMA_P,
-                           max_iterations=limit)
+        result = _calibrated(model, puma, meas, sigma_position=SIGMA_P, max_nfev=limit)
         assert result.converged, result.message
         assert result.residual_scale < CONVERGED_SCALE
         assert not any("stopped after" in d for d in result.diagnoses)
@@ -56,10 +61,9 @@ def test_a_stalled_dh_family_fit_restarts_from_the_pilot(registry):
                    orientation_noise=SIGMA_P, kind="pose", seed=4, limits=limits)
     fits = {}
     for name, limit in (("mdh", SHORT_LIMIT), ("cpc", None), ("mdh-free", None)):
-        model = registry.model(name.split("-")[0])
-        fits[name] = calibrate(model, model.from_screw(chain), model.structure_for(chain),
-                               sim.measurements, sigma_position=SIGMA_P,
-                               sigma_orientation=SIGMA_P, max_iterations=limit)
+        fits[name] = _calibrated(registry.model(name.split("-")[0]), chain, sim.measurements,
+                                 sigma_position=SIGMA_P, sigma_orientation=SIGMA_P,
+                                 max_nfev=limit)
     assert fits["mdh"].residual_scale < 1.2
     assert any("restarted from a proportional pilot" in d for d in fits["mdh"].diagnoses)
     # the same robot fitted: equal held-out errors to 1e-3 of the noise; also without a limit,
@@ -72,10 +76,8 @@ def test_a_stalled_dh_family_fit_restarts_from_the_pilot(registry):
     # a parameter the user holds stays at its value, and the restart still runs: the pilot's
     # robot converted by from_screw, the held parameter put back (DH's theta1 only adds to
     # the base's turn: holding it costs nothing)
-    model = registry.model("dh")
-    fixed = calibrate(model, model.from_screw(chain), model.structure_for(chain),
-                      sim.measurements, sigma_position=SIGMA_P, sigma_orientation=SIGMA_P,
-                      fix=["theta1"], max_iterations=SHORT_LIMIT)
+    fixed = _calibrated(registry.model("dh"), chain, sim.measurements, sigma_position=SIGMA_P,
+                        sigma_orientation=SIGMA_P, fix=["theta1"], max_nfev=SHORT_LIMIT)
     est = {e.name: e for e in fixed.estimates}
     assert est["theta1"].status == "fixed" and est["theta1"].value == est["theta1"].nominal
     assert fixed.residual_scale < 1.2
@@ -118,7 +120,6 @@ def test_a_pilot_fit_no_better_than_the_first_is_not_kept(registry):
     sim = simulate(puma, count=100, test_count=50, position_noise=SIGMA_P,
                    orientation_noise=SIGMA_P, kind="pose", seed=1)
     model = registry.model("dh")
-    args = (model, model.from_screw(puma), model.structure_for(puma), sim.measurements)
     real = restart_module.pilot_start
     for fix, runs in ((["theta1"], True), ([], False)):
         calls = []
@@ -129,7 +130,8 @@ def test_a_pilot_fit_no_better_than_the_first_is_not_kept(registry):
 
         restart_module.pilot_start = counting
         try:
-            result = calibrate(*args, sigma_position=SIGMA_P, fix=fix)
+            result = _calibrated(model, puma, sim.measurements, sigma_position=SIGMA_P,
+                                 fix=fix)
         finally:
             restart_module.pilot_start = real
         assert bool(calls) == runs
@@ -145,8 +147,7 @@ def test_a_marker_the_user_fixes_stays_where_stated(registry):
     sim = simulate(chain, count=60, position_noise=SIGMA_P, kind="point", seed=4,
                    limits=robot.joint_limits(), markers=markers)
     stated = {"1": markers["1"], "2": [0.03, -0.068, 0.12]}  # 1 mm off, held by the user
-    model = registry.model("mdh")
-    result = calibrate(model, model.from_screw(chain), model.structure_for(chain),
-                       sim.measurements, sigma_position=SIGMA_P, markers=stated,
-                       fix=["marker2_x", "marker2_y", "marker2_z"])
+    result = _calibrated(registry.model("mdh"), chain, sim.measurements,
+                         sigma_position=SIGMA_P, markers=stated,
+                         fix=["marker2_x", "marker2_y", "marker2_z"])
     np.testing.assert_array_equal(result.markers["2"], stated["2"])

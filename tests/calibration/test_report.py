@@ -9,7 +9,7 @@ import re
 import numpy as np
 import pytest
 
-from kinmodels.calibration import calibrate
+from kinmodels.calibration import CalibrationProblem, FitOptions, calibrate
 from kinmodels.calibration.report import ReportError, write_report
 from kinmodels.calibration.simulate import simulate
 
@@ -29,9 +29,9 @@ def job():
     model = reg.model("dh")
     sim = simulate(chain, count=60, test_count=30, kind="pose", markers={"1": MARKER},
                    orientation_noise=1e-4, seed=5)
-    result = calibrate(model, model.from_screw(chain), model.structure_for(chain),
-                       sim.measurements, sigma_position=5e-5, sigma_orientation=1e-4,
-                       markers={"1": MARKER})
+    options = FitOptions(sigma_position=5e-5, sigma_orientation=1e-4, markers={"1": MARKER})
+    result = calibrate(CalibrationProblem.from_measurements(model, chain, sim.measurements,
+                                                            options))
     return model, sim.measurements, result
 
 

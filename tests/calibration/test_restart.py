@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-import kinmodels.calibration.fit as fit_module
+import kinmodels.calibration.stages as stages_module
 from kinmodels.calibration.simulate import simulate
 from kinmodels.cli.main import main
 
@@ -23,8 +23,8 @@ SAME_CHI2_RTOL = 1e-6
 def no_restart(monkeypatch):
     """Calibration with the restart switched off: the fit from the nominal as it stops."""
     def off():
-        monkeypatch.setattr(fit_module, "restart_if_stuck",
-                            lambda model, structure, nominal, problem, fit, *a, **k: (fit, None))
+        monkeypatch.setattr(stages_module, "restart",
+                            lambda problem, unknowns, fitted: (fitted, None))
     return off
 
 
@@ -66,9 +66,9 @@ SHORT_LIMIT = 6
 
 
 def test_a_model_of_per_reading_inputs_restarts_too(compliance_job, fit, no_restart):
-    robot, sim, torques = compliance_job
+    robot, sim, _ = compliance_job  # the robot's own torques, as the simulation's
     kw = dict(sigma_position=2e-5, sigma_orientation=2e-5, markers={"t": [0, 0, 0.1]},
-              torques=torques, baselines=False, max_iterations=SHORT_LIMIT)
+              baselines=False, max_nfev=SHORT_LIMIT)
     result = fit("mdh+compliance+backlash", robot, sim.measurements, **kw)
     floor = np.sqrt(3) * 2e-5
     assert result.validation_after.position_rms < 1.1 * floor

@@ -9,25 +9,27 @@ import json
 import numpy as np
 from click.testing import CliRunner
 
-import kinmodels.calibration.fit as fit_module
+import kinmodels.calibration.stages as stages_module
+from kinmodels.calibration import CalibrationProblem, FitOptions
 from kinmodels.calibration.select import select
 from kinmodels.calibration.simulate import simulate
 from kinmodels.cli.main import main
 from kinmodels.io.measurements import measurements_to_csv
+from kinmodels.robots import resolve_nominal
 
 
-def _models(registry, chain, names):
-    return [(m, m.from_screw(chain), m.structure_for(chain))
-            for m in (registry.model(n) for n in names)]
+def _problems(registry, robot, names, meas, **options):
+    """One problem per model named, from ``robot``'s nominal, on the same readings."""
+    return [CalibrationProblem.from_measurements(registry.model(n), resolve_nominal(robot),
+                                                 meas, FitOptions(**options)) for n in names]
 
 
 def test_complete_conventions_tie_and_the_first_fewest_is_chosen(registry):
     robot = registry.robot("puma560")
     sim = simulate(robot.chain(), count=100, kind="point", markers={"t": [0.05, 0.03, 0.1]},
                    position_noise=5e-5, seed=1, limits=robot.joint_limits())
-    sel = select(_models(registry, robot.chain(), ["dh", "mdh", "cpc"]), sim.measurements,
-                 sigma_position=5e-5, markers={"t": [0.05, 0.03, 0.1]},
-                 joint_limits=robot.joint_limits())
+    sel = select(_problems(registry, robot, ["dh", "mdh", "cpc"], sim.measurements,
+                           sigma_position=5e-5, markers={"t": [0.05, 0.03, 0.1]}))
     labels = [c.label for c in sel.candidates]
     assert labels == ["frames only", "joint offsets", "dh", "mdh", "cpc"]
     geometric = sel.candidates[2:]
@@ -46,19 +48,19 @@ def test_with_few_readings_the_simpler_level_is_chosen(registry):
     sim = simulate(robot.chain(), count=17, kind="point", markers={"m": [0, 0.05, 0.1]},
                    position_noise=1e-3, seed=7, limits=robot.joint_limits(),
                    frame=pose_from_vector([2.0, 0.5, -0.3, 0, 0, 1.0]))
-    sel = select(_models(registry, robot.chain(), ["poe", "cpc"]), sim.measurements,
-                 sigma_position=1e-3, joint_limits=robot.joint_limits())
+    sel = select(_problems(registry, robot, ["poe", "cpc"], sim.measurements,
+                           sigma_position=1e-3))
     assert sel.choice.level in ("frames", "offsets")
     assert sel.choice.unknowns < min(c.unknowns for c in sel.candidates[2:])
 
 
 def test_two_complete_conventions_that_disagree_are_named(registry, camera_job, monkeypatch):
     robot, sim = camera_job(count=23, test_count=0, seed=2)
-    monkeypatch.setattr(fit_module, "restart_if_stuck",
-                        lambda model, structure, nominal, problem, fit, *a, **k: (fit, None))
-    sel = select(_models(registry, robot.chain(), ["hayati", "cpc"]), sim.measurements,
-                 sigma_position=2e-3, sigma_orientation=2e-3, fix=["frame"],
-                 accept=("misfit",), joint_limits=robot.joint_limits())
+    monkeypatch.setattr(stages_module, "restart",
+                        lambda problem, unknowns, fitted: (fitted, None))
+    sel = select(_problems(registry, robot, ["hayati", "cpc"], sim.measurements,
+                           sigma_position=2e-3, sigma_orientation=2e-3, fix=["frame"],
+                           accept=("misfit",)))
     assert any("cpc and hayati are complete conventions of the same robots" in n
                for n in sel.notes), sel.notes
 

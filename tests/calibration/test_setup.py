@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from kinmodels.calibration import calibrate
+from kinmodels.calibration import CalibrationProblem, FitOptions
 from kinmodels.errors import CalibrationError, MeasurementFileError
 
 
@@ -39,10 +39,11 @@ def test_joint_offsets_need_a_lower_pair_nominal(registry, camera_job):
     params = model.from_screw(robot.chain())
     names = list(model.parameter_names(model.structure_for(robot.chain())))
     params[names.index("xi1_wx")] += 0.01  # a twist no revolute joint has
+    options = FitOptions(sigma_position=2e-3, sigma_orientation=2e-3, level="offsets")
     with pytest.raises(CalibrationError, match="level 'offsets' moves the zeros of a nominal "
                                                "lower-pair chain"):
-        calibrate(model, params, model.structure_for(robot.chain()), sim.measurements,
-                  sigma_position=2e-3, sigma_orientation=2e-3, level="offsets")
+        CalibrationProblem.from_measurements(model, None, sim.measurements, options,
+                                             start=(params, model.structure_for(robot.chain())))
 
 
 def test_a_prior_on_a_group_is_refused_naming_its_unknowns(camera_job, fit):

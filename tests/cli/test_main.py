@@ -136,7 +136,6 @@ def test_an_interrupt_is_neither_success_nor_a_failed_check(cli, fixtures_dir):
 @pytest.mark.parametrize("fixture,says", [
     ("broken_import.py", "ModuleNotFoundError"),
     ("exits_at_import.py", "SystemExit(0)"),
-    ("interrupts_at_import.py", "KeyboardInterrupt"),
     ("exits_in_register.py", "failed at register_models"),
 ])
 def test_a_plugin_that_fails_to_load_is_reported_by_every_command(cli, fixtures_dir, tmp_path,
@@ -147,6 +146,13 @@ def test_a_plugin_that_fails_to_load_is_reported_by_every_command(cli, fixtures_
     assert out.exit_code == 2
     assert f"plugin {fixture[:-3]!r}" in out.stderr and says in out.stderr
     assert not (tmp_path / "never-written.json").exists()
+
+
+@pytest.mark.parametrize("command", [("models",), ("fk", "dh", "--robot", "ur5")])
+def test_an_interrupt_while_plugins_load_exits_130(cli, fixtures_dir, command):
+    out = cli("--plugin", fixtures_dir / "interrupts_at_import.py", *command)
+    assert out.exit_code == EXIT_INTERRUPTED and "interrupted" in out.stderr
+    assert "Traceback" not in out.output
 
 
 def test_plugin_prints_do_not_corrupt_json(cli, fixtures_dir, tmp_path):

@@ -331,7 +331,7 @@ class _InexactJacobianMDH:
     ERROR = 1e-6
 
     def __new__(cls, reg):
-        base = type(reg.model("mdh"))
+        base = type(reg.model("mdh").convention)
 
         class Inexact(base):
             name = "mdh_inexact"

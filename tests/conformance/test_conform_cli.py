@@ -107,12 +107,15 @@ def test_broken_plugin_target_exits_2_naming_it(cli, fixtures_dir):
     assert other.exit_code == 2 and "broken_import" in other.stderr
 
 
-@pytest.mark.parametrize("plugin", ["exits_at_import.py", "interrupts_at_import.py"])
-def test_a_plugin_exiting_or_interrupting_at_import_exits_2_under_a_gate(cli, fixtures_dir,
-                                                                       plugin):
-    out = cli("conform", fixtures_dir / plugin, "--fail-under", "0.99")
+def test_a_plugin_exiting_at_import_exits_2_under_a_gate(cli, fixtures_dir):
+    out = cli("conform", fixtures_dir / "exits_at_import.py", "--fail-under", "0.99")
     assert out.exit_code == 2, out.output
-    assert plugin.removesuffix(".py") in out.stderr
+    assert "exits_at_import" in out.stderr
+
+
+def test_an_interrupt_at_import_is_neither_a_pass_nor_a_failed_gate(cli, fixtures_dir):
+    out = cli("conform", fixtures_dir / "interrupts_at_import.py", "--fail-under", "0.99")
+    assert out.exit_code == 130 and "interrupted" in out.stderr, out.output
 
 
 def test_a_file_named_like_a_model_does_not_shadow_it(cli, tmp_path, monkeypatch):

@@ -133,14 +133,14 @@ def test_a_model_error_outside_the_checks_is_charged_to_the_model():
     registry = load_registry()
     options = cells.Options(samples=2, families=("generic",))
 
-    class Broken(type(registry.model("poe"))):
+    class Broken(type(registry.model("poe").convention)):
         name = "broken-applicability"
 
         def inapplicable_properties(self):
             raise RuntimeError("no idea")
 
     cell = cells.measure_cell(Broken(), "completeness", "generic", options, registry)
-    assert cell.status == "crashed" and "inapplicable_properties raised RuntimeError" in cell.error
+    assert cell.status == "crashed" and "inapplicable_properties: raised RuntimeError" in cell.error
 
 
 def test_workers_are_bounded_by_the_machine():

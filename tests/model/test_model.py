@@ -176,7 +176,7 @@ def test_exact_jacobian_is_not_inherited_by_a_subclass_that_changes_the_product(
 
     dh = load_registry().model("dh")
 
-    class Extended(type(dh)):
+    class Extended(type(dh.convention)):
         def link_constants(self, params, structure):
             consts = super().link_constants(params, structure)
             consts[-1] = consts[-1] @ trans_x(0.1)
@@ -196,5 +196,5 @@ class NamesNotParameters(PlanarLinks):
 
 
 def test_parameters_that_are_not_parameter_entries_are_a_contract_error():
-    with pytest.raises(ModelContractError, match=r"'names_not_parameters'.*parameters returned 'a1'"):
+    with pytest.raises(ModelContractError, match=r"'names_not_parameters'.*parameters: returned 'a1'"):
         NamesNotParameters().forward(np.zeros(4), np.zeros(2), "RR")

@@ -41,7 +41,6 @@ def test_unknown_names_suggest_close_matches(registry):
     ("clashing_name.py", "register_models", "already registered"),
     ("not_a_model.py", "register_models", "not a kinmodels.Model"),
     ("exits_at_import.py", "import", "SystemExit(0)"),
-    ("interrupts_at_import.py", "import", "KeyboardInterrupt"),
     ("exits_in_register.py", "register_models", "SystemExit(0)"),
 ])
 def test_faulty_plugin_is_reported_and_others_load(fixture, stage, text, fixtures_dir):
@@ -51,7 +50,14 @@ def test_faulty_plugin_is_reported_and_others_load(fixture, stage, text, fixture
     assert failure.stage == stage and text in failure.error
     assert failure.name == fixture[:-3] and failure.source == "file"
     assert "partial_model" not in reg.models  # partial registrations are withdrawn
-    assert reg.models["dh"].__class__.__module__ == "kinmodels.plugins.dh"
+    assert type(reg.models["dh"].convention).__module__ == "kinmodels.plugins.dh"
+
+
+def test_an_interrupt_while_loading_is_the_user_s_and_ends_the_loading(fixtures_dir):
+    """As in pluggy and pytest: a KeyboardInterrupt is never recorded as a plugin's failure
+    (kinmodels cannot tell the user's Ctrl-C from a plugin raising one)."""
+    with pytest.raises(KeyboardInterrupt):
+        load_registry(extra=[str(fixtures_dir / "interrupts_at_import.py")], strict=False)
 
 
 def test_derived_models_find_their_base_through_lookup(fixtures_dir):
@@ -62,7 +68,7 @@ def test_derived_models_find_their_base_through_lookup(fixtures_dir):
     assert reg.model_plugin["mdh_again"] == "derived_models"
     assert reg.models["mdh_again"].parameter_count("RR") == reg.models["mdh"].parameter_count("RR")
     assert reg.model_plugin["mdh+poly2"] == "higher_pair"
-    assert reg.models["mdh+poly2"].base is reg.models["mdh"]
+    assert reg.models["mdh+poly2"].base.convention is reg.models["mdh"].convention
 
 
 def test_failing_derived_hook_withdraws_the_whole_plugin(fixtures_dir):
@@ -158,7 +164,7 @@ def test_hooks_declaring_fewer_arguments_are_called_through_pluggy(fixtures_dir)
     reg = load_registry(extra=[str(fixtures_dir / "name_hooks.py")], strict=False)
     assert not reg.failures, [str(f) for f in reg.failures]  # register_robots() takes none
     model = reg.model("echo.anything")  # model_from_name(name) takes no lookup
-    assert isinstance(model, Model) and model.name == "echo.anything"
+    assert isinstance(model.convention, Model) and model.name == "echo.anything"
     assert reg.model_plugin["echo.anything"] == "name_hooks"
     assert reg.model("echo.anything") is model  # cached
     with pytest.raises(PluginError, match=r"'name_hooks'.*RuntimeError: grammar table missing"):

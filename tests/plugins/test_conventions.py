@@ -14,7 +14,7 @@ from kinmodels.io.pinocchio_bridge import pinocchio_forward
 from kinmodels.kinematics.chain import Chain, forward_kinematics
 from kinmodels.kinematics.sampling import RELATIONS, random_chain, random_structure
 from kinmodels.kinematics.screw import pose_error
-from kinmodels.model.contract import EXTRACTION_TOL, JointErrorModel, extraction_check_readings
+from kinmodels.model.contract import EXTRACTION_TOL, extraction_check_readings
 from kinmodels.model.inputs import neutral_inputs
 from kinmodels.model.registry import load_registry
 
@@ -29,7 +29,7 @@ N_RANDOM_CHAINS = 200
 CONFIGS = 8
 
 REGISTRY = load_registry(strict=True)
-MODELS = sorted(name for name, m in REGISTRY.models.items() if not isinstance(m, JointErrorModel))
+MODELS = sorted(name for name, m in REGISTRY.models.items() if not m.higher_pair)
 
 
 def random_chains():

@@ -261,9 +261,9 @@ def test_structure_dependent_errors_surface_in_parameters_and_forward():
 def test_bad_models_raise(reg):
     for name in ("poe", "mooring"):
         with pytest.raises(CorrectionError, match="no link frames"):
-            CorrectedModel(reg.model(name), {"*": JointCorrection("polynomial")})
+            CorrectedModel(reg.model(name).convention, {"*": JointCorrection("polynomial")})
     with pytest.raises(CorrectionError, match="no link frames"):
-        CorrectedModel(reg.model("mdh+poly2"), {"*": JointCorrection("polynomial")})
+        CorrectedModel(reg.model("mdh+poly2").convention, {"*": JointCorrection("polynomial")})
     with pytest.raises(CorrectionError, match="numbered from 1"):
         CorrectedModel(MDH(), {0: JointCorrection("polynomial")})
     with pytest.raises(CorrectionError, match="a joint number"):

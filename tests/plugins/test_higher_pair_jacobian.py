@@ -77,7 +77,7 @@ def _case(model, structure, seed, length=0.8):
 @pytest.mark.parametrize("family", sorted(FAMILIES))
 @pytest.mark.parametrize("base", BASES)
 def test_exact_jacobian_equals_complex_step(reg, base, family):
-    model = CorrectedModel(reg.model(base), {"*": FAMILIES[family]})
+    model = CorrectedModel(reg.model(base).convention, {"*": FAMILIES[family]})
     s, p, q, length = _case(model, "RPRP", 3)
     assert_exact_jacobian(model, p, q, s, length)
 
@@ -85,7 +85,7 @@ def test_exact_jacobian_equals_complex_step(reg, base, family):
 @pytest.mark.parametrize("base", SERIAL_BASES)
 def test_exact_jacobian_with_some_terms_on_some_joints(reg, base):
     # joint 3 uncorrected; joints 1 and 2 free different terms and families
-    model = CorrectedModel(reg.model(base), {
+    model = CorrectedModel(reg.model(base).convention, {
         1: JointCorrection("harmonic", terms=("dy", "rx", "rz"), order=1),
         2: JointCorrection("piecewise", terms=("dx", "dz"), degree=2, breakpoints=BREAKPOINTS),
         4: JointCorrection("polynomial", terms="ry", degree=3)})
@@ -150,7 +150,7 @@ def test_a_base_with_joint_signs_moves_its_joints_by_them():
 
 
 def test_a_subclass_changing_the_product_falls_back_to_complex_step(reg):
-    model = _ScaledCorrection(reg.model("mdh"), {"*": FAMILIES["harmonic"]})
+    model = _ScaledCorrection(reg.model("mdh").convention, {"*": FAMILIES["harmonic"]})
     s, p, q, length = _case(model, "RPR", 7)
     assert_checked_complex_step(model, s, p, q, length)
 

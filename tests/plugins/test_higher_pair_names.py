@@ -35,7 +35,7 @@ def test_registered_models(reg):
     assert reg.model("mdh+poly2").parameter_count("RRPRRR") == 4 * 6 + 12 + 6 * 18
     # first harmonic on the revolute joints only
     m = reg.model("mdh+harmonic1")
-    assert m.corrected_joints("RRPRRR") == [1, 2, 4, 5, 6]
+    assert m.convention.corrected_joints("RRPRRR") == [1, 2, 4, 5, 6]
 
 
 def test_name_parser(reg):
@@ -107,7 +107,7 @@ def test_cli_fk_takes_a_corrected_name():
 # ----------------------------------------------------------------------------- the harness's API
 def test_corrected_models_are_joint_error_models(reg):
     model = reg.model("mdh+poly2")
-    assert isinstance(model, JointErrorModel) and model.base.name == "mdh"
+    assert isinstance(model.convention, JointErrorModel) and model.base.name == "mdh"
     assert model.inapplicable_properties() == {"completeness": JOINT_ERROR_NOT_APPLICABLE,
                                                "equivalence": JOINT_ERROR_NOT_APPLICABLE}
     assert reg.model("mdh").inapplicable_properties() == {}
@@ -117,11 +117,11 @@ def test_corrected_models_are_joint_error_models(reg):
 
 
 def test_model_from_name_hook_answers_only_its_grammar(reg):
-    assert model_from_name("mdh", reg.model) is None
-    assert model_from_name("mdh+spline:2", reg.model) is None  # another plugin may claim it
-    assert model_from_name(5, reg.model) is None
-    built = model_from_name("dh+harmonic:2", reg.model)
-    assert built.name == "dh+harmonic:2" and built.base is reg.model("dh")
+    assert model_from_name("mdh", reg.convention) is None
+    assert model_from_name("mdh+spline:2", reg.convention) is None  # another plugin may claim it
+    assert model_from_name(5, reg.convention) is None
+    built = model_from_name("dh+harmonic:2", reg.convention)
+    assert built.name == "dh+harmonic:2" and built.base is reg.model("dh").convention
     assert reg.model("dh+poly:1").name == "dh+poly:1"
     assert reg.model_plugin["dh+poly:1"] == "higher_pair"
 

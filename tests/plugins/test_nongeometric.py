@@ -39,7 +39,7 @@ def _inputs(rng, n, count=COUNT):
 def _case(registry, base, effects, structure="RRPRRR", seed=0):
     rng = np.random.default_rng(seed)
     chain = random_chain(rng, structure)
-    model = NonGeometricModel(registry.model(base), effects)
+    model = NonGeometricModel(registry.model(base).convention, effects)
     s = model.structure_for(chain)
     p = model.from_screw(chain)
     nb = model.base_parameter_count(s)
@@ -49,7 +49,7 @@ def _case(registry, base, effects, structure="RRPRRR", seed=0):
 
 
 def test_names_build_models_over_any_lower_pair_base(registry):
-    model = registry.model("cpc+compliance+backlash")
+    model = registry.model("cpc+compliance+backlash").convention
     assert model.effects == ("backlash", "compliance")
     assert model.required_inputs("RRR") == ("direction", "torque")
     names = model.parameter_names("RRR")
@@ -58,14 +58,14 @@ def test_names_build_models_over_any_lower_pair_base(registry):
     assert {"mdh+compliance", "mdh+backlash", "mdh+compliance+backlash", "dh+transducer",
             "mdh+thermal"} <= set(registry.models)
     # the higher-pair grammar is left to its plugin
-    assert type(registry.model("mdh+poly1")).__name__ == "CorrectedModel"
+    assert type(registry.model("mdh+poly1").convention).__name__ == "CorrectedModel"
 
 
 def test_a_base_without_link_frames_is_refused(registry):
     with pytest.raises(ParameterError, match="not a lower-pair serial-link"):
-        NonGeometricModel(registry.model("poe"), ("compliance",))
+        NonGeometricModel(registry.model("poe").convention, ("compliance",))
     with pytest.raises(ParameterError, match="effects are distinct"):
-        NonGeometricModel(registry.model("mdh"), ("compliance", "compliance"))
+        NonGeometricModel(registry.model("mdh").convention, ("compliance", "compliance"))
 
 
 def test_missing_inputs_name_the_model_and_the_input(registry):
@@ -127,8 +127,8 @@ def test_higher_pair_harmonic_rz_term_is_gear_eccentricity(registry):
     eccentricity error of its reading (constant term zero)."""
     rng = np.random.default_rng(5)
     chain = random_chain(rng, "RRR")
-    transducer = NonGeometricModel(registry.model("mdh"), ("transducer",))
-    corrected = CorrectedModel(registry.model("mdh"),
+    transducer = NonGeometricModel(registry.model("mdh").convention, ("transducer",))
+    corrected = CorrectedModel(registry.model("mdh").convention,
                                {"R": JointCorrection("harmonic", order=1, terms=("rz",))})
     s = transducer.structure_for(chain)
     pt, pc = transducer.from_screw(chain), corrected.from_screw(chain)

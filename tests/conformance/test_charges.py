@@ -1,11 +1,11 @@
-"""conformance/calls.py: a model's exceptions become ModelContractError naming model and
-method; the harness's own exceptions stay what they are (a harness error, never the model's)."""
+"""Who the harness charges: a model's exceptions reach the checks as ModelContractError naming
+model and method (the plugin boundary of its checked facade), so they fail the geometry; the
+harness's own exceptions stay what they are (a harness error, never the model's)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from kinmodels.conformance import calls
 from kinmodels.conformance.completeness import check_completeness
 from kinmodels.conformance.equivalence import check_equivalence
 from kinmodels.conformance.proportionality import check_proportionality
@@ -15,6 +15,7 @@ from kinmodels.plugins.mdh import MDH
 
 from kinmodels.errors import ExtractionError, ModelContractError
 from kinmodels.kinematics.sampling import random_chain
+from kinmodels.model.checked import checked
 
 
 class IndexingDH(DH):
@@ -39,9 +40,9 @@ def generic_case(seed=0, structure="RRR"):
 
 
 def test_call_names_model_and_method_and_chains_the_cause():
-    with pytest.raises(ModelContractError, match=r"model 'dh_indexing': from_screw raised "
+    with pytest.raises(ModelContractError, match=r"model 'dh_indexing': from_screw: raised "
                                                  r"IndexError") as info:
-        calls.call(IndexingDH(), "from_screw", generic_case().chain)
+        checked(IndexingDH()).from_screw(generic_case().chain)
     assert isinstance(info.value.__cause__, IndexError)
 
 
@@ -53,33 +54,34 @@ def test_kinmodels_errors_pass_unchanged():
             raise ExtractionError("not this one")
 
     with pytest.raises(ExtractionError, match="not this one"):
-        calls.call(Refusing(), "from_screw", generic_case().chain)
+        checked(Refusing()).from_screw(generic_case().chain)
 
 
 def test_a_plugin_exit_is_a_broken_contract_and_an_interrupt_is_not():
     model = ExitingDH()
     p = np.zeros(model.parameter_count("RR"))
-    with pytest.raises(ModelContractError, match="forward raised SystemExit"):
-        calls.guarded(model).forward(p, np.zeros(2), "RR")
+    with pytest.raises(ModelContractError, match="forward: raised SystemExit"):
+        checked(model).forward(p, np.zeros(2), "RR")
 
     class Interrupted(DH):
         def _forward(self, params, q, structure):
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        calls.guarded(Interrupted()).forward(p, np.zeros(2), "RR")
+        checked(Interrupted()).forward(p, np.zeros(2), "RR")
 
 
-def test_guarded_models_keep_attributes_and_guard_held_models():
-    class Holder(DH):
-        name = "holder"
-        base = IndexingDH()
+def test_checked_models_keep_attributes_and_check_a_base():
+    from kinmodels.plugins.higher_pair import CorrectedModel, JointCorrection
 
-    guarded = calls.guarded(Holder())
-    assert guarded.name == "holder" and calls.unguarded(guarded).name == "holder"
-    assert calls.guarded(guarded) is guarded
-    with pytest.raises(ModelContractError, match="'dh_indexing': from_screw"):
+    corrected = CorrectedModel(IndexingDH(), {"*": JointCorrection("polynomial", degree=1)},
+                               name="holder")
+    guarded = checked(corrected)
+    assert guarded.name == "holder" and guarded.convention.name == "holder"
+    assert checked(guarded) is guarded and guarded.higher_pair
+    with pytest.raises(ModelContractError, match="'dh_indexing': from_screw") as info:
         guarded.base.from_screw(generic_case().chain)
+    assert info.value.model == "dh_indexing" and info.value.method == "from_screw"
 
 
 @pytest.mark.parametrize("check", [
