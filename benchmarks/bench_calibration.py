@@ -62,15 +62,16 @@ def nominal_urdf() -> str:
 
 
 def run_kinmodels(job: dict, repeats: int) -> dict:
-    from kinmodels.calibration import calibrate
+    from kinmodels.calibration import CalibrationProblem, FitOptions, calibrate
     from kinmodels.io.measurements import Measurements
     from kinmodels.model.registry import load_registry
     from kinmodels.robots import PUMA560_DH
 
     assert np.allclose(np.array([r[:4] for r in PUMA560_DH]), PUMA_DH)
     reg = load_registry()
+    # the nominal chain (its start: dh's from_screw in its structure_for), no joint limits:
+    # the job's readings span [-pi, pi], beyond the PUMA's stated limits
     model, chain = reg.model("dh"), reg.robot("puma560").chain()
-    structure, nominal = model.structure_for(chain), model.from_screw(chain)
 
     def points(q, p, source):
         n = len(q)
@@ -82,9 +83,10 @@ def run_kinmodels(job: dict, repeats: int) -> dict:
     train = points(job["q_train"], job["p_train"], "train")
     test = points(job["q_test"], job["p_test"], "test")
 
+    options = FitOptions(sigma_position=NOISE, markers={"1": job["tool_point"]})
+
     def fit():
-        return calibrate(model, nominal, structure, train, sigma_position=NOISE,
-                         markers={"1": job["tool_point"]})
+        return calibrate(CalibrationProblem.from_measurements(model, chain, train, options))
 
     results = [fit() for _ in range(repeats)]
     result = min(results, key=lambda r: r.identification_time)
@@ -103,7 +105,7 @@ def plan_study(seeds: int, k: int, candidates: int) -> None:
     of them chosen at random and ``k`` by ``plan_configurations`` (O1); each set measured
     (one tool point, 0.05 mm noise) and calibrated; the RMS against the truth on 200 other
     configurations, and the predicted mean standard deviation, for both."""
-    from kinmodels.calibration import calibrate
+    from kinmodels.calibration import CalibrationProblem, FitOptions, calibrate
     from kinmodels.calibration.planning import candidate_configurations, plan_configurations
     from kinmodels.calibration.simulate import perturbed_chain
     from kinmodels.io.measurements import Measurements
@@ -112,7 +114,8 @@ def plan_study(seeds: int, k: int, candidates: int) -> None:
 
     reg = load_registry()
     model, chain = reg.model("dh"), reg.robot("puma560").chain()
-    structure, nominal = model.structure_for(chain), model.from_screw(chain)
+    # few readings: LM needs more steps than by default
+    options = FitOptions(sigma_position=NOISE, markers={"1": TOOL_POINT}, max_nfev=2000)
     tool = np.array(chain.tool)
     tool[:3, 3] += tool[:3, :3] @ TOOL_POINT
     at_point = chain.with_tool(tool)  # the measured point as the tool origin, for planning
@@ -139,9 +142,8 @@ def plan_study(seeds: int, k: int, candidates: int) -> None:
                                    measurement="position", seed=seed)
         truth = points(true, rng.uniform(-np.pi, np.pi, (200, 6)), 0.0, rng)
         for name, rows in (("random", plan.random_chosen), ("planned", plan.chosen)):
-            result = calibrate(model, nominal, structure, points(true, cand[rows], NOISE, rng),
-                               sigma_position=NOISE, markers={"1": TOOL_POINT},
-                               max_iterations=2000)  # few readings: LM needs more steps
+            result = calibrate(CalibrationProblem.from_measurements(
+                model, chain, points(true, cand[rows], NOISE, rng), options))
             err = np.linalg.norm(result.predict_positions(truth.q, "1") - truth.positions,
                                  axis=1)
             out[name].append(float(np.sqrt(np.mean(err**2))))

@@ -39,7 +39,7 @@ def main():
     chains = [random_chain(rng, "RRRRRR") for _ in range(20)]
     print(f"{'model':<14}{'numpy us':>10}{'components us':>15}{'ratio':>8}")
     for name in ("dh", "mdh", "hayati", "hsu_everett", "dh5", "cpc", "stone"):
-        model = registry.model(name)
+        model = registry.model(name).convention  # the plugin's own hook, not the facade
         structures = [model.structure_for(c) for c in chains]
 
         def run():

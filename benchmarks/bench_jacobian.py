@@ -82,7 +82,7 @@ def bench_model(model, name, chain, q, repeats) -> float:
     length = chain.characteristic_length()
     structure = model.structure_for(chain)
     params = model.from_screw(chain)
-    if hasattr(model, "coefficient_indices"):  # a higher-pair model: coefficients that matter
+    if model.higher_pair:  # a joint-error model: its coefficients drawn so that they matter
         coeffs = model.coefficient_indices(structure)
         params[coeffs] = np.random.default_rng(1).normal(0, 1e-3, coeffs.size)
 

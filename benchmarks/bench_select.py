@@ -8,12 +8,17 @@ deg on every DH parameter, one tool point 50 mm / 0 / 100 mm off the flange, 100
 identification readings (and 100 held out, not used by the selection), 0.05 mm noise. Timed,
 in interleaved rounds (medians; one timing boundary: the library call, no file reading):
 
-* one fit: ``calibrate(dh)`` with nothing cross-validated and no lower levels, and its
-  ``identification_time`` (target: at most 0.05 s);
-* one calibration as the command runs it: ``calibrate(dh)`` with its baselines;
-* the selection: ``select`` of frames only, joint offsets and each model (the geometric
-  level of 3 conventions; frames and offsets are the same for every convention and fitted
-  once), each fitted to all readings and to 5 folds (target: at most 2 s).
+* one fit: ``calibrate`` of dh's ``CalibrationProblem`` with nothing cross-validated and no
+  lower levels, and its ``identification_time`` (target: at most 0.05 s);
+* one calibration as the command runs it: ``calibrate`` of dh's problem with its baselines;
+* the selection: ``select`` of one problem per model, giving frames only, joint offsets and
+  each model (the geometric level of 3 conventions; frames and offsets are the same for
+  every convention and fitted once), each fitted to all readings and to 5 folds (target: at
+  most 2 s).
+
+Each timed call starts from the model, the nominal chain, the readings and the options:
+``CalibrationProblem.from_measurements`` is inside the boundary, as the setup was inside the
+former ``calibrate(model, params, structure, readings, **options)``.
 
 It prints each time and the selection's ratio to one fit.
 """
@@ -27,7 +32,7 @@ from _timing import median_times_interleaved
 from calibration_figures import ONE as MARKER
 from calibration_figures import SIGMA, puma_timing_readings
 
-from kinmodels.calibration import calibrate
+from kinmodels.calibration import CalibrationProblem, FitOptions, calibrate
 from kinmodels.calibration.select import select
 from kinmodels.model.registry import load_registry
 
@@ -41,21 +46,26 @@ def main() -> None:
     registry = load_registry()
     nominal, sim = puma_timing_readings()
     meas = sim.measurements
-    models = [(m, m.from_screw(nominal), m.structure_for(nominal))
-              for m in (registry.model(n) for n in args.models.split(","))]
+    models = [registry.model(n) for n in args.models.split(",")]
     dh = models[0]
-    kw = dict(sigma_position=SIGMA, markers=MARKER)
+    options = FitOptions(sigma_position=SIGMA, markers=MARKER)
+
+    def problem(model, opts=options):
+        # the nominal chain: its start is the model's from_screw in its structure_for
+        return CalibrationProblem.from_measurements(model, nominal, meas, opts)
+
     ident = []
+    single = options.replace(baselines=False, cross_validation=False)
 
     def one_fit():
-        r = calibrate(*dh, meas, baselines=False, cross_validation=False, **kw)
+        r = calibrate(problem(dh, single))
         ident.append(r.identification_time)
 
     def one_calibration():
-        calibrate(*dh, meas, **kw)
+        calibrate(problem(dh))
 
     def selection():
-        return select(models, meas, folds=args.folds, **kw)
+        return select([problem(m) for m in models], folds=args.folds)
 
     selection()  # warm: imports, caches
     fit_t, cal_t, sel_t = median_times_interleaved([one_fit, one_calibration, selection],

@@ -38,10 +38,11 @@ import time
 
 import numpy as np
 
-from kinmodels.calibration import calibrate
+from kinmodels.calibration import CalibrationProblem, FitOptions, calibrate
 from kinmodels.calibration.problem import Problem
 from kinmodels.calibration.simulate import simulate
 from kinmodels.model.registry import load_registry
+from kinmodels.robots import resolve_nominal
 
 SIGMA = 5e-5
 #: "poe-lp" is poe held to lower-pair twists (unit rotation, no pitch).
@@ -53,10 +54,10 @@ THREE = {"a": [0.1, 0.0, 0.05], "b": [-0.05, 0.087, 0.05], "c": [-0.05, -0.087, 
 def figures(registry, robot: str, kind: str, markers: dict, models: list[str],
             seed: int = 1) -> dict:
     """Prints one job's table; returns ``{model: (RMS / floor, RMS / drawn, max |z|)}``."""
-    chain = registry.robot(robot).chain()
+    nominal = resolve_nominal(registry.robot(robot))  # its chain and joint limits
+    chain = nominal.chain
     job = dict(count=100, test_count=100, position_noise=SIGMA, orientation_noise=SIGMA,
-               kind=kind, markers=markers, seed=seed,
-               limits=registry.robot(robot).joint_limits())
+               kind=kind, markers=markers, seed=seed, limits=nominal.joint_limits)
     sim = simulate(chain, **job)
     clean = simulate(chain, **(job | dict(position_noise=0.0, orientation_noise=0.0)))
     test = sim.measurements.sets == "test"
@@ -72,13 +73,17 @@ def figures(registry, robot: str, kind: str, markers: dict, models: list[str],
     for name in models:
         model = registry.model(name.removesuffix("-lp"))
         structure = model.structure_for(chain)
-        kw = dict(sigma_position=SIGMA, sigma_orientation=SIGMA, markers=markers,
-                  lower_pair=name.endswith("-lp"))
-        r = calibrate(model, model.from_screw(chain), structure, sim.measurements, **kw)
-        # held unknowns at the values the fit held them at (nominal, or a pilot fit's)
-        g = calibrate(model, r.params, structure, exact.measurements, free=list(r.identified),
-                      fix=[e.name for e in r.estimates if e.status != "identified"],
-                      **(kw | dict(markers=r.markers)), frame=r.frame)
+        options = FitOptions(sigma_position=SIGMA, sigma_orientation=SIGMA, markers=markers,
+                             lower_pair=name.endswith("-lp"))
+        r = calibrate(CalibrationProblem.from_measurements(model, nominal, sim.measurements,
+                                                           options))
+        # held unknowns at the values the fit held them at (nominal, or a pilot fit's): the
+        # fit's parameters as the start, its markers and frame as the stated ones
+        g = calibrate(CalibrationProblem.from_measurements(
+            model, nominal, exact.measurements,
+            options.replace(free=r.identified, markers=r.markers, frame=r.frame,
+                            fix=[e.name for e in r.estimates if e.status != "identified"]),
+            start=(r.params, structure)))
         z = max(abs(r.estimate(n).value - g.estimate(n).value) / r.estimate(n).std
                 for n in r.identified)
         rms = r.validation_after.position_rms
@@ -124,18 +129,18 @@ def puma_timing_readings():
 def timing_job(registry) -> None:
     nominal, sim = puma_timing_readings()
     model = registry.model("dh")
-    structure = model.structure_for(nominal)
-    p0 = model.from_screw(nominal)
+    options = FitOptions(sigma_position=SIGMA, markers=ONE)
     times, ident = [], []
     for _ in range(9):
-        t0 = time.perf_counter()
-        r = calibrate(model, p0, structure, sim.measurements, sigma_position=SIGMA, markers=ONE)
+        t0 = time.perf_counter()  # the setup included, as in the former calibrate(...)
+        r = calibrate(CalibrationProblem.from_measurements(model, nominal, sim.measurements,
+                                                           options))
         times.append(time.perf_counter() - t0)
         ident.append(r.identification_time)
     print(f"\nPUMA 560 timing job (dh, 1 tool point, 100 + 100, DH-parameter errors): "
           f"identification {np.median(ident):.4f} s, calibrate() {np.median(times):.4f} s "
           f"(the lower levels and validation too), medians of 9; {len(r.identified)} identified, "
-          f"{r.iterations} evaluations, held-out RMS {r.validation_after.position_rms * 1e3:.4f}"
+          f"{r.nfev} evaluations, held-out RMS {r.validation_after.position_rms * 1e3:.4f}"
           f" mm ({r.validation_after.position_rms / (np.sqrt(3) * SIGMA):.3f} x sqrt(3) sigma)")
 
 
@@ -151,16 +156,16 @@ def _drawn(sim, clean) -> float:
 
 
 def nongeometric_jobs(registry, seeds, base: str = "mdh") -> None:
-    from kinmodels.model.inputs import robot_torque_function
-
-    robot = registry.robot("ur10")
-    chain, torques = robot.chain(), robot_torque_function(robot)
+    nominal = resolve_nominal(registry.robot("ur10"))  # its chain, limits and torques
+    chain, torques = nominal.chain, nominal.torques
     backlash = np.full(6, np.deg2rad(0.01))
     floor = np.sqrt(3) * NG_SIGMA
     print(f"\nUR10, compliance + backlash, 5 kg for identification, 12 kg held out; floor "
           f"sqrt(3) sigma = {floor * 1e3:.4f} mm")
     print(f"{'seed':>4s} {'model':26s}{'ident':>6s}{'time s':>8s}{'RMS mm':>9s}{'/floor':>8s}"
           f"{'/drawn':>8s}{'max|z| c':>9s}{'max|z| b':>9s}  jacobian")
+    ng_options = FitOptions(sigma_position=NG_SIGMA, sigma_orientation=NG_SIGMA,
+                            markers=NG_MARKER)
     for seed in seeds:
         job = dict(count=150, test_count=100, position_noise=NG_SIGMA,
                    orientation_noise=NG_SIGMA, kind="pose", markers=NG_MARKER, seed=seed,
@@ -173,9 +178,8 @@ def nongeometric_jobs(registry, seeds, base: str = "mdh") -> None:
         for name in (base, f"{base}+backlash", f"{base}+compliance",
                      f"{base}+compliance+backlash"):
             model = registry.model(name)
-            r = calibrate(model, model.from_screw(chain), model.structure_for(chain),
-                          sim.measurements, sigma_position=NG_SIGMA,
-                          sigma_orientation=NG_SIGMA, markers=NG_MARKER, torques=torques)
+            r = calibrate(CalibrationProblem.from_measurements(model, nominal,
+                                                               sim.measurements, ng_options))
             zc = [abs(e.value - NG_COMPLIANCE[int(e.name[-1]) - 1]) / e.std
                   for e in r.estimates if e.name.startswith("compliance") and e.std == e.std]
             zb = [abs(e.value - backlash[0]) / e.std
@@ -192,9 +196,8 @@ def nongeometric_jobs(registry, seeds, base: str = "mdh") -> None:
     print("\nUR10 at 10..40 degC, expansion 11.5 ppm/K (steel)")
     for name in (base, f"{base}+thermal"):
         model = registry.model(name)
-        r = calibrate(model, model.from_screw(chain), model.structure_for(chain),
-                      sim.measurements, sigma_position=NG_SIGMA, sigma_orientation=NG_SIGMA,
-                      markers=NG_MARKER)
+        r = calibrate(CalibrationProblem.from_measurements(model, nominal, sim.measurements,
+                                                           ng_options))
         rms = r.validation_after.position_rms
         extra = ""
         if name.endswith("thermal"):

@@ -130,8 +130,8 @@ def _candidates(v, bound: float):
 
 def break_designed_relations(nominal: Chain, tilts, shifts, angle_bound: float,
                              length_bound: float):
-    """Tilts and shifts ``(n, 2)`` (as :func:`kinmodels.kinematics.sampling.displace_chain` takes them)
-    that break every designed relation between consecutive axes of ``nominal`` by at least
+    """Tilts and shifts ``(n, 2)`` (as :func:`kinmodels.kinematics.sampling.displace_chain` takes
+    them) that break every designed relation between consecutive axes of ``nominal`` by at least
     :data:`BROKEN_FRACTION` of its bound (``angle_bound`` rad, ``length_bound`` a length).
 
     Drawn errors of equal size and direction keep a relation exactly (two parallel axes

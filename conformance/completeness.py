@@ -3,17 +3,17 @@
 Two measurements:
 
 (a) **Rank.** The identification Jacobian of the model's pose with respect to its parameters
-(:mod:`kinmodels.calibration.identification`: the model's analytic Jacobian, else a complex step checked
-against central differences, else central differences; the report says which), stacked over
+(:mod:`kinmodels.calibration.identification`: the model's analytic Jacobian, else a complex step
+checked against central differences, else central differences; the report says which), stacked over
 random configurations, must have numerical rank ``C = 4R + 2P + 6`` for full-pose measurement
 and ``4R + 2P + 3`` for the position of a tool point off the joint axes. The parameters beyond
 the rank are named by a pivoted QR; a rank above ``C`` means parameters beyond lower-pair
 geometry (unconstrained POE twists carry a joint scale and a pitch).
 
-The rank is a :func:`~kinmodels.calibration.rank.rank_decision`, its weak columns found by moving the
-parameters a few ulps (so no choice of units moves it): where no gap in the singular values
-separates the count from round-off (a factor of :data:`~kinmodels.calibration.rank.RANK_MARGIN` either
-way of the tolerance), the decision is
+The rank is a :func:`~kinmodels.calibration.rank.rank_decision`, its weak columns found by moving
+the parameters a few ulps (so no choice of units moves it): where no gap in the singular values
+separates the count from round-off (a factor of :data:`~kinmodels.calibration.rank.RANK_MARGIN`
+either way of the tolerance), the decision is
 *ambiguous*, and a cell whose verdict it would decide (the low count short of ``C``, the high
 one not) fails, reported as ambiguous with both counts and the singular values near the
 tolerance: completeness that floating point cannot show is not credited. A model whose every
@@ -159,8 +159,8 @@ def rank_report(model, params, structure, length: float, rng: np.random.Generato
     if not np.all(np.isfinite(jac)):
         raise ModelContractError(f"model {model.name!r}: its identification Jacobian ("
                                  f"{choice.method}) has non-finite entries")
-    # the same Jacobian a few ulps away shows each column's round-off (kinmodels.calibration.rank), where
-    # a column is small enough for it to matter
+    # the same Jacobian a few ulps away shows each column's round-off (kinmodels.calibration.rank),
+    # where a column is small enough for it to matter
     moved = identification_jacobian(
         model, perturbed_parameters(params, length_scales(model, structure, length), rng), q,
         structure, length=length, method=choice.method) if needs_moved_jacobian(jac) else jac

@@ -1,9 +1,9 @@
 """Hypothesis strategies drawing robot geometries, for your own tests and for the harness.
 
-Each ``*_cases`` strategy draws a :class:`Case`: a canonical :class:`~kinmodels.kinematics.chain.Chain`,
-its family (one of :data:`FAMILIES`), a description in words and the numbers behind it in
-``details``. Lengths are relative to a characteristic length ``L`` (``length=``; the catalogue
-uses each robot's own), angles are in radians. Example::
+Each ``*_cases`` strategy draws a :class:`Case`: a canonical
+:class:`~kinmodels.kinematics.chain.Chain`, its family (one of :data:`FAMILIES`), a description in
+words and the numbers behind it in ``details``. Lengths are relative to a characteristic length
+``L`` (``length=``; the catalogue uses each robot's own), angles are in radians. Example::
 
     from hypothesis import given
     from kinmodels.conformance import strategies as ks
@@ -24,7 +24,8 @@ x axis, points toward the base origin, structures toward ``"RR..."``, a misalign
 distance toward a round power of ten (its base-10 exponent is drawn as a float).
 
 The geometry itself is pure numpy, shared with :func:`kinmodels.kinematics.sampling.random_chain`:
-:func:`~kinmodels.kinematics.sampling.impose_relation` and :func:`~kinmodels.kinematics.sampling.displace_chain`.
+:func:`~kinmodels.kinematics.sampling.impose_relation` and
+:func:`~kinmodels.kinematics.sampling.displace_chain`.
 """
 
 from __future__ import annotations
@@ -123,7 +124,8 @@ def generic_cases(*, structure=None, min_joints=1, max_joints=8, length=1.0):
     """Chains in a workspace of characteristic length ``L = length``: uniform axis directions,
     axis points in ``[-L, L]^3``, a tool pose at ``L/2`` to ``L`` from the base origin with any
     orientation but roll-pitch-yaw gimbal lock (:data:`TOOL_GIMBAL_MARGIN`). ``structure``
-    fixes the joint kinds (then ``min_joints``/``max_joints`` are not used). The chain's characteristic length lies between ``L/2`` and ``2 sqrt(3) L``."""
+    fixes the joint kinds (then ``min_joints``/``max_joints`` are not used). The chain's
+    characteristic length lies between ``L/2`` and ``2 sqrt(3) L``."""
     lo, hi = _joints(min_joints, max_joints, 1)
     length = _real("length", length, positive=True)
     fixed = None if structure is None else _structure(structure, 1)

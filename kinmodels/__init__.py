@@ -1,7 +1,7 @@
 """kinmodels: kinematic conventions for robot calibration as plugins, judged by a harness.
 
-The numeric core (:mod:`kinmodels.kinematics.screw`, :mod:`kinmodels.chain`) knows nothing of plugins;
-conventions implement :class:`kinmodels.Model` and register through :data:`hookimpl`.
+The numeric core (:mod:`kinmodels.kinematics.screw`, :mod:`kinmodels.kinematics.chain`) knows nothing of
+plugins; conventions implement :class:`kinmodels.Model` and register through :data:`hookimpl`.
 
 The names below are imported on first use, so that importing a submodule (the pytest plugin
 that every pytest session in the environment loads, for one) costs nothing.

@@ -2,8 +2,8 @@
 
 Most come from the URDFs of example-robot-data (read by
 :func:`kinmodels.io.pinocchio_bridge.chain_from_urdf`); the PUMA 560 comes from its standard DH
-table (:func:`kinmodels.kinematics.dh_table.screw_from_dh`). This module is also the plugin registering
-them (entry point ``robots = "kinmodels.robots"`` of the ``kinmodels`` group).
+table (:func:`kinmodels.kinematics.dh_table.screw_from_dh`). This module is also the plugin
+registering them (entry point ``robots = "kinmodels.robots"`` of the ``kinmodels`` group).
 
 Each URDF robot is the serial path from the URDF root to a tip frame chosen to end the *arm*:
 the flange (or the URDF's rigid end-effector frame), never a moving gripper jaw. The summary
@@ -71,13 +71,15 @@ class Robot:
             if self.limits_loader is None:
                 limits = np.full((n, 2), np.nan)
             else:
-                limits = np.array(call_plugin(self.name, "joint_limits", self.limits_loader,
-                                              robot=True), dtype=float)
+                limits = call_plugin(self.name, "joint_limits",
+                                     lambda: np.array(self.limits_loader(), dtype=float),
+                                     robot=True)
                 stated = ~np.isnan(limits).any(axis=1) if limits.shape == (n, 2) else None
-                if stated is None or np.any(limits[stated, 0] > limits[stated, 1]):
-                    raise RobotContractError(f"joint limits must be ({n}, 2) with lower <= "
-                                             f"upper, got {limits.tolist()}", robot=self.name,
-                                             method="joint_limits")
+                if stated is None or np.any(np.isinf(limits)) or np.any(
+                        limits[stated, 0] > limits[stated, 1]):
+                    raise RobotContractError(f"joint limits must be ({n}, 2), finite (NaN where "
+                                             f"none), lower <= upper, got {limits.tolist()}",
+                                             robot=self.name, method="joint_limits")
             self._cache["limits"] = limits
         return self._cache["limits"].copy()
 
@@ -89,12 +91,15 @@ class Robot:
             raise RobotContractError("states no reference forward kinematics", robot=self.name,
                                      method="reference")
         q = np.asarray(q, dtype=float)
-        out = np.asarray(call_plugin(self.name, "reference", self.reference, q, robot=True),
-                         dtype=float)
+        out = call_plugin(self.name, "reference",
+                          lambda: np.asarray(self.reference(q), dtype=float), robot=True)
         expected = (4, 4) if q.ndim == 1 else (len(q), 4, 4)
-        if out.shape != expected or not np.all(np.isfinite(out)):
-            raise RobotContractError(f"expected finite poses of shape {expected}, got shape "
+        if out.shape != expected:
+            raise RobotContractError(f"expected poses of shape {expected}, got shape "
                                      f"{out.shape}", robot=self.name, method="reference")
+        if not np.all(np.isfinite(out)):
+            raise RobotContractError("returned non-finite poses", robot=self.name,
+                                     method="reference")
         return out
 
     def urdf_path(self) -> Path | None:

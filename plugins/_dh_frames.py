@@ -22,8 +22,8 @@ extraction walks the chain from the base:
   the tool transform is ``F_n^-1 T0`` (six parameters).
 
 Pure numpy, unbatched (extraction runs once per chain). The link transforms used by the
-forward kinematics are built from :mod:`kinmodels.kinematics.screw` elementary transforms, which are
-complex-step safe.
+forward kinematics are built from :mod:`kinmodels.kinematics.screw` elementary transforms, which
+are complex-step safe.
 """
 
 from __future__ import annotations

@@ -21,8 +21,8 @@ with ``T(q) = B A_1 ... A_n E``: six-parameter base and tool transforms (``plugi
 since the reference frame must not depend on the robot's geometry (seed).
 
 **Structure.** Which links use beta depends on the nominal geometry, so the model takes a
-:class:`~kinmodels.kinematics.structure.Structure` whose per-joint choice (:data:`LINK_CHOICE`) is the form
-of the link from joint ``i`` to joint ``i + 1``: ``"dh"`` or ``"beta"`` (axis ``i`` nearly
+:class:`~kinmodels.kinematics.structure.Structure` whose per-joint choice (:data:`LINK_CHOICE`) is
+the form of the link from joint ``i`` to joint ``i + 1``: ``"dh"`` or ``"beta"`` (axis ``i`` nearly
 parallel to axis ``i + 1``), e.g. ``Hayati().make_structure("RPR", {1: "beta"})``; a plain
 string means DH links throughout. The last joint's link is always ``"dh"`` (its "link" is the
 tool). ``structure_for(chain)`` chooses beta for the pairs whose lines are within

@@ -55,12 +55,13 @@ constant transform that the base's link parameters already describe, and a corre
 a prismatic joint's travel (``dx_c1``, ``dy_c1``) tilts its axis; for a revolute joint the
 first-harmonic translations/rotations that turn with the joint, ``d(q) = Rz(q) e``, equal a
 constant transform after ``J_i`` (the next link). :func:`dependent_corrections` (of
-:mod:`kinmodels.calibration.dependence`, for any joint-error model) finds these from the identification
-Jacobian and says what to fix.
+:mod:`kinmodels.calibration.dependence`, for any joint-error model) finds these from the
+identification Jacobian and says what to fix.
 
 **Jacobian.** :meth:`CorrectedModel.pose_jacobian` is exact (the base's link twists and each
 coefficient's twist through the SE(3) left Jacobian of ``xi_i``, carried to the tool by
-:func:`kinmodels.kinematics.twists.corrected_pose_jacobian`), on any base with exact link derivatives.
+:func:`kinmodels.kinematics.twists.corrected_pose_jacobian`), on any base with exact link
+derivatives.
 
 **Names.** ``corrected_model_from_name`` builds ``BASE+poly:D``, ``BASE+harmonic:K`` and
 ``BASE+piecewise:D:b1,b2,...`` (every joint, all six terms), within the bounds of
@@ -320,8 +321,8 @@ def _base_link_derivatives(base, params, structure):
 def corrected_model_from_name(name: str, lookup) -> CorrectedModel:
     """The model a name ``BASE+FAMILY`` describes: ``BASE`` a registered lower-pair
     SerialLinkModel (``lookup(base_name)`` gives it; a registry, whose ``convention`` is
-    used, is accepted too); ``FAMILY`` ``poly:D`` (or ``polyD``), ``harmonic:K`` (or ``harmonicK``) or
-    ``piecewise:D:b1,b2,...``, applied to every joint with all six terms. Raises
+    used, is accepted too); ``FAMILY`` ``poly:D`` (or ``polyD``), ``harmonic:K`` (or ``harmonicK``)
+    or ``piecewise:D:b1,b2,...``, applied to every joint with all six terms. Raises
     :class:`~kinmodels.errors.UnknownModelError` for an unknown base and
     :class:`~kinmodels.errors.CorrectionError` for a malformed family or one beyond the bounds
     (:data:`MAX_DEGREE`, :data:`MAX_ORDER`, :data:`MAX_BREAKPOINTS`)."""

@@ -94,11 +94,12 @@ class Mooring(Model):
 
     def pose_jacobian(self, params, q, structure):
         """Exact ``(N, 6, k)``: the product is ``M_0 J_1 M_1 ... J_n M_n`` with ``M_0 = F_1``,
-        ``M_i = F_i^-1 F_{i+1}``, ``M_n = F_n^-1 T0`` (:func:`kinmodels.kinematics.serial.line_constants`,
-        ``F_i`` a frame on joint ``i``'s line). A left twist ``zeta`` of ``F_i`` in the base frame
-        (``(r x w, w)`` for a rotation rate ``w`` of ``u``, ``(e_k, 0)`` for ``r_k``) moves
-        ``M_{i-1}`` by ``Ad(F_{i-1}^-1) zeta`` and ``M_i`` by ``-Ad(F_i^-1) zeta`` in the frames
-        where they start; the tool pose's twists move ``M_n``. Carried to the tool by
+        ``M_i = F_i^-1 F_{i+1}``, ``M_n = F_n^-1 T0``
+        (:func:`kinmodels.kinematics.serial.line_constants`, ``F_i`` a frame on joint ``i``'s
+        line). A left twist ``zeta`` of ``F_i`` in the base frame (``(r x w, w)`` for a rotation
+        rate ``w`` of ``u``, ``(e_k, 0)`` for ``r_k``) moves ``M_{i-1}`` by ``Ad(F_{i-1}^-1) zeta``
+        and ``M_i`` by ``-Ad(F_i^-1) zeta`` in the frames where they start; the tool pose's twists
+        move ``M_n``. Carried to the tool by
         :func:`kinmodels.kinematics.twists.link_pose_jacobian`."""
         params = np.asarray(params, dtype=float)
         axes, tool = self._axes(params, structure)

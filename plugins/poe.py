@@ -15,9 +15,9 @@ Forward kinematics (twists ordered ``(v, w)`` as in :mod:`kinmodels.kinematics.s
 
 ``B`` and ``E`` are the six-parameter base and tool poses of ``plugins/_frames.py``; each
 ``xi_i = (v_i, w_i)`` is an unconstrained element of R^6, and the exponential is the general one
-(:func:`kinmodels.kinematics.screw.exp_twist`: any ``|w|``, any pitch), so a calibration may find joint
-scale errors (``|w| != 1``) and helical motion. Parameters: ``6 + 6 n + 6`` (48 for 6R). There
-are no joint offsets: the zero position is in the twists and the tool.
+(:func:`kinmodels.kinematics.screw.exp_twist`: any ``|w|``, any pitch), so a calibration may find
+joint scale errors (``|w| != 1``) and helical motion. Parameters: ``6 + 6 n + 6`` (48 for 6R).
+There are no joint offsets: the zero position is in the twists and the tool.
 
 :meth:`POE._to_screw` refuses what a lower-pair chain cannot hold (ExtractionError), within the
 named tolerances below, and never normalises: a revolute joint needs ``| |w| - 1 | <=``
@@ -117,7 +117,8 @@ class POE(Model):
 
     def pose_jacobian(self, params, q, structure):
         """Exact ``(N, 6, k)``: a twist's left derivative is ``q_i J(q_i xi_i)`` with the SE(3)
-        left Jacobian ``J`` (:func:`kinmodels.kinematics.twists.se3_left_jacobian`); base and tool as
+        left Jacobian ``J`` (:func:`kinmodels.kinematics.twists.se3_left_jacobian`); base and tool
+        as
         six-parameter poses; all carried to the tool through the prefix products."""
         params = np.asarray(params, dtype=float)
         n, nconf = len(structure), q.shape[0]

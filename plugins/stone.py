@@ -39,7 +39,8 @@ do not give the rule Stone used. Each ``F_i^-1 F_{i+1}`` is then split into DH's
   distance along it, ``d`` its foot on ``z_i``, ``theta`` the angle from ``x_i`` to it about
   ``z_i``, ``alpha`` from ``z_i`` to ``z_{i+1}`` about it. Intersecting axes give ``a = 0`` with
   that same ``x``;
-* parallel or antiparallel axes (sine below ``kinmodels.kinematics.geometry.PARALLEL_SINE``): the normal
+* parallel or antiparallel axes (sine below ``kinmodels.kinematics.geometry.PARALLEL_SINE``): the
+normal
   through the origin of ``F_i`` (``d = 0``, "specified" as the S-model allows), ``alpha`` = 0 or
   pi; coincident axes also take ``x = x_i`` (``theta = 0``, ``a = 0``);
 * then ``beta`` = angle from the DH x to ``x_{i+1}`` about ``z_{i+1}``, ``b`` = offset of the

@@ -1,5 +1,7 @@
-"""Shared fixtures. Each test that needs plugins builds its own registry (a fresh pluggy
-plugin manager): nothing is shared between tests."""
+"""Shared fixtures. The registry of the installed plugins is built once per session (per
+xdist worker), when a test first asks for it, never at import: a test that changes what is
+registered builds its own with ``load_registry``. The command runs in process (``cli``);
+``run_cli`` runs the installed command in a subprocess, for the one smoke test per command."""
 
 import importlib.util
 import os
@@ -10,6 +12,35 @@ from pathlib import Path
 import pytest
 
 FIXTURES = Path(__file__).parent / "fixtures"
+
+#: The built-in models by kind, named here so that tests are parametrized over them without a
+#: registry built at import; tests/model/test_registry.py checks that the built-in plugins
+#: register exactly these.
+LOWER_PAIR = ("cpc", "dh", "dh5", "hayati", "hsu_everett", "mdh", "mooring", "poe",
+              "sheth_uicker", "stone", "whitney")
+HIGHER_PAIR = ("dh+poly2", "mdh+harmonic1", "mdh+poly2")
+NON_GEOMETRIC = ("dh+transducer", "mdh+backlash", "mdh+compliance", "mdh+compliance+backlash",
+                 "mdh+thermal")
+#: A test with one of these arguments runs once for each model of its tuple.
+MODEL_NAMES = {
+    "lower_pair_name": LOWER_PAIR,
+    "higher_pair_name": HIGHER_PAIR,
+    # a geometry of lower pairs at neutral inputs: the lower-pair and non-geometric models
+    "not_higher_pair_name": tuple(sorted(LOWER_PAIR + NON_GEOMETRIC)),
+    "registered_name": tuple(sorted(LOWER_PAIR + HIGHER_PAIR + NON_GEOMETRIC)),
+}
+
+
+def pytest_generate_tests(metafunc):
+    for argname, names in MODEL_NAMES.items():
+        if argname in metafunc.fixturenames:
+            metafunc.parametrize(argname, names)
+
+
+@pytest.fixture(scope="session")
+def model_names() -> dict[str, tuple[str, ...]]:
+    """:data:`MODEL_NAMES`: the built-in models each parametrizing argument runs over."""
+    return MODEL_NAMES
 
 
 @pytest.fixture(scope="session")
@@ -23,12 +54,59 @@ def reference():
     return module
 
 
-@pytest.fixture
+#: The session's registries, each with the model names it had when loaded.
+_SHARED: list[tuple[object, frozenset[str]]] = []
+
+
+def _shared(registry):
+    _SHARED.append((registry, frozenset(registry.models)))
+    return registry
+
+
+@pytest.fixture(scope="session")
 def registry():
-    """A fresh registry of the installed (entry-point) plugins."""
+    """The registry of the installed (entry-point) plugins, shared by the session: tests read
+    it, and the models it builds from names (``registry.model("mdh+poly:2")`` caches one in
+    ``registry.models``) are forgotten after each test (``_registries_as_loaded``)."""
     from kinmodels.model.registry import load_registry
 
-    return load_registry(strict=False)
+    return _shared(load_registry(strict=False))
+
+
+@pytest.fixture(scope="session")
+def fixture_registry():
+    """The installed plugins and the fixture models of tests/fixtures/conformance_models.py
+    (incomplete, redundant and otherwise deliberately flawed conventions), loaded strictly."""
+    from kinmodels.model.registry import load_registry
+
+    return _shared(load_registry(strict=True, extra=[str(FIXTURES / "conformance_models.py")]))
+
+
+@pytest.fixture(autouse=True)
+def _registries_as_loaded():
+    """After each test the shared registries hold the models they were loaded with, so what a
+    test lists from ``registry.models`` never depends on which tests ran before it."""
+    yield
+    for shared, names in _SHARED:
+        for name in set(shared.models) - names:
+            del shared.models[name]
+            shared.model_plugin.pop(name, None)
+
+
+@pytest.fixture
+def cli():
+    """Run the ``kinmodels`` command in process (click's runner) on a terminal ``columns``
+    wide; returns click's ``Result``. An uncaught exception is raised, not turned into an exit
+    code: the command must never end in a traceback."""
+    from click.testing import CliRunner
+
+    from kinmodels.cli.main import main
+
+    def invoke(*args, columns=250, env=None, input=None):
+        return CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False,
+                                  env={"COLUMNS": str(columns), **(env or {})}, input=input)
+
+    return invoke
 
 
 @pytest.fixture

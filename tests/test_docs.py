@@ -31,7 +31,6 @@ def run_console(block: str, cwd: Path, env: dict) -> list[subprocess.CompletedPr
     return results
 
 
-@pytest.mark.slow
 def test_writing_a_model_page_runs_as_written(tmp_path):
     # A child venv that sees this environment's packages (kinmodels included), so that the
     # page's `pip install .` installs only the example and leaves this environment untouched.

@@ -28,7 +28,6 @@ def wheel(tmp_path_factory) -> Path:
     return whl
 
 
-@pytest.mark.slow
 def test_wheel_holds_only_the_kinmodels_package(wheel):
     names = zipfile.ZipFile(wheel).namelist()
     top = {n.split("/")[0] for n in names}
@@ -52,7 +51,6 @@ def test_wheel_holds_only_the_kinmodels_package(wheel):
     assert "[kinmodels]" in text and "dh = kinmodels.plugins.dh" in text
 
 
-@pytest.mark.slow
 def test_wheel_imports_every_builtin_plugin_in_a_fresh_venv(wheel, tmp_path):
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=False).create(env_dir)

@@ -10,14 +10,29 @@ reported with standard deviations, correlations, held-out errors and diagnoses
 (:class:`.result.CalibrationResult`). See docs/calibration.md for a worked example.
 """
 
-from kinmodels.calibration.fit import STRONG_CORRELATION, calibrate
-from kinmodels.calibration.levels import LEVELS, JointOffsets
-from kinmodels.calibration.options import LOSSES, MAX_NFEV, FitOptions
-from kinmodels.calibration.result import CalibrationResult, ErrorStats, Estimate, LevelFit, Outlier
-from kinmodels.calibration.setup import CalibrationProblem
-from kinmodels.model.kinds import MarkerReadings, PlaneContacts, ReadingKind
+import importlib
 
-__all__ = ["calibrate", "CalibrationProblem", "FitOptions", "MAX_NFEV", "CalibrationResult",
-           "ErrorStats", "Estimate", "LevelFit", "Outlier", "LOSSES", "LEVELS",
-           "STRONG_CORRELATION", "JointOffsets", "ReadingKind", "MarkerReadings",
-           "PlaneContacts"]
+#: The names below, imported on first use: a plugin that uses the identification core
+#: (:mod:`.dependence`) loads neither the solver nor the report.
+_EXPORTS = {
+    "calibrate": "fit", "STRONG_CORRELATION": "fit", "LEVELS": "levels",
+    "JointOffsets": "levels", "LOSSES": "options", "MAX_NFEV": "options",
+    "FitOptions": "options", "CalibrationResult": "result", "ErrorStats": "result",
+    "Estimate": "result", "LevelFit": "result", "Outlier": "result",
+    "CalibrationProblem": "setup",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'kinmodels.calibration' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"kinmodels.calibration.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -11,8 +11,9 @@ Readings that do not fix the robot's scale (plane contacts: a robot shrunk about
 its planes with it, touches them all the closer, down to nothing) add the row
 ``(S - S0) / (TOL S0)``, ``S`` the predicted marker positions' spread and ``S0`` that of the
 nominal robot with the markers and planes of the frames-only fit (a marker offset nobody
-stated is found there, at the nominal robot's scale): the one length such a calibration must be given (M. Ikits and J. M. Hollerbach,
-"Kinematic calibration using a plane constraint", ICRA 1997), the robot's overall size.
+stated is found there, at the nominal robot's scale): the one length such a calibration must be
+given (M. Ikits and J. M. Hollerbach, "Kinematic calibration using a plane constraint", ICRA 1997),
+the robot's overall size.
 """
 
 from __future__ import annotations

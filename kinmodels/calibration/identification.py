@@ -16,7 +16,8 @@ Rows and columns, so that numbers mean the same in metres and in millimetres:
   stay zero, so that round-off never becomes a direction.
 
 Rank decisions that say how sure they are (a gap in the singular values, weak columns found
-by moving the parameters, so that no unit choice moves them) are :mod:`kinmodels.calibration.rank`'s.
+by moving the parameters, so that no unit choice moves them) are
+:mod:`kinmodels.calibration.rank`'s.
 
 Small dense linear algebra (SVD, QR of a few hundred rows) runs single-threaded: on 2 cores a
 threaded BLAS spends far more time starting threads than computing (:func:`single_threaded`).
@@ -47,7 +48,8 @@ RANK_RTOL = 1e-9
 #: Jacobian are O(1)): it is not scaled to unit norm, so it cannot pose as a direction. This
 #: judges by norm, in the model's units; a structural zero computed with cancellation can sit
 #: above it (Mooring's along the Kinova's axes, at 1.1e-11), which only the column's own
-#: round-off shows: pass ``weak`` from :func:`kinmodels.calibration.rank.round_off_columns` to exclude it.
+#: round-off shows: pass ``weak`` from :func:`kinmodels.calibration.rank.round_off_columns`
+#: to exclude it.
 ZERO_COLUMN_RTOL = 1e-11
 #: Candidate pivots whose remaining norms are within this fraction of the largest are a tie;
 #: ties go to the column of lowest priority (by default the first parameter), so the chosen
@@ -260,10 +262,11 @@ def independent_columns(jac: np.ndarray, rank: int, priority=None,
                         weak: np.ndarray | None = None) -> list[int]:
     """The ``rank`` columns a pivoted QR of the unit-column Jacobian picks, in pivot order.
 
-    Zero-to-round-off columns (``weak`` as in :func:`unit_columns`) are never picked. Among candidates whose remaining norms tie
-    (within :data:`PIVOT_TIE_RTOL`) the one of lowest ``priority`` (``(k,)``, default the
-    column index) wins, so the subset does not depend on memory layout or round-off; pass the
-    priorities of the parameters to make it independent of column order too."""
+    Zero-to-round-off columns (``weak`` as in :func:`unit_columns`) are never picked. Among
+    candidates whose remaining norms tie (within :data:`PIVOT_TIE_RTOL`) the one of lowest
+    ``priority`` (``(k,)``, default the column index) wins, so the subset does not depend on memory
+    layout or round-off; pass the priorities of the parameters to make it independent of column
+    order too."""
     with single_threaded():
         return _pivots(np.array(unit_columns(jac, weak=weak), dtype=float), rank, priority)
 

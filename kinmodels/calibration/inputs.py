@@ -16,9 +16,9 @@ def complete_inputs(meas, model, structure, torques=None, payload=None,
     """``meas`` (:class:`~kinmodels.io.measurements.Measurements`) with the inputs ``model``
     requires for ``structure`` added where the file did not carry them: directions from the
     ``sequence``; torques from ``torques(q, payload_mass, payload_com)`` (such as
-    :meth:`kinmodels.robots.Robot.torque_function`) with the file's payload, else ``payload`` ``(mass kg,
-    centre of mass (3,) m in the tool frame)`` for every reading, else none. A missing input
-    is a :class:`~kinmodels.errors.MeasurementFileError` naming the file and the columns
+    :meth:`kinmodels.robots.Robot.torque_function`) with the file's payload, else ``payload``
+    ``(mass kg, centre of mass (3,) m in the tool frame)`` for every reading, else none. A missing
+    input is a :class:`~kinmodels.errors.MeasurementFileError` naming the file and the columns
     (directions, temperature) or a :class:`~kinmodels.errors.ReadingInputError` (torques
     with no way to compute them; ``torques_missing`` says why the robot gives none, as
     :attr:`kinmodels.robots.NominalRobot.torques_missing`)."""

@@ -8,7 +8,12 @@ import difflib
 
 import numpy as np
 
-from kinmodels.errors import CalibrationError, KinmodelsError, MeasurementFileError
+from kinmodels.errors import (
+    CalibrationError,
+    KinmodelsError,
+    MeasurementFileError,
+    ModelContractError,
+)
 from kinmodels.io.measurements import Measurements
 from kinmodels.kinematics.chain import SAME_ROBOT_TOLERANCE, forward_kinematics
 
@@ -138,6 +143,8 @@ def reach(model, params, structure, n_joints: int) -> float:
     needs per-reading inputs there): the length scale where no chain gives one."""
     try:
         pose = model.forward(params, np.zeros((1, n_joints)), structure)
+    except ModelContractError:  # a broken model is no geometry to step around
+        raise
     except KinmodelsError:
         return 1.0
     out = float(np.linalg.norm(pose[0, :3, 3]))
@@ -152,6 +159,8 @@ def calibrated_chain(model, params, structure, q, length):
     the middle of the dead band)."""
     try:
         chain = model.to_screw(params, structure)
+    except ModelContractError:  # a broken model is no geometry to step around
+        raise
     except KinmodelsError:
         return None
     if model.required_inputs(structure):

@@ -3,8 +3,8 @@ standard deviations, from an identification Jacobian. Pure numpy.
 
 The Jacobian ``J`` ``(m_rows, m)`` maps small parameter errors to measurement residuals over
 the configurations of the set (``n`` configurations; rows as in
-:mod:`kinmodels.calibration.identification`: position / L and rotation in rad per configuration). Its
-columns are scaled first (:func:`scaled_columns`): by default to unit norm, or by given scales
+:mod:`kinmodels.calibration.identification`: position / L and rotation in rad per configuration).
+Its columns are scaled first (:func:`scaled_columns`): by default to unit norm, or by given scales
 (for comparing sets, the same scales for every set, e.g. those of all the candidates), so that
 the indices do not depend on the units of the parameters. With ``s_1 >= ... >= s_m`` the
 singular values of the scaled Jacobian, the indices implemented are, larger meaning better:

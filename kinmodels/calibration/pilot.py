@@ -9,8 +9,9 @@ one cut short, or one stopped at a singularity of its parameters (CPC's line fra
 pole), stays tens of times the noise away.
 
 The pilot fits the same readings with a model that is proportional by construction: the
-nominal robot's link constants of unit joint lines (:func:`kinmodels.kinematics.serial.line_constants`),
-each preceded by a small pose ``P(delta_i)`` (a translation and a rotation vector)::
+nominal robot's link constants of unit joint lines
+(:func:`kinmodels.kinematics.serial.line_constants`), each preceded by a small pose ``P(delta_i)``
+(a translation and a rotation vector)::
 
     M_i' = P(delta_i) M_i,        i = 0 .. n
 
@@ -28,7 +29,7 @@ import numpy as np
 from kinmodels.calibration.constraints import ExtraRows
 from kinmodels.calibration.identification import RANK_RTOL
 from kinmodels.calibration.problem import unknown_scales
-from kinmodels.errors import KinmodelsError
+from kinmodels.errors import KinmodelsError, ModelContractError
 from kinmodels.kinematics.chain import Chain
 from kinmodels.kinematics.screw import vector_from_pose
 from kinmodels.kinematics.serial import line_constants, small_poses
@@ -98,6 +99,8 @@ def stationarity_gain(model, structure, nominal: Chain, problem, x, candidates) 
     k = problem.k
     try:
         chain = model.to_screw(x[:k], structure)
+    except ModelContractError:  # a broken model is no geometry to step around
+        raise
     except KinmodelsError:
         return None
     if chain.structure != nominal.structure:
@@ -130,6 +133,8 @@ def pilot_start(model, structure, nominal: Chain, problem, start, stages, fit):
     try:  # from the robot of ``start`` where it is one (a warm start), else the nominal
         chain = model.to_screw(start[:k], structure)
         first = pilot._from_screw(chain, kinds) if chain.structure == kinds else np.zeros(kp)
+    except ModelContractError:  # a broken model is no geometry to step around
+        raise
     except KinmodelsError:
         first = np.zeros(kp)
     xp = np.concatenate([first, start[k:]])

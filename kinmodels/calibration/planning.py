@@ -1,5 +1,6 @@
 """Measurement planning: choose ``k`` of a set of candidate configurations that maximise an
-observability index (:mod:`kinmodels.calibration.observability`) of a model's identification Jacobian.
+observability index (:mod:`kinmodels.calibration.observability`) of a model's identification
+Jacobian.
 
 The Jacobian of every candidate is computed once; a configuration set is scored from its
 information matrix ``M = sum_i J_i^T J_i`` (``J_i`` the candidate's rows, columns scaled by

@@ -16,8 +16,8 @@ for rows in radians), only the rows each reading measured: dimensionless, so pos
 orientation enter in consistent units.
 
 The Jacobian is exact: the model's columns come from
-:func:`kinmodels.calibration.identification.identification_jacobian` (its analytic Jacobian where the
-model has one) as ``(dt_T, w_T)``, the derivative of the tool position and its rotation rate
+:func:`kinmodels.calibration.identification.identification_jacobian` (its analytic Jacobian where
+the model has one) as ``(dt_T, w_T)``, the derivative of the tool position and its rotation rate
 in the base frame, then ``dp = R_W (dt_T + w_T x R_T m)`` and ``w = R_W w_T``; the frame
 rotation's rate is ``J_l(rho) e_i`` (the left Jacobian of SO(3)); a marker rotation's is
 ``R_W R_T J_l(rho_M) e_i``; the kind maps ``(dp, w)`` to its rows.

@@ -1,8 +1,9 @@
 """Rank decisions that round-off cannot move. Pure numpy.
 
 A numerical rank counts the singular values of the unit-column Jacobian
-(:func:`kinmodels.calibration.identification.unit_columns`) above :data:`~kinmodels.calibration.identification.RANK_RTOL`
-of the largest. Two things can move that count without any change of geometry:
+(:func:`kinmodels.calibration.identification.unit_columns`) above
+:data:`~kinmodels.calibration.identification.RANK_RTOL` of the largest. Two things can move that
+count without any change of geometry:
 
 * **A weak column.** Scaling a column to unit norm scales its round-off with it. A column that
   is a structural zero computed with cancellation (Mooring's along the Kinova's axes, whose

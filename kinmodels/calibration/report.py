@@ -169,8 +169,8 @@ def report_blocks(result, *, model=None, measurements=None, validation=None,
     ``("table", header, rows)``, ``("figure", name, png_bytes, caption)``. ``measurements``
     (the training readings, with any ``test`` rows) adds the figure against the joints;
     ``gates`` (the gates asked for: ``{"fail_above": ..., "max_error": ..., "failed":
-    [message, ...], "not_written": [path, ...]}``) adds their verdict first; ``model`` and ``validation`` are accepted for callers of earlier
-    versions, unused."""
+    [message, ...], "not_written": [path, ...]}``) adds their verdict first; ``model`` and
+    ``validation`` are accepted for callers of earlier versions, unused."""
     pose = result.validation_after is not None and \
         result.validation_after.orientation_rms is not None or \
         result.train_after.orientation_rms is not None
@@ -189,7 +189,8 @@ def report_blocks(result, *, model=None, measurements=None, validation=None,
                    if failed else ("p", f"Every gate asked for ({limits}) is met.")]
     state = "converged" if result.converged else "did NOT converge"
     blocks.append(("p", f"{result.kind} measurements; trust-region least squares "
-                        f"({result.loss} loss) {state} after {result.iterations} evaluations ({result.message}); "
+                        f"({result.loss} loss) {state} after {result.nfev} evaluations "
+                        f"({result.message}); "
                         f"Jacobian: {result.jacobian_method}; identification time "
                         f"{result.identification_time:.3g} s."))
     blocks.append(("p", f"{len(result.identified)} unknowns identified (rank {result.rank}); "

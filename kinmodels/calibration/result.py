@@ -221,11 +221,6 @@ class CalibrationResult:
     extra: dict = field(default_factory=dict)
 
     @property
-    def iterations(self) -> int:
-        """:attr:`nfev` by another name, for readers of it (:mod:`.report`)."""
-        return self.nfev
-
-    @property
     def held_out_scale(self) -> float | None:
         """The held-out RMS of normalised residuals (1 at the stated noise; ``None`` without
         held-out readings): what ``--fail-above`` judges."""

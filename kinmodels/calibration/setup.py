@@ -24,10 +24,17 @@ from kinmodels.calibration.layout import (
 from kinmodels.calibration.options import FitOptions
 from kinmodels.calibration.problem import Problem, unknown_scales
 from kinmodels.calibration.restart import certifiable
-from kinmodels.errors import CalibrationError, KinmodelsError, MeasurementFileError
+from kinmodels.errors import (
+    CalibrationError,
+    KinmodelsError,
+    MeasurementFileError,
+    ModelContractError,
+)
 from kinmodels.io.measurements import Measurements
 from kinmodels.kinematics.chain import Chain
 from kinmodels.kinematics.screw import vector_from_pose
+from kinmodels.model.checked import checked
+from kinmodels.model.checked_kind import checked_kind
 from kinmodels.model.inputs import check_inputs
 from kinmodels.model.kinds import ReadingKind, kind_for
 from kinmodels.robots import NominalRobot, Robot, resolve_nominal
@@ -119,6 +126,7 @@ class CalibrationProblem:
         do not fit the model; the checks of the readings against the robot are the first
         stage's (:func:`~.stages.check`)."""
         options = FitOptions() if options is None else options
+        model = checked(model)  # a plugin's code runs in the boundary, wherever it came from
         if isinstance(nominal, Chain):
             nominal = resolve_nominal(chain=nominal)
         elif isinstance(nominal, Robot):
@@ -264,10 +272,12 @@ def _build(given: Given, options: FitOptions) -> CalibrationProblem:
     if train.count == 0:
         raise MeasurementFileError("no training readings (every row is in the test set)",
                                    file=measurements.source)
-    reading_kind = kind_for(train, (given.kind,) if given.kind is not None else ())
+    reading_kind = checked_kind(kind_for(train, (given.kind,) if given.kind is not None else ()))
     try:
         chain0 = model.to_screw(x_model, structure)
         length = chain0.characteristic_length()
+    except ModelContractError:  # a broken model is no geometry to step around
+        raise
     except KinmodelsError:  # a start no lower-pair chain holds (unconstrained POE twists)
         chain0, length = None, reach(model, x_model, structure, n_joints)
         if options.level == "offsets":

@@ -103,7 +103,8 @@ def residual_variance(sol, unknowns: int) -> float:
 
 def _choose(obj, x, jac, stages, scales):
     """:func:`choose_unknowns` at ``x`` with the columns whose round-off a few-ulp move of
-    the unknowns shows (:func:`kinmodels.calibration.rank.round_off_columns`) held as zero: a structural zero
+    the unknowns shows (:func:`kinmodels.calibration.rank.round_off_columns`) held as zero: a
+    structural zero
     left at 1e-11 by cancellation is no direction to fit."""
     moved = (obj.full_jacobian(perturbed_parameters(x, scales, np.random.default_rng(0)))
              if needs_moved_jacobian(jac) else jac)

@@ -22,8 +22,8 @@ def levels_table(levels, title: str) -> Table:
                 "held-out / noise", "chi-square / dof"):
         table.add_column(col, justify="left" if col in ("level", "model") else "right")
     for lv in levels:
-        table.add_row(lv.level, lv.label, str(lv.unknowns), position_mm(lv.train), position_mm(lv.held_out),
-                      _scale(lv.held_out), f"{lv.chi2:.5g} / {lv.dof}")
+        table.add_row(lv.level, lv.label, str(lv.unknowns), position_mm(lv.train),
+                      position_mm(lv.held_out), _scale(lv.held_out), f"{lv.chi2:.5g} / {lv.dof}")
     return table
 
 

@@ -3,7 +3,7 @@ options: numbers with units, markers, payloads, the nominal robot (its options' 
 the robot itself is :func:`kinmodels.robots.resolve_nominal`'s), and the check that no output
 would overwrite an input or another output.
 
-Every reader raises :class:`~kinmodels.cli.main.KinmodelsCLIError` (exit 2) naming the option.
+Every reader raises :class:`~kinmodels.cli.common.KinmodelsCLIError` (exit 2) naming the option.
 ``structure_from_names`` is :func:`kinmodels.calibration.nominal.structure_from_names`.
 """
 

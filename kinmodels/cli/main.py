@@ -10,25 +10,41 @@ it.
 
 from __future__ import annotations
 
+import importlib
 import sys
 
 import click
 
 from kinmodels import __version__
-from kinmodels.cli.calibrate import calibrate_cmd
-from kinmodels.cli.catalogue import models_cmd, plugins_cmd, robots_cmd
 from kinmodels.cli.common import EXIT_INTERRUPTED
-from kinmodels.cli.compare import compare_cmd
-from kinmodels.cli.conform import conform_cmd
-from kinmodels.cli.convert import convert_cmd
-from kinmodels.cli.kinematics import export_cmd, fk_cmd
-from kinmodels.cli.plan import plan_cmd
-from kinmodels.cli.simulate import simulate_cmd
+
+#: Each command and where it lives (``module:function`` under :mod:`kinmodels.cli`), imported
+#: when it runs: a command pays only for its own imports (``fk`` never loads the
+#: calibration's scipy, ``calibrate`` never the harness).
+COMMANDS = {
+    "plugins": "catalogue:plugins_cmd", "models": "catalogue:models_cmd",
+    "robots": "catalogue:robots_cmd", "conform": "conform:conform_cmd",
+    "fk": "kinematics:fk_cmd", "export": "kinematics:export_cmd", "plan": "plan:plan_cmd",
+    "simulate": "simulate:simulate_cmd", "calibrate": "calibrate:calibrate_cmd",
+    "compare": "compare:compare_cmd", "convert": "convert:convert_cmd",
+}
+
+
+def command(name: str) -> click.Command:
+    """The click command ``name`` of :data:`COMMANDS`, imported."""
+    module, _, attribute = COMMANDS[name].partition(":")
+    return getattr(importlib.import_module(f"kinmodels.cli.{module}"), attribute)
 
 
 class _KinmodelsGroup(click.Group):
     """The command group: a KeyboardInterrupt ends any command with :data:`EXIT_INTERRUPTED`
     (click's default, 1, would read as a failed check)."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted(COMMANDS)
+
+    def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
+        return command(name) if name in COMMANDS else None
 
     def invoke(self, ctx: click.Context):
         try:
@@ -47,12 +63,6 @@ class _KinmodelsGroup(click.Group):
 def main(ctx: click.Context, plugins: tuple[str, ...]) -> None:
     """Kinematic conventions for robot calibration, as plugins, judged by a harness."""
     ctx.obj = {"plugins": plugins, "registry": None}
-
-
-
-for _command in (plugins_cmd, models_cmd, robots_cmd, conform_cmd, fk_cmd, export_cmd, plan_cmd,
-                 simulate_cmd, calibrate_cmd, compare_cmd, convert_cmd):
-    main.add_command(_command)
 
 
 if __name__ == "__main__":  # pragma: no cover

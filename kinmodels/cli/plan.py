@@ -1,5 +1,6 @@
 """``kinmodels plan``: choose measurement configurations that maximise an observability index
-(:func:`kinmodels.calibration.planning.plan_configurations`) and write them as a CSV of joint readings
+(:func:`kinmodels.calibration.planning.plan_configurations`) and write them as a CSV of joint
+readings
 (header ``q1 ... qn``, radians or metres), the configuration columns of a measurement file."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """A measurement table's header and cells, validated into :class:`~kinmodels.io.measurements.
-Measurements` (the file formats are in :mod:`kinmodels.measurements`).
+Measurements` (the file formats are in :mod:`kinmodels.io.measurements`).
 
 Columns (names case-insensitive, an optional unit in brackets):
 

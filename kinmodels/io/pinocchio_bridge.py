@@ -1,10 +1,10 @@
 """Bridge between canonical chains and Pinocchio: a reference forward kinematics and URDF import.
 
 * :func:`model_from_chain` builds a :class:`pinocchio.Model` whose forward kinematics equals
-  the canonical chain's (:func:`kinmodels.kinematics.chain.forward_kinematics`); :func:`pinocchio_forward`
-  evaluates it (or any Pinocchio model and frame) with Pinocchio's own algorithms. This is the
-  independent reference the harness checks conventions against; it loops over configurations
-  and is not meant to be fast.
+  the canonical chain's (:func:`kinmodels.kinematics.chain.forward_kinematics`);
+  :func:`pinocchio_forward` evaluates it (or any Pinocchio model and frame) with Pinocchio's own
+  algorithms. This is the independent reference the harness checks conventions against; it loops
+  over configurations and is not meant to be fast.
 * :func:`chain_from_urdf` reads a URDF through :func:`pinocchio.buildModelFromUrdf` and
   extracts the serial path from the root (or a chosen base frame) to a tip frame as a
   canonical chain.

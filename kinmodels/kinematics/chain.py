@@ -191,7 +191,8 @@ class Chain:
 
     @functools.cached_property
     def _line_constants(self):
-        """``(consts (n + 1, 4, 4), signs (n,))`` of :func:`kinmodels.kinematics.serial.line_constants`."""
+        """``(consts (n + 1, 4, 4), signs (n,))`` of
+        :func:`kinmodels.kinematics.serial.line_constants`."""
         from kinmodels.kinematics.serial import line_constants
 
         return line_constants(self.axes, self.points, self.tool)

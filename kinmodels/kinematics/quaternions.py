@@ -1,5 +1,5 @@
 """Unit quaternions (w, x, y, z; scalar first) and rotation matrices, vectorised: the
-orientation columns of measurement files (:mod:`kinmodels.measurements`, which re-exports
+orientation columns of measurement files (:mod:`kinmodels.io.measurements`, which re-exports
 both functions)."""
 
 from __future__ import annotations

@@ -87,7 +87,8 @@ def rotation_from_vector(rv: np.ndarray) -> np.ndarray:
 
 
 def vector_from_rotation(r: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis times angle, angle in [0, pi]) of a rotation matrix. ``(3, 3) -> (3,)``.
+    """Rotation vector (axis times angle, angle in [0, pi]) of a rotation matrix. ``(3, 3) ->
+    (3,)``.
 
     The angle is ``atan2(|skew part|, (trace - 1) / 2)``, accurate to round-off at every angle
     (``arccos`` of the trace alone loses ~1e-8 rad near 0 and pi). For angles beyond pi/2 the

@@ -136,7 +136,8 @@ def _dh_links(theta, d, a, alpha, dtype):
 
 def scalar_rodrigues(t2, fn=math):
     """``sin(t)/t``, ``(1-cos t)/t^2``, ``(t - sin t)/t^3`` of a Python scalar ``t^2``: the
-    formulas of :func:`kinmodels.kinematics.screw._rodrigues_coefficients` (the series below 1e-2) with
+    formulas of :func:`kinmodels.kinematics.screw._rodrigues_coefficients` (the series below 1e-2)
+    with
     ``fn`` = ``math``, or ``cmath`` for a complex step."""
     if abs(t2) < 1e-2:
         a = 1 - t2 / 6 * (1 - t2 / 20 * (1 - t2 / 42 * (1 - t2 / 72)))
@@ -151,7 +152,8 @@ def scalar_rodrigues(t2, fn=math):
 
 def small_poses(p6) -> np.ndarray:
     """Poses ``(L, 4, 4)`` of a few ``(L, 6)`` vectors (translation, rotation vector) in
-    Python scalars: the fixed-cost path of :func:`kinmodels.kinematics.screw.pose_from_vector` (same
+    Python scalars: the fixed-cost path of :func:`kinmodels.kinematics.screw.pose_from_vector`
+    (same
     formulas, ``R = I + a K + b K^2`` with ``K^2 = r r^T - t^2 I``; complex-step safe)."""
     p6 = np.asarray(p6)
     fn = cmath if np.iscomplexobj(p6) else math

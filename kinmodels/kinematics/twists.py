@@ -228,8 +228,9 @@ def distal_derivatives(params, n_links: int, codes) -> list:
 
 def line_frame_rates(b) -> np.ndarray:
     """``(..., 3, 3)``: row ``k`` is ``vee(dR/db_k R^T)`` for the rotation ``R(b / |b|)`` taking z
-    onto a unit ``b`` of :func:`kinmodels.kinematics.serial.line_constants` (the CPC rotation; real,
-    non-unit ``b`` ``(..., 3)``): the rotation rate, in the frame ``R`` starts in, per component
+    onto a unit ``b`` of :func:`kinmodels.kinematics.serial.line_constants` (the CPC rotation;
+    real, non-unit ``b`` ``(..., 3)``): the rotation rate, in the frame ``R`` starts in, per
+    component
     of ``b``."""
     b = np.asarray(b, dtype=float)
     norm = np.sqrt(np.sum(b * b, axis=-1))[..., None]

@@ -21,8 +21,9 @@ import numpy as np
 
 from kinmodels.boundary import call_plugin
 from kinmodels.errors import ModelContractError, PluginError
-from kinmodels.model.contract import FINAL, JointErrorModel, Model
+from kinmodels.model.contract import FINAL, Model
 from kinmodels.model.inputs import check_inputs
+from kinmodels.model.joint_error import JointErrorModel
 
 
 class CheckedModel:
@@ -39,9 +40,16 @@ class CheckedModel:
             setattr(self, attribute, getattr(convention, attribute))
         self._base = None
 
-    def _call(self, method: str, *args, **kwargs):
-        return call_plugin(self.name, method, getattr(self.convention, method), *args,
-                           **kwargs)
+    def _call(self, method: str, *args, convert=None, **kwargs):
+        """The convention's ``method``, run in the boundary; ``convert`` (such as
+        ``np.asarray``) applied to its result there too, as reading it runs plugin code."""
+        function = getattr(self.convention, method)
+
+        def run():
+            out = function(*args, **kwargs)
+            return out if convert is None or out is None else convert(out)
+
+        return call_plugin(self.name, method, run)
 
     def _fail(self, method: str, message: str) -> ModelContractError:
         return ModelContractError(message, model=self.name, method=method)
@@ -90,23 +98,18 @@ class CheckedModel:
         and readings ``q`` ``(N, n)`` (with ``inputs`` for a model that requires them, its
         ``pose_jacobian_with_inputs``), checked; ``None`` if it offers none."""
         params = np.array(params, dtype=float)
-        q = np.atleast_2d(np.asarray(q, dtype=float))
+        q = np.array(np.atleast_2d(q), dtype=float)  # a copy: the plugin never gets the caller's
         if CheckedModel.required_inputs(self, structure):  # the convention's, even if bound
             given = call_plugin(self.name, "required_inputs", check_inputs, self.convention,
                                 structure, inputs, q.shape[0])
             method = "pose_jacobian_with_inputs"
-            jac = self._call(method, params, q, structure, given)
+            jac = self._call(method, params, q, structure, given, convert=_real_array)
         else:
             method = "pose_jacobian"
-            jac = self._call(method, params, q, structure)
+            jac = self._call(method, params, q, structure, convert=_real_array)
         if jac is None:
             return None
         expected = (q.shape[0], 6, params.size)
-        try:
-            jac = np.asarray(jac, dtype=float)
-        except (TypeError, ValueError):
-            raise self._fail(method, f"returned {type(jac).__name__}, not an array of shape "
-                                     f"{expected}") from None
         if jac.shape != expected:
             raise self._fail(method, f"returned shape {jac.shape}, expected {expected}")
         if not np.all(np.isfinite(jac)):
@@ -115,11 +118,7 @@ class CheckedModel:
 
     # ------------------------------------------------------------------ declarations
     def required_inputs(self, structure) -> tuple[str, ...]:
-        names = self._call("required_inputs", structure)
-        try:
-            names = tuple(names)
-        except TypeError:
-            names = None
+        names = self._call("required_inputs", structure, convert=tuple)
         if names is None or not all(isinstance(n, str) for n in names):
             raise self._fail("required_inputs", "expected a tuple of input names")
         return names
@@ -127,8 +126,9 @@ class CheckedModel:
     def error_parameters(self, structure, errors: dict) -> dict[str, float]:
         out = self._call("error_parameters", structure, errors)
         if not isinstance(out, dict) or not all(
-                isinstance(k, str) and isinstance(v, numbers.Real) for k, v in out.items()):
-            raise self._fail("error_parameters", "expected {parameter name: number}")
+                isinstance(k, str) and isinstance(v, numbers.Real) and np.isfinite(v)
+                for k, v in out.items()):
+            raise self._fail("error_parameters", "expected {parameter name: finite number}")
         return {k: float(v) for k, v in out.items()}
 
     def inapplicable_properties(self) -> dict[str, str]:
@@ -170,7 +170,7 @@ class CheckedModel:
         return self._indices("constant_term_indices", structure)
 
     def _indices(self, method: str, structure) -> np.ndarray:
-        out = np.asarray(self._call(method, structure))
+        out = self._call(method, structure, convert=np.asarray)
         k = self.parameter_count(structure)
         if out.ndim != 1 or out.dtype.kind not in "iu" or np.any((out < 0) | (out >= k)):
             raise self._fail(method, f"expected indices (m,) of the {k} parameters")
@@ -178,6 +178,14 @@ class CheckedModel:
 
     def __repr__(self) -> str:
         return f"<checked {self.convention!r}>"
+
+
+def _real_array(value) -> np.ndarray:
+    """``value`` as a float array; a complex one is refused, not truncated to its real part."""
+    out = np.asarray(value)
+    if out.dtype.kind == "c":
+        raise ModelContractError("returned complex values where real ones are expected")
+    return out.astype(float)
 
 
 def checked(model) -> CheckedModel:

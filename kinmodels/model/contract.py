@@ -119,8 +119,11 @@ class Model(abc.ABC):
     summary: ClassVar[str] = ""
     #: The literature reference the implementation follows.
     reference: ClassVar[str] = ""
-    #: ``"lower-pair"`` for conventions of revolute and prismatic joints (for display only:
-    #: what the harness checks is decided by :meth:`inapplicable_properties`).
+    #: What the model is: ``"lower-pair"`` for a convention of ideal revolute and prismatic
+    #: joints (complete ones all describe the same robots: calibration certifies a fit
+    #: against another), ``"higher-pair"`` for a :class:`~kinmodels.model.JointErrorModel`,
+    #: ``"non-geometric"`` for one of compliance, backlash or temperature. Shown in listings;
+    #: the harness decides what it checks from :meth:`inapplicable_properties`.
     category: ClassVar[str] = "lower-pair"
     #: The model's documented per-joint choice, or ``None`` if it takes plain structures only.
     joint_choice: ClassVar[JointChoice | None] = None
@@ -153,8 +156,8 @@ class Model(abc.ABC):
         """Validate a structure for this model and return it in the form the model uses.
 
         A model without :attr:`joint_choice` takes a plain string (``"RRPRRR"``); a model with
-        one takes a :class:`~kinmodels.kinematics.structure.Structure` of that choice, or a plain string
-        meaning the default option on every joint (returned as a Structure)."""
+        one takes a :class:`~kinmodels.kinematics.structure.Structure` of that choice, or a plain
+        string meaning the default option on every joint (returned as a Structure)."""
         choice = self.joint_choice
         if isinstance(structure, Structure):
             if choice is None or structure.choice != choice:
@@ -197,9 +200,9 @@ class Model(abc.ABC):
     def error_parameters(self, structure, errors: dict) -> dict[str, float]:
         """This model's own parameters for the non-geometric errors of a robot, ``{name:
         value}`` in the model's units: ``errors`` as
-        :attr:`kinmodels.calibration.simulate.Simulation.nongeometric` holds them in SI (``compliance``
-        ``(n,)`` rad/(N m), ``backlash`` ``(n,)`` rad, ``expansion`` 1/K). ``{}`` (the
-        default) for a model without such parameters; what a simulation's truth file writes
+        :attr:`kinmodels.calibration.simulate.Simulation.nongeometric` holds them in SI
+        (``compliance`` ``(n,)`` rad/(N m), ``backlash`` ``(n,)`` rad, ``expansion`` 1/K). ``{}``
+        (the default) for a model without such parameters; what a simulation's truth file writes
         beside the geometric ones of :meth:`from_screw`."""
         return {}
 
@@ -383,49 +386,3 @@ class Model(abc.ABC):
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.name!r}>"
-
-
-#: Why completeness and equivalence do not apply to a joint-error model (the seed, "Joints
-#: Comprised of Higher Pairs").
-JOINT_ERROR_NOT_APPLICABLE = (
-    "not applicable to higher-pair models: the number of parameters depends on the function "
-    "chosen for each term of the correction matrix, so completeness and equivalence do not "
-    "apply (Everett, Driels and Mooring)")
-
-
-class JointErrorModel(Model):
-    """Base class of higher-pair (joint-error) models: a lower-pair :attr:`base` convention
-    whose joints carry correction motions that are functions of the joint variable (the seed's
-    eqs. 9-11).
-
-    The parameter vector is the base's parameters followed by the correction coefficients;
-    zero coefficients must give exactly the base's forward kinematics, and ``from_screw`` of a
-    lower-pair chain is the base's extraction with zero coefficients. The harness runs its
-    higher-pair checks (reduction to the base, proportionality of the coefficients, dependence
-    of the coefficients on the base parameters) on every instance, and skips the properties of
-    :meth:`inapplicable_properties`. Subclasses set ``base`` (a :class:`Model`) and implement
-    :meth:`base_parameter_count` and :meth:`coefficient_indices` besides the Model methods.
-    """
-
-    category = "higher-pair"
-    #: The lower-pair model the corrections act on.
-    base: Model
-
-    @abc.abstractmethod
-    def base_parameter_count(self, structure) -> int:
-        """Number of leading entries of the parameter vector that are the base's parameters."""
-
-    @abc.abstractmethod
-    def coefficient_indices(self, structure) -> np.ndarray:
-        """Indices ``(m,)`` (int) of the correction coefficients in the parameter vector."""
-
-    def constant_term_indices(self, structure) -> np.ndarray:
-        """Indices of the coefficients constant in the joint variable (they duplicate base link
-        parameters; :func:`kinmodels.calibration.dependence.dependent_corrections` fixes them first);
-        none by default."""
-        return np.zeros(0, dtype=int)
-
-    def inapplicable_properties(self) -> dict[str, str]:
-        return {"completeness": JOINT_ERROR_NOT_APPLICABLE,
-                "equivalence": JOINT_ERROR_NOT_APPLICABLE}
-

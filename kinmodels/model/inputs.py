@@ -1,9 +1,9 @@
 """Per-reading inputs: what a model's pose depends on besides the joint readings.
 
-A model declares the inputs it needs with :meth:`kinmodels.model.contract.Model.required_inputs` and
-receives them in :meth:`~kinmodels.model.contract.Model.forward` as ``inputs``, a mapping of names to
-arrays with one row per reading (:data:`INPUTS`). Lower-pair conventions need none and ignore
-the mapping. :func:`check_inputs` validates a mapping for a model; :func:`bind_inputs` fixes
+A model declares the inputs it needs with :meth:`kinmodels.model.contract.Model.required_inputs`
+and receives them in :meth:`~kinmodels.model.contract.Model.forward` as ``inputs``, a mapping of
+names to arrays with one row per reading (:data:`INPUTS`). Lower-pair conventions need none and
+ignore the mapping. :func:`check_inputs` validates a mapping for a model; :func:`bind_inputs` fixes
 the inputs of a set of readings so that code written for ``forward(params, q, structure)``
 (identification Jacobians, complex step) evaluates the model on those readings;
 :func:`neutral_inputs` are the inputs under which such a model reduces to its geometry.

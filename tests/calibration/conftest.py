@@ -1,6 +1,6 @@
 """Jobs shaped like a lab's recordings, shared by the calibration tests: a camera on a UR10's
 wrist seen from an instrument frame far from the base, a few dozen readings at millimetre
-noise (the issue's recordings), and the registry.
+noise (the issue's recordings).
 
 Tests run with ``--import-mode=importlib``, so they cannot import a sibling module: what they
 share reaches them as fixtures.
@@ -16,7 +16,6 @@ import pytest
 from kinmodels.calibration import CalibrationProblem, FitOptions, calibrate
 from kinmodels.calibration.simulate import simulate
 from kinmodels.kinematics.screw import pose_from_vector
-from kinmodels.model.registry import load_registry
 from kinmodels.robots import resolve_nominal
 
 #: The camera recordings' noise: 2 mm per coordinate and 2 mrad per rotation component.
@@ -27,10 +26,6 @@ CAMERA_FRAME = pose_from_vector([1.5, -0.8, 0.4, 0.3, -0.2, 2.1])
 #: The camera's optical frame on the flange: 60 mm and 50 mm off, turned 90 deg about z.
 CAMERA_MARKER = {"cam": [0.0, 0.06, 0.05, 0.0, 0.0, np.pi / 2]}
 
-
-@pytest.fixture(scope="package")
-def registry():
-    return load_registry(strict=False)
 
 
 @pytest.fixture(scope="package")

@@ -10,7 +10,6 @@ from kinmodels.calibration import CalibrationProblem, FitOptions, calibrate
 from kinmodels.calibration.problem import Problem
 from kinmodels.calibration.simulate import simulate
 from kinmodels.errors import CalibrationError, MeasurementFileError
-from kinmodels.model.registry import load_registry
 from kinmodels.robots import resolve_nominal
 
 #: The acceptance job's noise: 0.05 mm per coordinate, and 5e-5 rad per rotation component
@@ -27,10 +26,6 @@ JACOBIAN_RTOL = 1e-5
 #: One tool point off the flange and off joint 6's axis, so that points see the tool's turn.
 MARKER = {"1": [0.05, 0.0, 0.1]}
 
-
-@pytest.fixture(scope="module")
-def registry():
-    return load_registry()
 
 
 @pytest.fixture(scope="module")

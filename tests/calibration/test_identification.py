@@ -5,8 +5,6 @@ rank tools are tested in test_identification_rank.py, the fit in test_identifica
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from kinmodels.plugins.dh import DH
@@ -21,9 +19,6 @@ from kinmodels.calibration.identification import (
 from kinmodels.kinematics.sampling import random_chain
 from kinmodels.kinematics.screw import pose_from_vector, rot_x, rot_z, trans_x, trans_z
 from kinmodels.kinematics.structure import kinds_of
-from kinmodels.model.registry import load_registry
-
-FIXTURE = str(Path(__file__).resolve().parents[1] / "fixtures" / "conformance_models.py")
 
 EPS = np.finfo(float).eps
 #: The step ``identification_jacobian(method="central")`` uses, relative to max(1, |p_j|).
@@ -38,17 +33,16 @@ FD_RTOL = 50 * EPS / CENTRAL_STEP
 #: ~30 eps |J| of round-off. 1e-12 (relative to max(1, |J|)) leaves a margin of ~100.
 ANALYTIC_RTOL = 1e-12
 
-_NAMES_REGISTRY = load_registry(strict=False)
-BUILTIN = sorted(n for n, m in _NAMES_REGISTRY.models.items() if m.category == "lower-pair")
 ROBOTS = ("puma560", "ur5", "panda", "so100", "kinova")
 RANDOM = (("RRRRRR", "generic"), ("RRPRRR", "generic"), ("PPP", "generic"), ("RP", "generic"),
           ("PRRRP", "generic"), ("RRRRRR", "near_parallel"), ("RRRRRR", "parallel"),
           ("RRRRRR", "intersecting"))
 
 
-@pytest.fixture(scope="module")
-def reg():
-    return load_registry(strict=True, extra=[FIXTURE])
+@pytest.fixture
+def reg(fixture_registry):
+    """The installed plugins and the fixture models (tests/conftest.py)."""
+    return fixture_registry
 
 
 def _chain(reg, spec):
@@ -76,12 +70,17 @@ def _params(model, chain, rng):
 #: error ~eps/t^2 for 1e-8 <= t^2 << 1; exp_twist multiplies it by |hat(w) theta| ~ t, so a
 #: POE prismatic twist with a small rotation (|w| ~ 1e-3) carried ~eps/t of translation noise
 #: and central differences of it missed FD_RTOL by 4x (poe on PPP and PRRRP below).
-FD_CASES = [pytest.param(name, spec, id=f"{name}-{cid}")
-            for name in BUILTIN + ["mdh_redundant"] for spec, cid in zip(CHAIN_SPECS, CHAIN_IDS)]
+@pytest.mark.parametrize("spec", CHAIN_SPECS, ids=CHAIN_IDS)
+def test_complex_step_equals_central_differences(reg, lower_pair_name, spec):
+    check_complex_step_against_central_differences(reg, lower_pair_name, spec)
 
 
-@pytest.mark.parametrize("name, spec", FD_CASES)
-def test_complex_step_equals_central_differences(reg, name, spec):
+@pytest.mark.parametrize("spec", CHAIN_SPECS, ids=CHAIN_IDS)
+def test_complex_step_equals_central_differences_with_a_redundant_parameter(reg, spec):
+    check_complex_step_against_central_differences(reg, "mdh_redundant", spec)
+
+
+def check_complex_step_against_central_differences(reg, name, spec):
     model, chain = reg.model(name), _chain(reg, spec)
     rng = np.random.default_rng(7)
     structure, p = _params(model, chain, rng)
@@ -158,11 +157,10 @@ def test_position_measurement_keeps_the_position_rows(reg):
 
 
 # ----------------------------------------------------------------------------- analytic
-@pytest.mark.parametrize("name", BUILTIN)
-def test_analytic_jacobian_where_offered(reg, name):
+def test_analytic_jacobian_where_offered(reg, lower_pair_name):
     """A model without an exact Jacobian makes ``method="analytic"`` refuse; one that offers it
     must agree with the complex step."""
-    model, chain = reg.model(name), reg.robot("puma560").chain()
+    model, chain = reg.model(lower_pair_name), reg.robot("puma560").chain()
     rng = np.random.default_rng(5)
     structure, p = _params(model, chain, rng)
     q = random_configurations(kinds_of(structure), 4, 1.0, rng)

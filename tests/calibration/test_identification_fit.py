@@ -17,7 +17,6 @@ from kinmodels.calibration.identification import (
 )
 from kinmodels.kinematics.sampling import random_chain
 from kinmodels.kinematics.screw import rotation_from_vector
-from kinmodels.model.registry import load_registry
 
 #: A fit on exact synthetic poses reaches the round-off of the forward kinematics (measured
 #: ~1.5e-15 L); 1e-10 L, the convention tests' tolerance, leaves five orders for conditioning
@@ -28,9 +27,10 @@ EXACT_FIT_TOL = 1e-10
 PARAM_TOL = 1e-9
 
 
-@pytest.fixture(scope="module")
-def reg():
-    return load_registry(strict=False)
+@pytest.fixture
+def reg(registry):
+    """The session's registry of the installed plugins (tests/conftest.py)."""
+    return registry
 
 
 def _identifiable(model, p, q, structure, length, measurement="pose"):

@@ -17,12 +17,12 @@ from kinmodels.calibration.identification import (
     numerical_rank,
     unit_columns,
 )
-from kinmodels.model.registry import load_registry
 
 
-@pytest.fixture(scope="module")
-def reg():
-    return load_registry()
+@pytest.fixture
+def reg(registry):
+    """The session's registry of the installed plugins (tests/conftest.py)."""
+    return registry
 
 
 # ----------------------------------------------------------------------------- rank tools

@@ -3,8 +3,6 @@ index of the configurations returned, and ``kinmodels plan`` writes them."""
 
 from __future__ import annotations
 
-import csv
-
 import numpy as np
 import pytest
 
@@ -47,10 +45,8 @@ def test_choosing_every_candidate_needs_no_exchange():
 
 
 @pytest.fixture(scope="module")
-def puma_job(request):
-    from kinmodels.model.registry import load_registry
-
-    reg = load_registry(strict=False)
+def puma_job(registry):
+    reg = registry
     model = reg.model("dh")
     chain = reg.robot("puma560").chain()
     chain = chain.with_tool(chain.tool @ trans_x(0.05) @ trans_y(0.03))  # a point off the flange
@@ -114,20 +110,6 @@ def test_candidates_lie_within_the_limits():
     limits = np.array([[-1.0, 0.5], [0.2, 0.3], [-3.0, 3.0]])
     q = candidate_configurations(limits, 500, np.random.default_rng(1))
     assert np.all(q >= limits[:, 0]) and np.all(q <= limits[:, 1])
-
-
-def test_plan_command_writes_configurations_within_the_urdf_limits(run_cli, tmp_path):
-    out = tmp_path / "poses.csv"
-    res = run_cli("plan", "mdh", "--robot", "panda", "-k", "10", "--candidates", "80",
-                  "--index", "O3", "-o", out)
-    assert res.returncode == 0, res.stderr
-    rows = list(csv.reader(out.read_text().splitlines()))
-    assert rows[0] == [f"q{i}" for i in range(1, 8)] and len(rows) == 11
-    q = np.array(rows[1:], dtype=float)
-    assert q[:, 3].max() < -0.0697 and q[:, 3].min() > -3.0719  # panda_joint4's URDF limits
-    assert "the URDF panda_description/urdf/panda.urdf" in res.stdout
-    assert "O3: " in res.stdout and "predicted standard deviations" in res.stdout
-
 
 
 def test_plan_command_rejects_too_few_configurations_and_writes_nothing(tmp_path):

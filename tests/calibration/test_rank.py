@@ -3,6 +3,8 @@ on the Kinova's Mooring Jacobian (where unit-column scaling once turned round-of
 direction), and over every built-in model and catalogue robot, where the decision must not
 move under a permutation of the columns, a rescaling of each parameter's unit, the Jacobian's
 method (analytic, complex step, central differences) or a 1e-15 move of the parameters.
+The default run checks each model on two of the robots (a higher-pair model, 144 parameters,
+on one); ``pytest -m slow`` checks every model on every robot.
 """
 
 from __future__ import annotations
@@ -27,10 +29,7 @@ from kinmodels.calibration.rank import (
 )
 from kinmodels.kinematics.structure import complete_parameter_count
 from kinmodels.model.bound import bind_inputs
-from kinmodels.model.registry import load_registry
 
-REGISTRY = load_registry()
-MODELS = sorted(REGISTRY.models)
 ROBOTS = ["puma560", "ur5", "ur10", "kinova", "z1", "panda", "so100"]
 #: Unit rescalings of the invariance test: each parameter's unit multiplied by 10^u, u uniform
 #: in [-3, 3] (metres to millimetres or kilometres, radians to milliradians).
@@ -171,11 +170,11 @@ def _jacobians(model, chain, method, seed=0, params=None):
 
 
 @pytest.mark.parametrize("method", ["analytic", "complex-step", "central"])
-def test_kinova_mooring_is_rank_30_by_every_jacobian(method):
+def test_kinova_mooring_is_rank_30_by_every_jacobian(registry, method):
     """Mooring on the Kinova: r6_z and u6_z are structural zeros left at ~1e-11 by the axes'
     1e-12-level components. Scaled to unit norm by the old rule (zero below 1e-11 only),
     their round-off posed as a 31st direction; as weak columns they do not."""
-    model, chain = REGISTRY.model("mooring"), REGISTRY.robot("kinova").chain()
+    model, chain = registry.model("mooring"), registry.robot("kinova").chain()
     jac, moved = _jacobians(model, chain, method)
     d = rank_decision(jac, moved)
     assert (d.rank, d.ambiguous) == (30, False) == (complete_parameter_count("RRRRRR"), False)
@@ -185,11 +184,11 @@ def test_kinova_mooring_is_rank_30_by_every_jacobian(method):
     assert d.singular_values[29] > 1e-2 and d.singular_values[30] < 1e-12
 
 
-def test_kinova_mooring_old_rule_was_the_amplification():
+def test_kinova_mooring_old_rule_was_the_amplification(registry):
     """The mechanism, shown: with columns zeroed only below 1e-11 of the largest, one of the
     ~1.1e-11 structural zeros is scaled up and its round-off counts as a direction (rank 31
     for one Jacobian at least); with the noisy columns zeroed, no Jacobian exceeds 30."""
-    model, chain = REGISTRY.model("mooring"), REGISTRY.robot("kinova").chain()
+    model, chain = registry.model("mooring"), registry.robot("kinova").chain()
     old = []
     for method in ("analytic", "complex-step"):
         jac, moved = _jacobians(model, chain, method)
@@ -219,10 +218,28 @@ def _consistent(decisions):
             and max(d.low for d in decisions) <= min(d.high for d in decisions))
 
 
+@pytest.mark.parametrize("slot", [0, 1])
+def test_rank_is_invariant(registry, model_names, not_higher_pair_name, slot):
+    """Each model on two robots, rotating through the catalogue so that every robot is
+    checked by four models or more; the whole grid is test_rank_is_invariant_everywhere."""
+    i = model_names["not_higher_pair_name"].index(not_higher_pair_name)
+    check_invariance(registry, not_higher_pair_name, ROBOTS[(i + 3 * slot) % len(ROBOTS)])
+
+
+def test_rank_is_invariant_with_higher_pairs(registry, model_names, higher_pair_name):
+    """Each higher-pair model on one robot, each on another (a cell costs ~5 s)."""
+    i = model_names["higher_pair_name"].index(higher_pair_name)
+    check_invariance(registry, higher_pair_name, ROBOTS[(2 * i + 1) % len(ROBOTS)])
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("robot", ROBOTS)
-@pytest.mark.parametrize("name", MODELS)
-def test_rank_is_invariant(name, robot):
-    model, chain = REGISTRY.model(name), REGISTRY.robot(robot).chain()
+def test_rank_is_invariant_everywhere(registry, registered_name, robot):
+    check_invariance(registry, registered_name, robot)
+
+
+def check_invariance(registry, name, robot):
+    model, chain = registry.model(name), registry.robot(robot).chain()
     structure = model.structure_for(chain)
     rng = np.random.default_rng(7)
     decisions, methods = {}, _methods(model, chain)
@@ -242,14 +259,14 @@ def test_rank_is_invariant(name, robot):
     nearby = perturbed_parameters(p, length_scales(model, structure,
                                                    chain.characteristic_length()), rng)
     decisions["perturbed"] = rank_decision(*_jacobians(model, chain, "auto", params=nearby))
-    assert _consistent(list(decisions.values())), {m: d.to_dict() for m, d in
-                                                     decisions.items()}
+    assert _consistent(list(decisions.values())), (
+        name, robot, {m: d.to_dict() for m, d in decisions.items()})
     # measured over this catalogue: every decision of an exact Jacobian is clear and all
     # agree; central differences (round-off ~1e-13 / h) may leave the SO-100's structural
     # zeros of 5e-6 within the window, and are then reported ambiguous, never just different
     exact = {m: d for m, d in decisions.items() if m != "central" or base is d}
-    assert all(not d.ambiguous and d.rank == base.rank for d in exact.values()), {
-        m: (d.rank, d.low, d.high) for m, d in decisions.items()}
+    assert all(not d.ambiguous and d.rank == base.rank for d in exact.values()), (
+        name, robot, {m: (d.rank, d.low, d.high) for m, d in decisions.items()})
     if model.category == "lower-pair":  # never above the seed's C (POE: its measured beyond)
         kinds = model.joint_kinds(structure)
         beyond = 2 * kinds.count("R") + 4 * kinds.count("P") if name == "poe" else 0

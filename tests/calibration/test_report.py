@@ -21,10 +21,8 @@ MARKER = [0.05, 0.03, 0.1]
 
 
 @pytest.fixture(scope="module")
-def job():
-    from kinmodels.model.registry import load_registry
-
-    reg = load_registry(strict=False)
+def job(registry):
+    reg = registry
     chain = reg.robot("puma560").chain()
     model = reg.model("dh")
     sim = simulate(chain, count=60, test_count=30, kind="pose", markers={"1": MARKER},

@@ -111,14 +111,13 @@ def test_non_geometric_options_are_validated(puma):
         simulate(puma, count=3, payload=(-1.0, np.zeros(3)))
 
 
-def test_options_that_cannot_apply_are_refused_not_dropped(tmp_path):
+def test_options_that_cannot_apply_are_refused_not_dropped(registry, tmp_path):
     from click.testing import CliRunner
 
     from kinmodels.cli.main import main
     from kinmodels.errors import ParameterError
-    from kinmodels.model.registry import load_registry
 
-    chain = load_registry(strict=False).robot("ur10").chain()
+    chain = registry.robot("ur10").chain()
     with pytest.raises(ParameterError, match="plane contacts .*: compliance, torques cannot"):
         simulate(chain, kind="plane", compliance=np.full(6, 1e-6), torques=lambda q: q)
     with pytest.raises(ParameterError, match=r"position_noise 2 exceeds 1.22 m, the robot's "

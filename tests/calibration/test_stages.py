@@ -120,7 +120,7 @@ def test_the_stages_compose_into_calibrate(registry, puma_job):
     by_hand = result_of(problem, frames, unknowns, fitted, known, levels, note, (0.0, 0.0))
     composed = calibrate(problem)
     np.testing.assert_array_equal(by_hand.params, composed.params)
-    assert by_hand.nfev == composed.nfev == composed.iterations
+    assert by_hand.nfev == composed.nfev
     # the same problem on other readings or options, built again from what it was given
     offsets = calibrate(problem.with_changes(level="offsets"))
     assert offsets.levels[-1].label == "joint offsets"

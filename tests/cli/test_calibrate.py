@@ -254,12 +254,10 @@ def test_bad_inputs_exit_2_and_write_nothing(tmp_path, model, text, words):
     assert not (tmp_path / "r.json").exists()
 
 
-def test_torques_without_a_urdf_exit_2(ng_job, tmp_path):
+def test_torques_without_a_urdf_exit_2(registry, ng_job, tmp_path):
     params = tmp_path / "p.json"
-    from kinmodels.model.registry import load_registry
-
-    model = load_registry().model("mdh+compliance")
-    chain = load_registry().robot("ur10").chain()
+    model = registry.model("mdh+compliance")
+    chain = registry.robot("ur10").chain()
     s = model.structure_for(chain)
     params.write_text(json.dumps(dict(zip(model.parameter_names(s),
                                           model.from_screw(chain).tolist()))))

@@ -1,16 +1,14 @@
 """The command line, in process: listings, fk against its reference, plugin failures on
-standard error, and exit code 2 with a clear message (never a traceback). One subprocess
-smoke test runs the installed command for real."""
+standard error, and exit code 2 with a clear message (never a traceback). The installed
+command itself runs in tests/cli/test_smoke.py."""
 
 import json
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
 from kinmodels.cli.common import EXIT_INTERRUPTED
 from kinmodels.cli.kinematics import FK_TOLERANCE
-from kinmodels.cli.main import main
 from kinmodels.io.chain_io import chain_to_dict, load_chain
 from kinmodels.kinematics.sampling import random_chain
 from kinmodels.kinematics.structure import MAX_JOINTS
@@ -20,17 +18,6 @@ NARROW_COLUMNS = 100
 #: Built-in models are exact up to round-off (about n * 1e-16 L for n joints); the PUMA's
 #: L is about 1.2 m, so 1e-12 m leaves four orders of margin.
 EXACT_FK = 1e-12
-
-
-@pytest.fixture
-def cli():
-    runner = CliRunner()
-
-    def invoke(*args, columns=250):
-        return runner.invoke(main, list(map(str, args)), catch_exceptions=False,
-                             env={"COLUMNS": str(columns)})
-
-    return invoke
 
 
 def test_models_lists_counts_for_the_structure(cli):
@@ -219,13 +206,3 @@ def test_loose_plugin_file_on_the_command_line(cli, fixtures_dir):
               "--robot", "demo_planar_2r", "--q", "0.3,0.4")
     assert out.exit_code == 0, out.output
     assert "difference from Pinocchio" in out.stdout
-
-
-def test_smoke_the_installed_command(run_cli, fixtures_dir):
-    """The one subprocess: the real entry point, real stdout and stderr."""
-    out = run_cli("--plugin", fixtures_dir / "prints_at_import.py", "fk", "printing_demo",
-                  "--robot", "puma560", "--q", "0.1,0.2,0.3,0.4,0.5,0.6", "--json")
-    assert out.returncode == 0, out.stderr
-    doc = json.loads(out.stdout)
-    assert doc["within_tolerance"] is True and doc["position_error_m"] < EXACT_FK
-    assert "hello from prints_at_import" in out.stderr

@@ -20,7 +20,6 @@ Measured (these tests hold the record):
 from __future__ import annotations
 
 import types
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,7 +30,6 @@ from kinmodels.calibration.identification import identification_jacobian, numeri
 from kinmodels.kinematics.geometry import PARALLEL_SINE
 from kinmodels.kinematics.sampling import displace_chain, random_chain
 from kinmodels.kinematics.structure import complete_parameter_count
-from kinmodels.model.registry import load_registry
 
 try:
     from kinmodels.conformance.strategies import Case
@@ -39,11 +37,6 @@ except ImportError:  # pragma: no cover - before strategies.py lands
     def Case(chain, family, description, details=None, length=1.0):  # noqa: N802
         return types.SimpleNamespace(chain=chain, family=family, description=description,
                                      details=details or {}, length=length)
-
-FIXTURE = str(Path(__file__).resolve().parents[1] / "fixtures" / "conformance_models.py")
-
-_NAMES_REGISTRY = load_registry(strict=False)
-BUILTIN = sorted(n for n, m in _NAMES_REGISTRY.models.items() if m.category == "lower-pair")
 
 #: Parameter counts for 6R, as measured (the record: a change here changes the table).
 PARAMS_6R = {"cpc": 43, "dh": 36, "dh5": 42, "hayati": 36, "hsu_everett": 42, "mdh": 36,
@@ -55,9 +48,10 @@ PARALLEL_DEFECT = {"dh", "mdh", "hsu_everett", "stone"}
 SAME_COLUMN_TOL = 1e-12
 
 
-@pytest.fixture(scope="module")
-def reg():
-    return load_registry(strict=True, extra=[FIXTURE])
+@pytest.fixture
+def reg(fixture_registry):
+    """The installed plugins and the fixture models (tests/conftest.py)."""
+    return fixture_registry
 
 
 def beyond_pose(name: str, structure: str) -> int:
@@ -100,29 +94,29 @@ def _check_counts(rep, name, structure, defect=0):
 
 # ----------------------------------------------------------------------------- built-in, 6R
 @pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("name", BUILTIN)
-def test_6r_generic_rank(reg, name, seed):
-    model = reg.model(name)
+def test_6r_generic_rank(reg, lower_pair_name, seed):
+    model = reg.model(lower_pair_name)
     chain = random_chain(np.random.default_rng(seed), "RRRRRR")
     rep = report(model, chain, seed)
-    assert rep.parameter_count == PARAMS_6R[name]
-    assert (rep.rank_pose, rep.rank_position) == ((42, 39) if name == "poe" else (30, 27))
-    _check_counts(rep, name, "RRRRRR")
+    assert rep.parameter_count == PARAMS_6R[lower_pair_name]
+    poe = lower_pair_name == "poe"
+    assert (rep.rank_pose, rep.rank_position) == ((42, 39) if poe else (30, 27))
+    _check_counts(rep, lower_pair_name, "RRRRRR")
     assert rep.complete and not rep.minimal  # every built-in carries redundant parameters
 
 
 @pytest.mark.parametrize("robot", ["puma560", "ur5", "ur10", "kinova", "z1", "panda", "so100"])
-@pytest.mark.parametrize("name", BUILTIN)
-def test_catalogue_rank(reg, name, robot):
+def test_catalogue_rank(reg, lower_pair_name, robot):
     """Catalogue robots: C + beyond, minus one per exactly parallel pair for DH-like models."""
-    model, chain = reg.model(name), reg.robot(robot).chain()
+    model, chain = reg.model(lower_pair_name), reg.robot(robot).chain()
     n_par = parallel_pairs(chain)
     assert n_par == {"puma560": 1, "ur5": 2, "ur10": 2, "kinova": 1, "z1": 2, "panda": 0,
                      "so100": 2}[robot]
     rep = report(model, chain)
-    _check_counts(rep, name, chain.structure, n_par if name in PARALLEL_DEFECT else 0)
+    defect = n_par if lower_pair_name in PARALLEL_DEFECT else 0
+    _check_counts(rep, lower_pair_name, chain.structure, defect)
     if chain.structure == "RRRRRR":
-        assert rep.parameter_count == PARAMS_6R[name]
+        assert rep.parameter_count == PARAMS_6R[lower_pair_name]
 
 
 @pytest.mark.parametrize("name", sorted(PARALLEL_DEFECT))
@@ -165,12 +159,11 @@ def test_hsu_everett_extra_parameters_are_dependent(reg):
 
 # ----------------------------------------------------------------------------- mixed R/P
 @pytest.mark.parametrize("structure", ["RRPRRR", "PPP", "RP", "PRRRP", "RPR", "P"])
-@pytest.mark.parametrize("name", BUILTIN)
-def test_mixed_structures_reach_c(reg, name, structure):
-    model = reg.model(name)
+def test_mixed_structures_reach_c(reg, lower_pair_name, structure):
+    model = reg.model(lower_pair_name)
     chain = random_chain(np.random.default_rng(len(structure)), structure)
     rep = report(model, chain, 3)
-    _check_counts(rep, name, structure)
+    _check_counts(rep, lower_pair_name, structure)
     assert rep.complete
 
 
@@ -291,9 +284,8 @@ def test_redundant_mdh_is_complete(reg):
 
 # ----------------------------------------------------------------------------- check_completeness
 @pytest.mark.parametrize("structure", ["RRRRRR", "RRPRRR", "PPP", "RP"])
-@pytest.mark.parametrize("name", BUILTIN)
-def test_check_completeness_passes_on_generic_cases(reg, name, structure):
-    model = reg.model(name)
+def test_check_completeness_passes_on_generic_cases(reg, lower_pair_name, structure):
+    model = reg.model(lower_pair_name)
     rng = np.random.default_rng(10)
     for length in (1.0, 1000.0):  # metres or millimetres: the same verdict
         chain = random_chain(np.random.default_rng(11), structure, length=length)
@@ -304,20 +296,20 @@ def test_check_completeness_passes_on_generic_cases(reg, name, structure):
         assert m.details["expression_error"] <= comp.EXPRESS_TOL
         rank = m.details["rank"]
         assert rank["rank_pose"] == complete_parameter_count(structure) \
-            + beyond_pose(name, structure)
+            + beyond_pose(lower_pair_name, structure)
         assert rank["complete"] and rank["missing"] == 0
 
 
-@pytest.mark.parametrize("name", BUILTIN)
-def test_check_completeness_at_the_nominal_puma(reg, name):
+def test_check_completeness_at_the_nominal_puma(reg, lower_pair_name):
     """The nominal PUMA 560 (joints 2, 3 exactly parallel): DH-like models are reported one
     parameter short, the others pass."""
     chain = reg.robot("puma560").chain()
     case = Case(chain, "catalogue", "PUMA 560 nominal", {"robot": "puma560"},
                 chain.characteristic_length())
-    m = check_completeness(reg.model(name), case, np.random.default_rng(12))
-    if name in PARALLEL_DEFECT:
-        assert not m.passed and m.value == 1.0 and "1 independent parameter(s) missing" in m.message
+    m = check_completeness(reg.model(lower_pair_name), case, np.random.default_rng(12))
+    if lower_pair_name in PARALLEL_DEFECT:
+        assert not m.passed and m.value == 1.0
+        assert "1 independent parameter(s) missing" in m.message
     else:
         assert m.passed and m.value == 0.0
 

@@ -12,10 +12,11 @@ from kinmodels.conformance.proportionality import check_proportionality
 from kinmodels.conformance.results import Measurement
 from kinmodels.conformance.sample import measure_family
 
-from kinmodels.model.registry import load_registry
 
-
-def _fixture_module():
+@pytest.fixture(scope="module")
+def dh_pair():
+    """``(ComplexStepDH, RealOnlyDH)`` of complex_unsafe_models.py beside this file: DH
+    written complex-safe, and the same dropping the imaginary part."""
     import importlib.util
     from pathlib import Path
 
@@ -23,20 +24,17 @@ def _fixture_module():
     spec = importlib.util.spec_from_file_location("complex_unsafe_models", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module
+    return module.ComplexStepDH, module.RealOnlyDH
 
 
-ComplexStepDH, RealOnlyDH = _fixture_module().ComplexStepDH, _fixture_module().RealOnlyDH
-
-REGISTRY = load_registry()
 #: Geometries per family: enough to meet DH's failures (rank-deficient at parallel axes, not
 #: proportional near them) as well as its passes.
 PER_FAMILY = 5
 
 
-def drawn(family):
+def drawn(family, registry):
     """Seeded geometries of ``family``, drawn through the harness's own sampling."""
-    strategy = ks.cases(family, registry=REGISTRY) if family == "catalogue" else ks.cases(family)
+    strategy = ks.cases(family, registry=registry) if family == "catalogue" else ks.cases(family)
     run = measure_family(lambda case, rng: Measurement(True, 0.0, 0.0, ""), strategy,
                          count=PER_FAMILY, seed=7)
     return [case for case, _ in run.measured]
@@ -44,8 +42,9 @@ def drawn(family):
 
 @pytest.mark.parametrize("family", ks.FAMILIES)
 @pytest.mark.parametrize("check", [check_completeness, check_proportionality])
-def test_same_verdicts_as_the_complex_safe_model(family, check):
-    for case in drawn(family):
+def test_same_verdicts_as_the_complex_safe_model(registry, dh_pair, family, check):
+    ComplexStepDH, RealOnlyDH = dh_pair  # noqa: N806  (classes)
+    for case in drawn(family, registry):
         safe = check(ComplexStepDH(), case, np.random.default_rng(1))
         unsafe = check(RealOnlyDH(), case, np.random.default_rng(1))
         assert unsafe.passed == safe.passed, (case.description, safe.message, unsafe.message)
@@ -55,8 +54,9 @@ def test_same_verdicts_as_the_complex_safe_model(family, check):
                 assert unsafe.details["rank"][key] == safe.details["rank"][key]
 
 
-def test_the_measurement_says_which_differentiation_was_used():
-    chain = REGISTRY.robot("puma560").chain()
+def test_the_measurement_says_which_differentiation_was_used(registry, dh_pair):
+    ComplexStepDH, RealOnlyDH = dh_pair  # noqa: N806  (classes)
+    chain = registry.robot("puma560").chain()
     case = ks.Case(chain, "catalogue", "PUMA 560 nominal", {}, chain.characteristic_length())
     unsafe = check_completeness(RealOnlyDH(), case, np.random.default_rng(0))
     safe = check_completeness(ComplexStepDH(), case, np.random.default_rng(0))
@@ -66,7 +66,7 @@ def test_the_measurement_says_which_differentiation_was_used():
     assert safe.details["jacobian"]["method"] == "complex-step"
     # the nominal PUMA's parallel axes 2, 3 cost DH one rank, with either differentiation
     assert unsafe.details["rank"]["rank_pose"] == safe.details["rank"]["rank_pose"] == 29
-    generic = drawn("generic")[0]
+    generic = drawn("generic", registry)[0]
     p = check_proportionality(RealOnlyDH(), generic, np.random.default_rng(0))
     assert p.passed and p.details["jacobian"]["method"] == "central"
     assert "central differences" in p.message

@@ -1,29 +1,16 @@
 """``kinmodels conform`` end to end, in process (click's runner): scores, reports, the gate
-and its exit codes, usage errors refused before the run. One subprocess smoke test."""
+and its exit codes, usage errors refused before the run (its subprocess smoke test is in
+tests/cli/test_smoke.py)."""
 
 import json
 import math
-import subprocess
-import sys
 import tomllib
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
-
-from kinmodels.cli.main import main
 
 FAST = ("--samples", "2", "--family", "generic")
-
-
-@pytest.fixture
-def cli():
-    def invoke(*args):
-        return CliRunner().invoke(main, list(map(str, args)), catch_exceptions=False,
-                                  env={"COLUMNS": "250"})
-
-    return invoke
 
 
 def _junit_cases(path):
@@ -247,17 +234,8 @@ def test_progress_knows_its_total_on_a_terminal():
     assert "0/6" in text and "6/6" in text and "None" not in text and "left" in text
 
 
-def test_conform_runs_without_pytest(tmp_path):
-    """pytest and xdist are test tools, not what conform needs: the smoke test of the
-    installed command runs with both made unimportable."""
-    script = ("import sys; sys.modules['pytest'] = sys.modules['xdist'] = None\n"
-              "from kinmodels.cli.main import main\n"
-              f"main(['conform', 'poe', *{list(FAST)!r}, '--fail-under', '1', "
-              f"'--json', {str(tmp_path / 'r.json')!r}])\n")
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         timeout=300)
-    assert out.returncode == 0, out.stderr
-    assert json.loads((tmp_path / "r.json").read_text())["models"][0]["overall"] == 1.0
+def test_conform_needs_neither_pytest_nor_xdist():
+    """They are test tools (tests/cli/test_smoke.py runs conform with both unimportable)."""
     project = tomllib.loads((Path(__file__).parents[2] / "pyproject.toml").read_text())
     runtime = " ".join(project["project"]["dependencies"])
     assert "pytest" not in runtime and "xdist" not in runtime

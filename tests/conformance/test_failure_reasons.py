@@ -15,10 +15,10 @@ from kinmodels.conformance.equivalence import EQUIVALENCE_TOL, check_equivalence
 from kinmodels.conformance.proportionality import check_proportionality
 from kinmodels.conformance.sample import measure_family
 
-from kinmodels.model.registry import load_registry
 
-REGISTRY = load_registry()
-DH = REGISTRY.model("dh")
+@pytest.fixture
+def dh(registry):
+    return registry.model("dh")
 
 
 def first_failing(strategy, check, seed=0, tries=30):
@@ -41,28 +41,28 @@ def check_failing_details(model, case, m):
     assert len(m.details["tool_orientation"]["rpy_rad"]) == 3
 
 
-def test_completeness_says_which_rank_is_short_by_how_much():
+def test_completeness_says_which_rank_is_short_by_how_much(dh):
     """Two intersecting axes 1e-12 rad from parallel: DH's singular values for the tilt are
     ~1e-13, clear of the tolerance; both ranks are short and the message says by how much."""
     case, m = first_failing(
         ks.near_parallel_cases(min_angle=1e-12, max_angle=1e-12, offset=False, structure="RR"),
-        lambda c: check_completeness(DH, c, np.random.default_rng(0)))
+        lambda c: check_completeness(dh, c, np.random.default_rng(0)))
     rank = m.details["rank"]
     need, got = rank["required_pose"], rank["rank_pose"]
     need_pos, got_pos = rank["required_position"], rank["rank_position"]
     assert got < need and got_pos < need_pos and not rank["ambiguous"]
     assert m.message.startswith(f"full-pose rank {got} is {need - got} short of {need} and "
                                 f"position-only rank {got_pos} is {need_pos - got_pos} short")
-    check_failing_details(DH, case, m)
+    check_failing_details(dh, case, m)
 
 
-def test_completeness_reports_an_ambiguous_rank_with_both_counts():
+def test_completeness_reports_an_ambiguous_rank_with_both_counts(dh):
     """1e-8 rad from parallel: DH's tilt direction has singular values ~4e-9 relative, within
     RANK_MARGIN of the tolerance. The cell fails as ambiguous, naming both counts and the
     singular values, and the counts bracket the required one."""
     case, m = first_failing(
         ks.near_parallel_cases(min_angle=1e-8, max_angle=1e-8, offset=False, structure="RR"),
-        lambda c: check_completeness(DH, c, np.random.default_rng(0)))
+        lambda c: check_completeness(dh, c, np.random.default_rng(0)))
     rank = m.details["rank"]
     assert rank["ambiguous"]
     assert m.message.startswith(f"ambiguous rank ({', '.join(rank['ambiguous'])})")
@@ -71,37 +71,38 @@ def test_completeness_reports_an_ambiguous_rank_with_both_counts():
         assert d["low"] < rank[f"required_{what}"] <= d["high"]
         assert d["near_tolerance"] and all(1e-11 < v <= 1e-7 for v in d["near_tolerance"])
         assert f"{what} rank ambiguous: {d['low']} or {d['high']}" in m.message
-    check_failing_details(DH, case, m)
+    check_failing_details(dh, case, m)
 
 
-def test_equivalence_says_which_mapping_differs_and_by_how_much():
+def test_equivalence_says_which_mapping_differs_and_by_how_much(dh, registry):
     def mapped(case):  # a failure of the mappings, not of DH's own extraction
-        m = check_equivalence(DH, {"cpc": REGISTRY.model("cpc")}, case, np.random.default_rng(0))
+        m = check_equivalence(dh, {"cpc": registry.model("cpc")}, case, np.random.default_rng(0))
         return m if "cannot express" not in m.message else types.SimpleNamespace(passed=True)
 
     case, m = first_failing(
         ks.near_parallel_cases(min_angle=1e-7, max_angle=1e-7, structure="PR"), mapped)
-    assert re.search(rf"[0-9.e+-]+ L( from \w+'s own)?, beyond {EQUIVALENCE_TOL:g} L", m.message), m.message
+    pattern = rf"[0-9.e+-]+ L( from \w+'s own)?, beyond {EQUIVALENCE_TOL:g} L"
+    assert re.search(pattern, m.message), m.message
     assert "Pinocchio" in m.message or "mapped from" in m.message
-    check_failing_details(DH, case, m)
+    check_failing_details(dh, case, m)
 
 
-def test_proportionality_says_which_parameter_moved_from_what_to_what():
+def test_proportionality_says_which_parameter_moved_from_what_to_what(dh):
     case, m = first_failing(
         ks.near_parallel_cases(min_angle=1e-2, max_angle=1e-2, offset=False, structure="RR"),
-        lambda c: check_proportionality(DH, c, np.random.default_rng(0)))
+        lambda c: check_proportionality(dh, c, np.random.default_rng(0)))
     moved = m.details["moved"]
     assert m.message.startswith(f"a geometry change of {moved['at_size']:.0e} moves "
                                 f"{moved['parameter']} from {moved['before']:.4g} to "
                                 f"{moved['after']:.4g}: amplification")
     assert "beyond the bound 1000" in m.message
     assert abs(moved["after"] - moved["before"]) > 1000 * moved["at_size"]
-    check_failing_details(DH, case, m)
+    check_failing_details(dh, case, m)
 
 
 @pytest.mark.parametrize("check", [check_completeness, check_proportionality])
-def test_passing_measurements_say_how_the_jacobian_was_made(check):
-    chain = REGISTRY.robot("ur5").chain()
+def test_passing_measurements_say_how_the_jacobian_was_made(registry, check):
+    chain = registry.robot("ur5").chain()
     case = ks.Case(chain, "catalogue", "UR5", {}, chain.characteristic_length())
-    m = check(REGISTRY.model("mooring"), case, np.random.default_rng(0))
+    m = check(registry.model("mooring"), case, np.random.default_rng(0))
     assert m.passed and m.details["jacobian"]["method"] in ("analytic", "complex-step")

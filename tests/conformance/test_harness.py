@@ -11,11 +11,14 @@ import pytest
 import scipy.linalg  # noqa: F401
 import scipy.optimize  # noqa: F401
 
-from kinmodels.model.registry import load_registry
-
-load_registry()
-
 FAST = ["--kinmodels-samples", "2", "--kinmodels-family", "generic", "-p", "no:cacheprovider"]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _plugins_loaded(registry):
+    """The registry loads every plugin before pytester's first snapshot of the modules (a
+    module fixture is set up before the function-scoped pytester), so no inner run imports
+    one that pytester would then forget."""
 
 
 def run_suite(pytester, *args):

@@ -11,9 +11,7 @@ from kinmodels.conformance import strategies as ks
 from kinmodels.conformance.cases import BROKEN_FRACTION, designed_relations, relation_breaks
 
 from kinmodels.kinematics.chain import Chain
-from kinmodels.model.registry import load_registry
 
-REGISTRY = load_registry()
 #: Angles between unit vectors of O(1) entries are good to a few eps (~1e-15 rad); 1e-14 rad
 #: leaves a margin of ~45 eps, far below the tenth of the angle bound checked (1.7e-4 rad).
 ANGLE_TOL = 1e-14
@@ -21,8 +19,9 @@ ANGLE_TOL = 1e-14
 #: factor of ten, far below the tenth of the length bound checked (1e-4 L).
 LENGTH_TOL = 1e-13
 
-def test_designed_relations_of_the_puma():
-    chain = REGISTRY.robot("puma560").chain()
+
+def test_designed_relations_of_the_puma(registry):
+    chain = registry.robot("puma560").chain()
     assert designed_relations(chain) == [
         (0, "perpendicular"), (0, "intersecting"), (1, "parallel"), (2, "perpendicular"),
         (3, "perpendicular"), (3, "intersecting"), (4, "perpendicular"), (4, "intersecting")]
@@ -30,19 +29,19 @@ def test_designed_relations_of_the_puma():
 
 @pytest.mark.parametrize("robot", ["puma560", "ur5"])
 @pytest.mark.parametrize("seed", range(12))
-def test_manufactured_copies_break_every_designed_relation(robot, seed):
+def test_manufactured_copies_break_every_designed_relation(registry, robot, seed):
     """Equal drawn tilts (the simple values Hypothesis favours, and shrinks toward) used to
     keep two parallel axes exactly parallel: PUMA and UR5 axes 2 and 3 in 2 of 20 copies."""
     cases = []
 
     @settings(max_examples=20, database=None, deadline=None)
     @hypothesis_seed(seed)
-    @given(ks.catalogue_cases(robots=robot, registry=REGISTRY))
+    @given(ks.catalogue_cases(robots=robot, registry=registry))
     def draw(case):
         cases.append(case)
 
     draw()
-    nominal = REGISTRY.robot(robot).chain()
+    nominal = registry.robot(robot).chain()
     need = {"rad": BROKEN_FRACTION * ks.DEFAULT_ANGLE_ERROR,
             "L": BROKEN_FRACTION * ks.DEFAULT_LENGTH_ERROR}
     tol = {"rad": ANGLE_TOL, "L": LENGTH_TOL}
@@ -53,7 +52,7 @@ def test_manufactured_copies_break_every_designed_relation(robot, seed):
             assert broken_by >= need[unit] - tol[unit], (joint, relation, broken_by)
 
 
-def test_equal_errors_are_repaired_to_break_the_designed_relations():
+def test_equal_errors_are_repaired_to_break_the_designed_relations(registry):
     """The smallest errors, all alike (what shrinking ends at: every size at its minimum,
     every direction 0), kept PUMA axes 2 and 3 exactly parallel; repaired, every designed
     relation is broken by a tenth of its bound."""
@@ -61,7 +60,7 @@ def test_equal_errors_are_repaired_to_break_the_designed_relations():
 
     from kinmodels.kinematics.sampling import displace_chain
 
-    nominal = REGISTRY.robot("puma560").chain()
+    nominal = registry.robot("puma560").chain()
     L = nominal.characteristic_length()
     b_angle, b_length = ks.DEFAULT_ANGLE_ERROR, ks.DEFAULT_LENGTH_ERROR * L
     tilts = np.tile([BROKEN_FRACTION * b_angle, 0.0], (6, 1))

@@ -129,10 +129,8 @@ def test_strict_json_writes_unbounded_values_as_text():
                     '"n_text": "-inf"}')
 
 
-def test_the_loaded_plugins_sources_count_as_inputs():
+def test_the_loaded_plugins_sources_count_as_inputs(registry):
     import kinmodels.plugins.poe as poe
     from kinmodels.conformance.conform import plugin_files
 
-    from kinmodels.model.registry import load_registry
-
-    assert poe.__file__ in plugin_files(load_registry())
+    assert poe.__file__ in plugin_files(registry)

@@ -13,10 +13,6 @@ from kinmodels.conformance.equivalence import check_equivalence
 from kinmodels.conformance.sample import measure_family
 
 from kinmodels.calibration.identification import random_configurations
-from kinmodels.model.registry import load_registry
-
-REGISTRY = load_registry()
-PARTNERS = equivalence_partners(REGISTRY.models)
 
 
 class CountingModel:
@@ -45,8 +41,8 @@ def _passing():
     return Measurement(True, 0.0, 1.0, "", "")
 
 
-def measurements(model, cases):
-    others = {n: m for n, m in PARTNERS.items() if n != model.name}
+def measurements(registry, model, cases):
+    others = {n: m for n, m in equivalence_partners(registry.models).items() if n != model.name}
     return [check_equivalence(model, others, case, np.random.default_rng([0, k]))
             for k, case in enumerate(cases)]
 
@@ -61,32 +57,32 @@ def fresh_memo(monkeypatch):
     return partner_memo
 
 
-def test_remembered_sides_give_the_same_measurements(fresh_memo):
+def test_remembered_sides_give_the_same_measurements(registry, fresh_memo):
     """dh measured with a memo filled by mdh's cell equals dh measured alone (near-parallel
     geometries, where some mappings fail and some partners miss the robot by themselves)."""
     cases = near_parallel_cases()
-    alone = [as_record(m) for m in measurements(REGISTRY.model("dh"), cases)]
+    alone = [as_record(m) for m in measurements(registry, registry.model("dh"), cases)]
     fresh_memo.share_through(None)
-    measurements(REGISTRY.model("mdh"), cases)
+    measurements(registry, registry.model("mdh"), cases)
     hits = fresh_memo.memo.hits
-    after = [as_record(m) for m in measurements(REGISTRY.model("dh"), cases)]
+    after = [as_record(m) for m in measurements(registry, registry.model("dh"), cases)]
     assert fresh_memo.memo.hits > hits  # answered from the memo
     assert after == alone
 
 
-def test_a_partner_is_asked_once_per_chain_across_models(fresh_memo):
+def test_a_partner_is_asked_once_per_chain_across_models(registry, fresh_memo):
     case = near_parallel_cases(1)[0]
-    poe = CountingModel(REGISTRY.model("poe"))
+    poe = CountingModel(registry.model("poe"))
     for name in ("dh", "mdh", "hayati"):
-        check_equivalence(REGISTRY.model(name), {"poe": poe}, case, np.random.default_rng(0))
+        check_equivalence(registry.model(name), {"poe": poe}, case, np.random.default_rng(0))
     assert poe.from_screw_calls == 3 + 1  # each model's "into" mapping, its own side once
 
 
-def test_a_directory_shares_the_sides_between_memos(tmp_path):
+def test_a_directory_shares_the_sides_between_memos(registry, tmp_path):
     chain = near_parallel_cases(1)[0].chain
     q = random_configurations(chain.structure, 8, 1.0, np.random.default_rng(0))
     first, second = (partner_memo.PartnerMemo(str(tmp_path)) for _ in range(2))
-    poe = CountingModel(REGISTRY.model("poe"))
+    poe = CountingModel(registry.model("poe"))
     a = first.side("poe", poe, chain, q)
     b = second.side("poe", poe, chain, q)  # another process's memo, in effect
     assert poe.from_screw_calls == 1 and second.hits == 1
@@ -94,10 +90,10 @@ def test_a_directory_shares_the_sides_between_memos(tmp_path):
     np.testing.assert_array_equal(a.params, b.params)
 
 
-def test_entries_are_for_the_exact_chain_and_configurations(fresh_memo):
+def test_entries_are_for_the_exact_chain_and_configurations(registry, fresh_memo):
     chain = near_parallel_cases(1)[0].chain
     q = random_configurations(chain.structure, 8, 1.0, np.random.default_rng(0))
-    poe = CountingModel(REGISTRY.model("poe"))
+    poe = CountingModel(registry.model("poe"))
     memo = fresh_memo.memo
     memo.side("poe", poe, chain, q)
     memo.side("poe", poe, chain.with_tool(np.array(chain.tool)), q)  # equal bytes: a hit
@@ -110,7 +106,7 @@ def test_entries_are_for_the_exact_chain_and_configurations(fresh_memo):
     assert poe.from_screw_calls == 4 and memo.hits == 1
 
 
-def test_a_partner_that_cannot_express_the_chain_is_remembered_so(fresh_memo):
+def test_a_partner_that_cannot_express_the_chain_is_remembered_so(registry, fresh_memo):
     from kinmodels.errors import ExtractionError
 
     class Refuses(CountingModel):
@@ -120,15 +116,15 @@ def test_a_partner_that_cannot_express_the_chain_is_remembered_so(fresh_memo):
 
     chain = near_parallel_cases(1)[0].chain
     q = random_configurations(chain.structure, 8, 1.0, np.random.default_rng(0))
-    refuses = Refuses(REGISTRY.model("poe"))
+    refuses = Refuses(registry.model("poe"))
     sides = [fresh_memo.memo.side("refuses", refuses, chain, q) for _ in range(2)]
     assert refuses.from_screw_calls == 1
     assert sides[0].error == sides[1].error == "cannot express this chain"
     assert sides[0].forward is None
 
 
-def test_the_pool_shares_a_folder_between_models_and_leaves_nothing_behind(tmp_path,
-                                                                          monkeypatch):
+def test_the_pool_shares_a_folder_between_models_and_leaves_nothing_behind(registry, tmp_path,
+                                                                            monkeypatch):
     import tempfile
 
     from kinmodels.conformance import cells, pool
@@ -139,11 +135,11 @@ def test_the_pool_shares_a_folder_between_models_and_leaves_nothing_behind(tmp_p
     monkeypatch.setattr(partner_memo, "share_through",
                         lambda folder, **kw: (folders.append(folder), share(folder, **kw)))
     before = partner_memo.memo
-    options = cells.Options(samples=2, others={n: REGISTRY.model(n) for n in ("dh", "mdh")})
+    options = cells.Options(samples=2, others={n: registry.model(n) for n in ("dh", "mdh")})
     one = [pool.CellTask("dh", "equivalence", "generic")]
     two = one + [pool.CellTask("mdh", "equivalence", "generic")]
     for tasks in (one, two):
-        records = pool.run_local(tasks, REGISTRY, options, workers=1)
+        records = pool.run_local(tasks, registry, options, workers=1)
         assert [r.total for r in records] == [2] * len(tasks)
     assert folders[0] is None  # one model: nothing to share
     assert folders[1] and str(tmp_path) in folders[1]

@@ -9,8 +9,6 @@ import pytest
 from kinmodels.conformance import cells, pool
 from kinmodels.conformance.conform import ConformRequest, conform, workers_for
 
-from kinmodels.model.registry import load_registry
-
 #: A check limit short enough for a fast test and long enough for a POE check on 2 samples of
 #: a generic chain (milliseconds) on a loaded machine.
 SHORT_TIMEOUT = 1.0
@@ -129,8 +127,7 @@ def test_a_bug_of_the_harness_is_a_harness_error_not_the_plugins(plugin, tmp_pat
     assert models["foo"]["properties"]["completeness"] is None  # not charged to the model
 
 
-def test_a_model_error_outside_the_checks_is_charged_to_the_model():
-    registry = load_registry()
+def test_a_model_error_outside_the_checks_is_charged_to_the_model(registry):
     options = cells.Options(samples=2, families=("generic",))
 
     class Broken(type(registry.model("poe").convention)):
@@ -150,8 +147,7 @@ def test_workers_are_bounded_by_the_machine():
     assert workers_for(None, 1) == 1  # never more workers than cells
 
 
-def test_cells_start_longest_first():
-    registry = load_registry()
+def test_cells_start_longest_first(registry):
     options = cells.Options(others=cells.equivalence_partners(registry.models))
     tasks = pool.plan_cells(registry, ["poe", "mdh+poly2"], options)
     costs = [t.cost for t in tasks]

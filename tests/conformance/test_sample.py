@@ -82,13 +82,10 @@ def test_no_failure_no_counterexample_and_no_shrinking():
     assert result.counterexample is None and not result.shrunk and len(check.seen) == 20
 
 
-def test_a_cell_shrinks_to_the_same_counterexample_twice():
+def test_a_cell_shrinks_to_the_same_counterexample_twice(registry):
     """The budget counts checks, not seconds: the same minimal geometry on any machine."""
     from kinmodels.conformance.cells import Options, measure_cell
 
-    from kinmodels.model.registry import load_registry
-
-    registry = load_registry()
     model = registry.model("dh")
     a, b = (measure_cell(model, "completeness", "special", Options(samples=8), registry)
             for _ in range(2))

@@ -14,7 +14,6 @@ from kinmodels.errors import ShapeError
 from kinmodels.kinematics.chain import Chain, same_robot
 from kinmodels.kinematics.sampling import perpendicular_basis
 from kinmodels.kinematics.screw import pose_error, vector_from_rotation
-from kinmodels.model.registry import load_registry
 
 EPS = np.finfo(float).eps
 #: Angles computed from unit vectors with O(1) entries: a cross or dot product is off by a few
@@ -171,13 +170,11 @@ def test_special_cases_keep_only_the_relations_a_structure_allows(case):
     assert case.details["relation"] in ("parallel", "perpendicular")
 
 
-REGISTRY = load_registry()
-
-
 @settings(max_examples=40, deadline=None)
-@given(ks.catalogue_cases(registry=REGISTRY))
-def test_catalogue_cases_are_within_the_stated_errors(case):
-    nominal = REGISTRY.robot(case.details["robot"]).chain()
+@given(data=st.data())
+def test_catalogue_cases_are_within_the_stated_errors(registry, data):
+    case = data.draw(ks.catalogue_cases(registry=registry))
+    nominal = registry.robot(case.details["robot"]).chain()
     assert case.details["nominal"] is nominal and case.length == nominal.characteristic_length()
     assert case.chain.structure == nominal.structure and case.family == "catalogue"
     L, angle_error = case.length, ks.DEFAULT_ANGLE_ERROR
@@ -199,8 +196,8 @@ def test_catalogue_cases_are_within_the_stated_errors(case):
         assert f"{case.details['max_tilt_rad']:.2g} rad" in case.description
 
 
-def test_catalogue_errors_reach_their_stated_size():
-    big = find(ks.catalogue_cases(robots="ur5", registry=REGISTRY),
+def test_catalogue_errors_reach_their_stated_size(registry):
+    big = find(ks.catalogue_cases(robots="ur5", registry=registry),
                lambda c: c.details["max_tilt_rad"] > 0.9 * ks.DEFAULT_ANGLE_ERROR
                and c.details["max_shift_over_L"] > 0.9 * ks.DEFAULT_LENGTH_ERROR,
                # the first example that qualifies will do: shrinking it costs ~15 s
@@ -209,9 +206,10 @@ def test_catalogue_errors_reach_their_stated_size():
 
 
 @settings(max_examples=10, deadline=None)
-@given(ks.catalogue_cases(robots=["ur5", "so100"], angle_error=0, length_error=0,
-                          registry=REGISTRY))
-def test_catalogue_without_errors_is_the_nominal_robot(case):
+@given(data=st.data())
+def test_catalogue_without_errors_is_the_nominal_robot(registry, data):
+    case = data.draw(ks.catalogue_cases(robots=["ur5", "so100"], angle_error=0,
+                                        length_error=0, registry=registry))
     assert case.details["robot"] in ("ur5", "so100")
     assert same_robot(case.details["nominal"], case.chain, tol=1e-15)
 
@@ -319,9 +317,6 @@ def test_cases_dispatches_on_the_family(family, data):
     assert data.draw(ks.cases(family)).family == family
 
 
-CHAIN = Chain.from_arrays("RR", np.eye(3)[:2])
-
-
 @pytest.mark.parametrize("build, name, value", [
     (lambda: ks.near_parallel_cases(min_angle=1e-3, max_angle=1e-4), "min_angle", 1e-3),
     (lambda: ks.near_parallel_cases(min_angle=-1e-3), "min_angle", -1e-3),
@@ -338,14 +333,12 @@ CHAIN = Chain.from_arrays("RR", np.eye(3)[:2])
     (lambda: ks.special_cases(relations=("parallel", "skew")), "relations", ("parallel", "skew")),
     (lambda: ks.special_cases(relations=["intersecting"], structure="RP"), "structure", "RP"),
     (lambda: ks.special_cases(structure="RXR"), "structure", "RXR"),
-    (lambda: ks.catalogue_cases(robots=["ur5", "r2d2"], registry=REGISTRY),
-     "robots", ["ur5", "r2d2"]),
-    (lambda: ks.catalogue_cases(angle_error=-1e-3, registry=REGISTRY), "angle_error", -1e-3),
     (lambda: ks.generic_cases(length=0.0), "length", 0.0),
     (lambda: ks.generic_cases(length=float("nan")), "length", float("nan")),
     (lambda: ks.generic_cases(min_joints=5, max_joints=3), "min_joints", 5),
     (lambda: ks.structures(kinds="RX"), "kinds", "RX"),
-    (lambda: ks.perturbed_chains(CHAIN, size=-1.0), "size", -1.0),
+    (lambda: ks.perturbed_chains(Chain.from_arrays("RR", np.eye(3)[:2]), size=-1.0), "size",
+     -1.0),
     (lambda: ks.joint_configurations(0), "n", 0),
     (lambda: ks.joint_configurations(3, low=1.0, high=0.0), "low", 1.0),
     (lambda: ks.cases("nearly-parallel"), "family", "nearly-parallel"),
@@ -354,5 +347,12 @@ CHAIN = Chain.from_arrays("RR", np.eye(3)[:2])
 def test_bad_options_raise_when_the_strategy_is_built(build, name, value):
     with pytest.raises(InvalidArgument) as info:
         build()  # building alone raises: nothing is drawn
+    assert f"{name}={value!r}" in str(info.value)
+
+
+@pytest.mark.parametrize("name, value", [("robots", ["ur5", "r2d2"]), ("angle_error", -1e-3)])
+def test_bad_catalogue_options_raise_when_the_strategy_is_built(registry, name, value):
+    with pytest.raises(InvalidArgument) as info:
+        ks.catalogue_cases(registry=registry, **{name: value})
     assert f"{name}={value!r}" in str(info.value)
 

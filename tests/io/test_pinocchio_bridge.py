@@ -8,6 +8,7 @@ tests/_reference.py, not taken from the module under test.
 from __future__ import annotations
 
 import re
+import zlib
 
 import numpy as np
 import pinocchio as pin
@@ -72,7 +73,7 @@ def test_random_chains_agree_with_pinocchio():
 
 @pytest.mark.parametrize("relation", [r for r in RELATIONS if r != "generic"])
 def test_special_axis_relations_agree_with_pinocchio(relation):
-    rng = np.random.default_rng(abs(hash(relation)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(relation.encode()))
     for _ in range(10):
         chain = random_chain(rng, "RRRRRR", relation=relation)
         q = rng.uniform(-np.pi, np.pi, size=(5, 6))

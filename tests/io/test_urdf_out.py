@@ -8,6 +8,7 @@ continuous joint takes (cos q, sin q)), not taken from the module under test.
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 import pinocchio as pin
@@ -71,7 +72,7 @@ def manufactured(chain, rng):
 
 @pytest.mark.parametrize("robot", CATALOGUE)
 def test_catalogue_robot_round_trips_through_pinocchio(registry, reference, robot, tmp_path):
-    rng = np.random.default_rng(abs(hash(robot)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(robot.encode()))
     nominal = registry.robot(robot).chain()
     for k, chain in enumerate((nominal, manufactured(nominal, rng))):
         path = tmp_path / f"{robot}{k}.urdf"

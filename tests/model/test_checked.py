@@ -127,3 +127,37 @@ def test_binding_inputs_keeps_every_method_of_the_model(registry):
     np.testing.assert_array_equal(bound.forward(params, q, structure),
                                   model.forward(params, q, structure, inputs))
     assert bind_inputs(registry.model("mdh"), structure, inputs) is registry.model("mdh")
+
+
+def test_a_third_party_reading_kind_runs_in_the_boundary_and_is_checked():
+    from types import SimpleNamespace
+
+    from kinmodels.model.checked_kind import CheckedKind, checked_kind
+    from kinmodels.model.kinds import BUILTIN_KINDS, ReadingKind
+
+    class Broken(ReadingKind):
+        name = "broken"
+        rows = ("d",)
+        row_units = ("m",)
+        columns = {"d": "length"}
+
+        def errors(self, meas, p, rot, own):
+            raise SystemExit(0)
+
+        def jacobian(self, meas, p, rot, dp, w, own, errors):
+            return np.zeros((meas.count, 1, 2)), np.zeros((meas.count, 1, 0))
+
+        def mask(self, meas):
+            return np.ones((meas.count, 2), bool)
+
+    meas = SimpleNamespace(count=3)
+    kind = checked_kind(Broken())
+    assert isinstance(kind, CheckedKind) and checked_kind(BUILTIN_KINDS[0]) is BUILTIN_KINDS[0]
+    p, rot, dp = np.zeros((3, 3)), np.tile(np.eye(3), (3, 1, 1)), np.zeros((3, 3, 5))
+    with pytest.raises(ModelContractError, match="reading kind 'broken': errors: raised "
+                                                 "SystemExit"):
+        kind.errors(meas, p, rot, np.zeros(0))
+    with pytest.raises(ModelContractError, match=r"jacobian: returned shape \(3, 1, 2\)"):
+        kind.jacobian(meas, p, rot, dp, dp, np.zeros(0), np.zeros((3, 1)))
+    with pytest.raises(ModelContractError, match=r"mask: returned shape \(3, 2\)"):
+        kind.mask(meas)

@@ -13,16 +13,11 @@ from kinmodels.io.pinocchio_bridge import GRAVITY
 from kinmodels.kinematics.chain import forward_kinematics
 from kinmodels.model.bound import bind_inputs
 from kinmodels.model.inputs import check_inputs, directions_from_sequence, neutral_inputs
-from kinmodels.model.registry import load_registry
 
 #: Central differences of the potential energy (step 1e-6 rad) against the torques: truncation
 #: ~h^2 V''' ~ 1e-12 and cancellation ~eps V / h ~ 1e-8 N m for V ~ 100 J.
 TORQUE_TOL = 1e-6
 
-
-@pytest.fixture(scope="module")
-def registry():
-    return load_registry()
 
 
 @pytest.fixture(scope="module")

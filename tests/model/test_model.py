@@ -169,12 +169,10 @@ def test_wrong_link_constants_are_a_contract_error_naming_model_and_method(how):
         m.to_screw(np.zeros(4), "RR")
 
 
-def test_exact_jacobian_is_not_inherited_by_a_subclass_that_changes_the_product():
+def test_exact_jacobian_is_not_inherited_by_a_subclass_that_changes_the_product(registry):
     """A subclass overriding ``link_constants`` (a reduced or extended model) would make the
     parent's ``link_derivatives`` wrong: the core then offers no exact Jacobian."""
-    from kinmodels.model.registry import load_registry
-
-    dh = load_registry().model("dh")
+    dh = registry.model("dh")
 
     class Extended(type(dh.convention)):
         def link_constants(self, params, structure):

@@ -244,3 +244,18 @@ def test_a_reading_kind_cannot_take_a_column_that_is_read_already(tmp_path, colu
     assert failure.name == "clash_kind" and failure.stage == "register_reading_kinds"
     assert f"column(s) [{column!r}] are taken" in failure.error
     assert "clash" not in reg.reading_kinds and "dh" in reg.models
+
+
+def test_the_model_names_tests_run_over_are_the_builtin_ones(registry, model_names):
+    """Tests are parametrized over names fixed in tests/conftest.py, not over a registry
+    built at import: a built-in model added or renamed must be named there too."""
+    builtin = {name: model for name, model in registry.models.items()
+               if registry.plugins[registry.model_plugin[name]].distribution == "kinmodels"}
+    assert set(model_names["registered_name"]) == set(builtin)
+    assert set(model_names["lower_pair_name"]) == {
+        name for name, m in builtin.items() if m.category == "lower-pair"} == {
+        name for name, m in builtin.items() if not m.inapplicable_properties()}
+    assert set(model_names["not_higher_pair_name"]) == {
+        name for name, m in builtin.items() if not m.higher_pair}
+    assert set(model_names["higher_pair_name"]) == {
+        name for name, m in builtin.items() if m.higher_pair}

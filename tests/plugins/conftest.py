@@ -1,16 +1,14 @@
-"""The random cases every convention's tests share: chains of 1-8 joints for every relation of
-:data:`kinmodels.kinematics.sampling.RELATIONS`, joint readings for them, the round trip through a model
-and the bad-input checks.
+"""The random cases the convention tests share: chains of 1-8 joints for every relation of
+:data:`kinmodels.kinematics.sampling.RELATIONS`, joint readings for them, and the round trip
+through a model (tests/plugins/test_contract.py runs it for every model).
 
 Tests run with ``--import-mode=importlib``, so they cannot import a sibling module: everything
-here reaches them as a fixture. ``chain_case`` parametrizes a test over the cases;
-``random_cases`` gives the helpers (:class:`RandomCases`).
+here reaches them as a fixture, ``random_cases`` (:class:`RandomCases`).
 """
 
 import numpy as np
 import pytest
 
-from kinmodels.errors import ParameterError
 from kinmodels.kinematics.chain import forward_kinematics, same_robot
 from kinmodels.kinematics.sampling import RELATIONS, random_chain
 from kinmodels.kinematics.screw import pose_error
@@ -21,24 +19,11 @@ CHAIN_CASES = [(n, rel, rep) for n in range(1, 9) for rel in RELATIONS for rep i
                if n > 1 or rel == "generic"]
 
 
-def _case_id(case) -> str:
-    return "-".join(map(str, case))
-
-
-@pytest.fixture(params=CHAIN_CASES, ids=_case_id)
-def chain_case(request):
-    """One ``(joints, relation, repeat)`` of :data:`CHAIN_CASES`."""
-    return request.param
-
-
-@pytest.fixture(params=[c for c in CHAIN_CASES if c[2] == 0], ids=_case_id)
-def mixed_chain_case(request):
-    """One ``(joints, relation, 0)`` of :data:`CHAIN_CASES`: joints drawn R or P."""
-    return request.param
-
-
 class RandomCases:
     """Random chains and readings, and the checks run on them."""
+
+    #: :data:`CHAIN_CASES`, for tests that loop over them.
+    CASES = CHAIN_CASES
 
     @staticmethod
     def chain(n, rel, rep, seed=0, stride=1000):
@@ -61,33 +46,32 @@ class RandomCases:
         scale = np.array([np.pi if k == "R" else length for k in chain.structure])
         return rng.uniform(-1, 1, size=(count, chain.n)) * scale
 
-    def assert_round_trip(self, model, case, *, fk_tol, seed=0, stride=1000):
-        """Extract the case's chain with ``model``: its forward kinematics must agree with the
-        chain's within ``fk_tol`` (relative to L, and in rad) and ``to_screw`` must give the same
-        robot. Returns ``(chain, structure, params)`` for further checks."""
-        rng, chain = self.chain(*case, seed=seed, stride=stride)
-        structure = model.structure_for(chain)
-        params = model.from_screw(chain)
-        q = self.readings(rng, chain)
-        dp, dr = pose_error(model.forward(params, q, structure), forward_kinematics(chain, q))
-        assert np.max(dp) <= fk_tol * chain.characteristic_length()
-        assert np.max(dr) <= fk_tol
-        assert same_robot(model.to_screw(params, structure), chain)
-        return chain, structure, params
-
-    def assert_bad_input_refused(self, model, structure):
-        """A parameter vector one too long names the model; a NaN names the parameter."""
-        k = model.parameter_count(structure)
-        with pytest.raises(ParameterError, match=repr(model.name)):
-            model.forward(np.zeros(k + 1), np.zeros(len(structure)), structure)
-        rng, chain = self.chain(len(structure), "generic", 0, seed=7)
-        chain = random_chain(rng, model.joint_kinds(structure))
-        params = model.from_screw(chain)
-        names = model.parameter_names(model.structure_for(chain))
-        j = len(names) // 2
-        params[j] = np.nan
-        with pytest.raises(ParameterError, match=repr(names[j])):
-            model.forward(params, np.zeros(chain.n), model.structure_for(chain))
+    def round_trip_failures(self, model, cases=CHAIN_CASES, *, fk_tol, seed=0, stride=1000):
+        """Extract each case's chain with ``model``: its forward kinematics must agree with the
+        chain's within ``fk_tol`` (relative to L, and in rad), ``to_screw`` must give the same
+        robot and the parameter names must be as many as the parameters. Returns a message
+        for each case that fails (so one run names every failing case); empty if none."""
+        failures = []
+        for case in cases:
+            rng, chain = self.chain(*case, seed=seed, stride=stride)
+            label = f"case {case} ({chain.structure})"
+            try:
+                structure = model.structure_for(chain)
+                params = model.from_screw(chain)
+                q = self.readings(rng, chain)
+                dp, dr = pose_error(model.forward(params, q, structure),
+                                    forward_kinematics(chain, q))
+                length = chain.characteristic_length()
+                if np.max(dp) > fk_tol * length or np.max(dr) > fk_tol:
+                    failures.append(f"{label}: forward kinematics off by {np.max(dp):.3g} "
+                                    f"(L = {length:.3g}), {np.max(dr):.3g} rad")
+                if not same_robot(model.to_screw(params, structure), chain):
+                    failures.append(f"{label}: to_screw(from_screw(chain)) is another robot")
+                if len(model.parameter_names(structure)) != model.parameter_count(structure):
+                    failures.append(f"{label}: parameter names and count differ")
+            except Exception as exc:  # noqa: BLE001  (named with its case, then failed on)
+                failures.append(f"{label}: {type(exc).__name__}: {exc}")
+        return failures
 
     @staticmethod
     def assert_complex_step_matches_fd(model, structure, seed, tol=1e-7):

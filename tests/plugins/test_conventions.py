@@ -16,7 +16,6 @@ from kinmodels.kinematics.sampling import RELATIONS, random_chain, random_struct
 from kinmodels.kinematics.screw import pose_error
 from kinmodels.model.contract import EXTRACTION_TOL, extraction_check_readings
 from kinmodels.model.inputs import neutral_inputs
-from kinmodels.model.registry import load_registry
 
 #: Agreement asked of every convention: 1e-10 of the characteristic length L for positions and
 #: 1e-10 rad for rotations. Chains of 8 joints multiply ~10 transforms per link, each adding
@@ -27,9 +26,6 @@ FK_TOL = 1e-10
 SAME_TOL = 1e-9
 N_RANDOM_CHAINS = 200
 CONFIGS = 8
-
-REGISTRY = load_registry(strict=True)
-MODELS = sorted(name for name, m in REGISTRY.models.items() if not m.higher_pair)
 
 
 def random_chains():
@@ -67,27 +63,20 @@ def check_model_on_chain(model, label, chain, rng):
     assert same_robot(back, chain, SAME_TOL), f"{model.name} on {label}: to_screw differs"
 
 
-@pytest.mark.parametrize("model_name", MODELS)
-def test_catalogue_robots(model_name):
-    model = REGISTRY.model(model_name)
+def test_catalogue_robots(registry, not_higher_pair_name):
+    model = registry.model(not_higher_pair_name)
     rng = np.random.default_rng(1)
-    for robot_name, robot in sorted(REGISTRY.robots.items()):
+    for robot_name, robot in sorted(registry.robots.items()):
         check_model_on_chain(model, f"robot {robot_name}", robot.chain(), rng)
 
 
-@pytest.mark.parametrize("model_name", MODELS)
-def test_random_chains(model_name):
-    model = REGISTRY.model(model_name)
+def test_random_chains(registry, not_higher_pair_name):
+    model = registry.model(not_higher_pair_name)
     rng = np.random.default_rng(2)
     chains = random_chains()
     assert len(chains) == N_RANDOM_CHAINS
     for label, chain in chains:
         check_model_on_chain(model, label, chain, rng)
-
-
-def test_every_builtin_convention_is_checked():
-    assert {"dh", "mdh", "hayati", "hsu_everett", "dh5", "stone", "mooring", "poe", "cpc",
-            "sheth_uicker"} <= set(MODELS)
 
 
 # ----------------------------------------------------------------------------- from_screw checks
@@ -102,11 +91,11 @@ def near_parallel_pair(eps: float) -> Chain:
 
 @pytest.mark.parametrize("model_name", DH_FAMILY)
 @pytest.mark.parametrize("eps", [1e-14, 1e-13, 2e-12, 1e-11, 1e-10, 1e-9])
-def test_from_screw_is_exact_or_says_it_cannot_be(model_name, eps):
+def test_from_screw_is_exact_or_says_it_cannot_be(registry, model_name, eps):
     """Near parallel axes DH's d runs off like 1/eps: from_screw either reproduces the chain
     within EXTRACTION_TOL or raises ExtractionError giving the misfit (never returns parameters
     of 1e12 whose forward kinematics is off by 1e-6 L)."""
-    model = REGISTRY.model(model_name)
+    model = registry.model(model_name)
     chain = near_parallel_pair(eps)
     length = chain.characteristic_length()
     q = extraction_check_readings(chain.structure, length)
@@ -122,15 +111,15 @@ def test_from_screw_is_exact_or_says_it_cannot_be(model_name, eps):
 
 
 @pytest.mark.parametrize("model_name", DH_FAMILY)
-def test_from_screw_refuses_an_inexpressible_near_parallel_pair(model_name):
+def test_from_screw_refuses_an_inexpressible_near_parallel_pair(registry, model_name):
     """At 2e-12 rad the common normal is still defined, d = 1e11 L and the extracted
     parameters miss the chain by ~1e-6 L: an ExtractionError naming model and misfit."""
     with pytest.raises(ExtractionError, match=f"model '{model_name}': cannot express"):
-        REGISTRY.model(model_name).from_screw(near_parallel_pair(2e-12))
+        registry.model(model_name).from_screw(near_parallel_pair(2e-12))
 
 
-def test_hayati_expresses_the_same_pair_exactly():
-    model = REGISTRY.model("hayati")
+def test_hayati_expresses_the_same_pair_exactly(registry):
+    model = registry.model("hayati")
     chain = near_parallel_pair(2e-12)
     params = model.from_screw(chain)
     q = extraction_check_readings(chain.structure, 1.0)

@@ -20,10 +20,6 @@ MODEL = CPC()
 CLOSED_FORM_TOL = 1e-12
 
 
-def test_from_screw_reproduces_chain(random_cases, chain_case):
-    random_cases.assert_round_trip(MODEL, chain_case, fk_tol=FK_TOL, seed=41)
-
-
 @pytest.mark.parametrize("seed", range(30))
 def test_rotation_formula_properties(seed):
     """R(b) e_z = b, R orthonormal with det 1, and R(b) = rot(k, alpha) with k = e x b / |e x b|
@@ -109,10 +105,6 @@ def test_forward_at_the_singularity_is_a_parameter_error():
     params[2], params[8] = -1.0, 1.0
     with pytest.raises(ParameterError, match="'b0_z'"):
         MODEL.forward(params, [0.0], "R")
-
-
-def test_bad_input(random_cases):
-    random_cases.assert_bad_input_refused(MODEL, "RPRR")
 
 
 def test_cpc_is_a_serial_link_model():

@@ -12,20 +12,16 @@ from kinmodels.kinematics.screw import pose_from_vector, rot_z
 
 MODEL = DH5()
 
-#: Forward-kinematics agreement with the canonical chain, relative to L (and in rad): nearly
-#: parallel links use Hayati's rule (frames stay within O(L)), the others DH's; rounding stays
-#: near 1e-13, a wrong rule gives O(L) errors.
-FK_TOL = 1e-10
 #: Worked example and reductions: a handful of O(1) matrix products, ulps only.
 EXACT_TOL = 1e-13
 
 
-def test_from_screw_reproduces_chain(random_cases, chain_case):
-    n = chain_case[0]
-    chain, structure, _ = random_cases.assert_round_trip(MODEL, chain_case, fk_tol=FK_TOL,
-                                                  stride=5000)
-    assert structure == chain.structure  # no geometry-dependent structure
-    assert len(MODEL.parameter_names(structure)) == MODEL.parameter_count(structure) == 5 * n + 12
+def test_five_parameters_per_link_whatever_the_geometry(random_cases):
+    """No geometry-dependent structure: every case's chain keeps its plain structure."""
+    for case in random_cases.CASES:
+        _, chain = random_cases.chain(*case, stride=5000)
+        assert MODEL.structure_for(chain) == chain.structure, case
+        assert MODEL.parameter_count(chain.structure) == 5 * chain.n + 12
 
 
 def test_parameter_layout():

@@ -6,7 +6,7 @@ from kinmodels.plugins.dh import DH
 from kinmodels.plugins.hayati import Hayati
 
 import kinmodels
-from kinmodels.errors import ParameterError, StructureError
+from kinmodels.errors import StructureError
 from kinmodels.kinematics.chain import Chain
 from kinmodels.kinematics.screw import pose_from_vector, rot_z
 
@@ -16,21 +16,19 @@ S_RR = MODEL.make_structure("RR", {1: "beta"})
 S_RRR = MODEL.make_structure("RRR", {1: "beta"})
 S_RPR = MODEL.make_structure("RPR", {1: "beta", 2: "beta"})
 
-#: Forward-kinematics agreement with the canonical chain, relative to L (and in rad). The beta
-#: links keep every frame within O(L), so only ~1e-16 rounding per operation remains (worst seen
-#: ~1e-13); DH links elsewhere are as in test_dh.py. Wrong rules give O(L) errors.
-FK_TOL = 1e-10
 #: Worked examples and reductions: a handful of O(1) matrix products, ulps only.
 EXACT_TOL = 1e-13
 
 
-def test_from_screw_reproduces_chain(random_cases, chain_case):
-    n, rel, _ = chain_case
-    _, structure, _ = random_cases.assert_round_trip(MODEL, chain_case, fk_tol=FK_TOL,
-                                              stride=3000)
-    assert len(MODEL.parameter_names(structure)) == MODEL.parameter_count(structure) == 4 * n + 12
-    if rel in ("parallel", "near_parallel", "coincident"):
-        assert "beta" in structure.choices  # the imposed pair uses beta
+def test_nearly_parallel_pairs_take_beta_links(random_cases):
+    """Four parameters per link, and the case's imposed parallel, nearly parallel or coincident
+    pair is given a beta link."""
+    for case in random_cases.CASES:
+        _, chain = random_cases.chain(*case, stride=3000)
+        structure = MODEL.structure_for(chain)
+        assert MODEL.parameter_count(structure) == 4 * chain.n + 12, case
+        if case[1] in ("parallel", "near_parallel", "coincident"):
+            assert "beta" in structure.choices, case
 
 
 def test_structure_marks_pairs_by_threshold():
@@ -183,20 +181,6 @@ def test_proportionality_against_dh():
 
 def test_complex_step_matches_finite_difference(random_cases):
     random_cases.assert_complex_step_matches_fd(MODEL, S_RPR, seed=5)
-
-
-def test_wrong_parameter_count_names_model():
-    with pytest.raises(ParameterError) as err:
-        MODEL.forward(np.zeros(19), np.zeros(2), S_RR)
-    assert err.value.model == "hayati"
-
-
-def test_nan_names_the_parameter():
-    p = np.zeros(MODEL.parameter_count(S_RR))
-    p[MODEL.parameter_names(S_RR).index("beta1")] = np.nan
-    with pytest.raises(ParameterError) as err:
-        MODEL.forward(p, np.zeros(2), S_RR)
-    assert err.value.parameter == "beta1"
 
 
 #: Analytic against complex-step Jacobian: both exact, so only rounding of O(1) products

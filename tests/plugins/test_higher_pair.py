@@ -31,11 +31,10 @@ LOWER_PAIR_MIN_NOISE_RATIO = 5.0
 REFERENCE_TOL = 1e-12
 
 
-@pytest.fixture(scope="module")
-def reg():
-    from kinmodels.model.registry import load_registry
-
-    return load_registry(strict=False)
+@pytest.fixture
+def reg(registry):
+    """The session's registry of the installed plugins (tests/conftest.py)."""
+    return registry
 
 
 def _one_joint(kind, corr, base=None):

@@ -33,11 +33,10 @@ FAMILIES = {
 }
 
 
-@pytest.fixture(scope="module")
-def reg():
-    from kinmodels.model.registry import load_registry
-
-    return load_registry(strict=False)
+@pytest.fixture
+def reg(registry):
+    """The session's registry of the installed plugins (tests/conftest.py)."""
+    return registry
 
 
 def _readings(rng, kinds, length, count=6):

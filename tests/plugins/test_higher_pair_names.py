@@ -16,14 +16,13 @@ from kinmodels.plugins.mdh import MDH
 
 from kinmodels.cli.main import main
 from kinmodels.errors import CorrectionError, UnknownModelError
-from kinmodels.model.contract import JOINT_ERROR_NOT_APPLICABLE, JointErrorModel
+from kinmodels.model.joint_error import JOINT_ERROR_NOT_APPLICABLE, JointErrorModel
 
 
-@pytest.fixture(scope="module")
-def reg():
-    from kinmodels.model.registry import load_registry
-
-    return load_registry(strict=False)
+@pytest.fixture
+def reg(registry):
+    """The session's registry of the installed plugins (tests/conftest.py)."""
+    return registry
 
 
 # ----------------------------------------------------------------------------- names

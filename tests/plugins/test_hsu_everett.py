@@ -9,20 +9,14 @@ from kinmodels.kinematics.screw import rot_z
 
 MODEL = HsuEverett()
 
-#: Forward-kinematics agreement with the canonical chain, relative to L (and in rad): the
-#: extraction is DH's (b = 0), so rounding amplified by DH's offsets of up to ~1e4 L for the
-#: near_parallel pair stays near 1e-11; a wrong rule gives O(L) errors. See test_dh.py.
-FK_TOL = 1e-10
 #: Worked example and reduction: a handful of O(1) matrix products, ulps only.
 EXACT_TOL = 1e-13
 
 
-def test_from_screw_reproduces_chain(random_cases, chain_case):
-    n = chain_case[0]
-    _, structure, _ = random_cases.assert_round_trip(MODEL, chain_case, fk_tol=FK_TOL,
-                                              stride=4000)
+@pytest.mark.parametrize("structure", ["R", "P", "RRPRRR", "PRRPRRPR"])
+def test_five_parameters_per_link(structure):
     # four geometric parameters and the joint variable's offset per link, none dropped
-    assert len(MODEL.parameter_names(structure)) == MODEL.parameter_count(structure) == 5 * n + 12
+    assert MODEL.parameter_count(structure) == 5 * len(structure) + 12
 
 
 def test_parameter_layout():

@@ -20,11 +20,9 @@ FK_TOL = 1e-10
 RTB_TOL = 1e-12
 
 
-def test_from_screw_reproduces_chain(random_cases, chain_case):
-    n = chain_case[0]
-    _, structure, _ = random_cases.assert_round_trip(MODEL, chain_case, fk_tol=FK_TOL,
-                                              stride=2000)
-    assert len(MODEL.parameter_names(structure)) == MODEL.parameter_count(structure) == 4 * n + 12
+@pytest.mark.parametrize("structure", ["R", "P", "RRPRRR", "PRRPRRPR"])
+def test_four_parameters_per_link(structure):
+    assert MODEL.parameter_count(structure) == 4 * len(structure) + 12
 
 
 def test_parameter_names_follow_craig_rows():

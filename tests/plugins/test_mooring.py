@@ -18,10 +18,6 @@ MODEL = Mooring()
 CLOSED_FORM_TOL = 1e-12
 
 
-def test_from_screw_reproduces_chain(random_cases, chain_case):
-    random_cases.assert_round_trip(MODEL, chain_case, fk_tol=FK_TOL, seed=21)
-
-
 def test_parameter_layout():
     names = MODEL.parameter_names("RP")
     assert names == ("u1_x", "u1_y", "u1_z", "r1_x", "r1_y", "r1_z", "u2_x", "u2_y", "u2_z",

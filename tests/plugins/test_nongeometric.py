@@ -15,7 +15,6 @@ from kinmodels.kinematics.chain import forward_kinematics
 from kinmodels.kinematics.sampling import random_chain
 from kinmodels.model.bound import bind_inputs
 from kinmodels.model.inputs import REFERENCE_TEMPERATURE, neutral_inputs
-from kinmodels.model.registry import load_registry
 
 #: Pose agreement of two evaluations of the same product (round-off of ~20 4x4 products on a
 #: unit-scale chain is ~1e-15 L; 1e-12 L leaves three orders of margin).
@@ -24,10 +23,6 @@ POSE_TOL = 1e-12
 JACOBIAN_TOL = 1e-11
 COUNT = 12
 
-
-@pytest.fixture(scope="module")
-def registry():
-    return load_registry()
 
 
 def _inputs(rng, n, count=COUNT):

@@ -21,10 +21,6 @@ MODEL = POE()
 EXPM_TOL = 1e-12
 
 
-def test_from_screw_reproduces_chain(random_cases, chain_case):
-    random_cases.assert_round_trip(MODEL, chain_case, fk_tol=FK_TOL, seed=31)
-
-
 def test_parameter_count_6r():
     assert MODEL.parameter_count("RRRRRR") == 48
 

@@ -16,21 +16,19 @@ from kinmodels.kinematics.screw import hat, pose_from_vector, rot_z, trans_z
 #: wrong rule, sign or frame gives errors of order L. 1e-10 separates the two by decades.
 FK_TOL = 1e-10
 
-MODEL = ShethUicker()
 #: Products of O(1) matrices: a few ulps of rounding; 1e-12 leaves margin.
 CLOSED_FORM_TOL = 1e-12
 
 
-def test_from_screw_reproduces_chain(random_cases, chain_case):
-    random_cases.assert_round_trip(MODEL, chain_case, fk_tol=FK_TOL, seed=51)
-
-
-def test_with_nominal_reproduces_chain(random_cases, mixed_chain_case):
-    """The same with a nominal taken from a perturbed copy of the chain."""
-    rng, chain = random_cases.chain(*mixed_chain_case, seed=52)
-    nominal = random_chain(rng, chain.structure)
-    random_cases.assert_round_trip(ShethUicker.with_nominal(nominal), mixed_chain_case, fk_tol=FK_TOL,
-                            seed=52)
+def test_with_nominal_reproduces_chain(random_cases):
+    """The round trip of test_contract.py, with a nominal of the same structure drawn after
+    each case's chain: every case whose joints are drawn R or P."""
+    failures = []
+    for case in [c for c in random_cases.CASES if c[2] == 0]:
+        rng, chain = random_cases.chain(*case, seed=52)
+        model = ShethUicker.with_nominal(random_chain(rng, chain.structure))
+        failures += random_cases.round_trip_failures(model, [case], fk_tol=FK_TOL, seed=52)
+    assert not failures, "\n".join(failures)
 
 
 def test_zero_displacement_gives_the_nominal(random_cases):

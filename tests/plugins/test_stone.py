@@ -4,19 +4,9 @@ import numpy as np
 import pytest
 from kinmodels.plugins.stone import Stone, s_decompose, s_link
 
-#: Forward-kinematics agreement with the canonical chain, relative to L = characteristic length
-#: (and in rad). Extraction is exact, so only rounding remains (~1e-16 per operation, amplified
-#: by at most ~1e4 where a construction divides by the 1e-4 misalignment of near_parallel); any
-#: wrong rule, sign or frame gives errors of order L. 1e-10 separates the two by decades.
-FK_TOL = 1e-10
-
 MODEL = Stone()
 #: Entries of products of O(1) matrices agree to a few ulps; 1e-12 leaves margin.
 CLOSED_FORM_TOL = 1e-12
-
-
-def test_from_screw_reproduces_chain(random_cases, chain_case):
-    random_cases.assert_round_trip(MODEL, chain_case, fk_tol=FK_TOL, seed=11)
 
 
 def test_parameter_count_and_layout():

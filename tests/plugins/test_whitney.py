@@ -66,10 +66,6 @@ def test_parameter_names_and_count():
     assert MODEL.parameter_count("RRRRRR") == 6 * 6 + 12
 
 
-def test_from_screw_reproduces_chain(random_cases, chain_case):
-    random_cases.assert_round_trip(MODEL, chain_case, fk_tol=FK_TOL, stride=4000)
-
-
 def _two_axes(u2, p2) -> Chain:
     return Chain.from_arrays("RR", [[0, 0, 1], u2], [[0, 0, 0], p2])
 
@@ -140,7 +136,3 @@ def test_analytic_jacobian_matches_complex_step(random_cases):
     q = rng.uniform(-1, 1, (3, 3))
     jac = MODEL.pose_jacobian(p, q, "RPR")
     assert jac is not None and jac.shape == (3, 6, p.size)
-
-
-def test_bad_input_refused(random_cases):
-    random_cases.assert_bad_input_refused(MODEL, "RRP")
