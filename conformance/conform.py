@@ -10,7 +10,6 @@ errors (a bug in kinmodels: no verdict).
 from __future__ import annotations
 
 import math
-import os
 import re
 import sys
 from dataclasses import dataclass, field
@@ -30,7 +29,7 @@ from rich.progress import (
 from kinmodels.errors import PluginError, UsageError
 from kinmodels.io.chain_io import load_chain, write_atomic
 from kinmodels.kinematics.structure import check_structure
-from kinmodels.model.registry import load_registry
+from kinmodels.model.registry import is_file_target, load_registry
 
 from . import outputs, report
 from .cells import (
@@ -114,12 +113,6 @@ def workers_for(requested: int | None, cells: int) -> int:
         raise UsageError(f"--workers {requested}: at least 1")
     cores = available_cores()
     return max(1, min(requested or cores, cores, cells))
-
-
-def is_file_target(target: str) -> bool:
-    """A target is a file when it ends in ``.py`` or holds a path separator; a file that
-    happens to be named like a model does not shadow the model."""
-    return target.endswith(".py") or "/" in target or os.sep in target
 
 
 def resolve_models(request: ConformRequest):
