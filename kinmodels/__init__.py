@@ -1,7 +1,8 @@
 """kinmodels: kinematic conventions for robot calibration as plugins, judged by a harness.
 
-The numeric core (:mod:`kinmodels.kinematics.screw`, :mod:`kinmodels.kinematics.chain`) knows nothing of
-plugins; conventions implement :class:`kinmodels.Model` and register through :data:`hookimpl`.
+The numeric core (:mod:`kinmodels.kinematics`) knows nothing of plugins; conventions implement
+:class:`kinmodels.Model` and register through :data:`hookimpl`. docs/architecture.md lays out
+the packages.
 
 The names below are imported on first use, so that importing a submodule (the pytest plugin
 that every pytest session in the environment loads, for one) costs nothing.
@@ -26,14 +27,22 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'kinmodels' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
+def _lazy_exports(package: str, exports: dict, namespace: dict):
+    """``(__getattr__, __dir__)`` of a package whose names ``exports`` (name -> submodule,
+    relative to ``package``) are imported on first use and kept in ``namespace``."""
+
+    def __getattr__(name: str):
+        module = exports.get(name)
+        if module is None:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        value = getattr(importlib.import_module(f"{package}.{module}"), name)
+        namespace[name] = value
+        return value
+
+    def __dir__():
+        return sorted(set(namespace) | set(exports))
+
+    return __getattr__, __dir__
 
 
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = _lazy_exports(__name__, _EXPORTS, globals())

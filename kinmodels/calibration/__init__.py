@@ -10,7 +10,7 @@ reported with standard deviations, correlations, held-out errors and diagnoses
 (:class:`.result.CalibrationResult`). See docs/calibration.md for a worked example.
 """
 
-import importlib
+from kinmodels import _lazy_exports
 
 #: The names below, imported on first use: a plugin that uses the identification core
 #: (:mod:`.dependence`) loads neither the solver nor the report.
@@ -25,14 +25,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'kinmodels.calibration' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"kinmodels.calibration.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = _lazy_exports(__name__, _EXPORTS, globals())

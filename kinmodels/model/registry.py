@@ -272,10 +272,10 @@ class Registry:
         """Call one plugin's ``hook_name`` and accept what it registers; the exception that
         stopped it, if any (its accepted items stay in ``info``, for withdrawal)."""
         staged: list = []
-        kwargs = {"lookup": self._registered_convention} if kind == "model" else {}
+        kwargs = ({"lookup": self._registered_convention}
+                  if hook_name == "register_derived_models" else {})
         hook = self._plugin_hook(obj, hook_name)
-        _, error = self._run(info, hook_name, hook, register=staged.append,
-                             **(kwargs if hook_name == "register_derived_models" else {}))
+        _, error = self._run(info, hook_name, hook, register=staged.append, **kwargs)
         if error is not None:
             return error
         for item in staged:
