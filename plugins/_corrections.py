@@ -25,7 +25,7 @@ so every term of one joint shares the basis ``B`` of its :class:`JointCorrection
     the term may jump at a breakpoint: the seed's two bars "not joined evenly".
 
 The constant coefficients (``c0``, and each piece's ``p*_c0``) are the ones that duplicate a
-lower-pair link parameter (see :func:`kinmodels.plugins.higher_pair.dependent_corrections`).
+lower-pair link parameter (see :func:`kinmodels.calibration.dependence.dependent_corrections`).
 
 A coefficient of ``q^k`` has the unit of its term per unit joint variable to the power ``k``
 (``m/rad^k``, ``rad/m^k``, ...); the parameter records the term's unit (``"m"`` or ``"rad"``),

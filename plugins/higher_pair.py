@@ -79,7 +79,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinmodels.calibration.dependence import dependent_corrections
 from kinmodels.errors import CorrectionError, UnknownModelError
 from kinmodels.hookspecs import hookimpl
 from kinmodels.kinematics.chain import check_joint_readings
@@ -101,8 +100,7 @@ from ._corrections import (
     describe_corrections,
 )
 
-__all__ = ["CorrectedModel", "JointCorrection", "TERMS", "corrected_model_from_name",
-           "dependent_corrections"]
+__all__ = ["CorrectedModel", "JointCorrection", "TERMS", "corrected_model_from_name"]
 
 SEED = ("L. J. Everett, M. Driels, B. W. Mooring, Kinematic modelling for robot calibration, "
         "Proc. IEEE ICRA 1987, section 'Joints Comprised of Higher Pairs' (eqs. 9-11)")

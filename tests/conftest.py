@@ -3,6 +3,7 @@ xdist worker), when a test first asks for it, never at import: a test that chang
 registered builds its own with ``load_registry``. The command runs in process (``cli``);
 ``run_cli`` runs the installed command in a subprocess, for the one smoke test per command."""
 
+import compileall
 import importlib.util
 import os
 import subprocess
@@ -29,6 +30,22 @@ MODEL_NAMES = {
     "not_higher_pair_name": tuple(sorted(LOWER_PAIR + NON_GEOMETRIC)),
     "registered_name": tuple(sorted(LOWER_PAIR + HIGHER_PAIR + NON_GEOMETRIC)),
 }
+
+
+def pytest_configure(config):
+    """Compile the package's sources once, before the workers start. Where
+    PYTHONDONTWRITEBYTECODE is set (some CI images and sandboxes) Python caches no bytecode,
+    and each of the suite's subprocesses (commands, conformance workers, the docs' pages)
+    would compile the ~130 modules again, ~0.3 s each; compileall writes the same cache an
+    ordinary run writes on first import."""
+    if hasattr(config, "workerinput"):
+        return
+    import kinmodels
+
+    for folder in {Path(p) for p in kinmodels.__path__} | {
+            Path(importlib.util.find_spec(f"kinmodels.{sub}").submodule_search_locations[0])
+            for sub in ("plugins", "conformance")}:
+        compileall.compile_dir(folder, quiet=1)
 
 
 def pytest_generate_tests(metafunc):

@@ -44,8 +44,12 @@ def test_writing_a_model_page_runs_as_written(tmp_path):
     for tool, module in (("pip", "pip"), ("kinmodels", "kinmodels")):
         (bindir / tool).write_text(f"#!/bin/sh\nexec {bindir / 'python'} -m {module} \"$@\"\n")
         (bindir / tool).chmod(0o755)
+    # PIP_NO_BUILD_ISOLATION=0 builds the example with this environment's setuptools (the
+    # test extras hold one recent enough for the page's pyproject.toml) instead of installing
+    # one into an isolated folder first: the page's `pip install .` as written, seconds faster
     env = dict(os.environ, PATH=f"{bindir}{os.pathsep}{os.environ['PATH']}",
-               VIRTUAL_ENV=str(env_dir), COLUMNS="200", PIP_DISABLE_PIP_VERSION_CHECK="1")
+               VIRTUAL_ENV=str(env_dir), COLUMNS="200", PIP_DISABLE_PIP_VERSION_CHECK="1",
+               PIP_NO_BUILD_ISOLATION="0")
     env.pop("PYTHONPATH", None)
     work = tmp_path / "urdf-style-model"
     work.mkdir()

@@ -22,8 +22,10 @@ def wheel(tmp_path_factory) -> Path:
     shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
         ".git", ".venv", "build", "dist", "*.egg-info", "__pycache__", ".hypothesis",
         ".pytest_cache"))
-    subprocess.run([sys.executable, "-m", "build", "--wheel", "--outdir", str(out),
-                    str(source)], check=True, capture_output=True, text=True, timeout=600)
+    # --no-isolation: the test extras hold the build backend (an isolated build would first
+    # install it into a fresh folder); the wheel is the same
+    subprocess.run([sys.executable, "-m", "build", "--wheel", "--no-isolation", "--outdir",
+                    str(out), str(source)], check=True, capture_output=True, text=True, timeout=600)
     (whl,) = out.glob("kinmodels-*.whl")
     return whl
 

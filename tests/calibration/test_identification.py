@@ -33,7 +33,9 @@ FD_RTOL = 50 * EPS / CENTRAL_STEP
 #: ~30 eps |J| of round-off. 1e-12 (relative to max(1, |J|)) leaves a margin of ~100.
 ANALYTIC_RTOL = 1e-12
 
-ROBOTS = ("puma560", "ur5", "panda", "so100", "kinova")
+#: A 6R arm with an offset wrist, a 7R arm and a 5R arm; the random chains below add the
+#: parallel, near-parallel and intersecting axes of the others
+ROBOTS = ("puma560", "panda", "so100")
 RANDOM = (("RRRRRR", "generic"), ("RRPRRR", "generic"), ("PPP", "generic"), ("RP", "generic"),
           ("PRRRP", "generic"), ("RRRRRR", "near_parallel"), ("RRRRRR", "parallel"),
           ("RRRRRR", "intersecting"))

@@ -216,20 +216,20 @@ def test_simulate_writes_payload_and_directions(ng_job):
 
 
 def test_calibrate_identifies_compliance_and_backlash(ng_job, tmp_path):
-    def run(model):
+    def run(model, *report):
         out = tmp_path / f"{model}.json"
-        # the report recomputes per-reading errors: it needs the readings' torques too
         res = CliRunner().invoke(main, [
             "calibrate", model, "--robot", "ur10", "--measurements", str(ng_job / "job.csv"),
             "--marker", "t=0,0,100[mm]", "--sigma-position", "0.02mm",
-            "--sigma-orientation", "2e-5", "--json", str(out),
-            "--report", str(tmp_path / f"{model}.html")])
+            "--sigma-orientation", "2e-5", "--json", str(out), *report])
         assert res.exit_code == 0, res.output
-        assert (tmp_path / f"{model}.html").exists()
         return json.loads(out.read_text())
 
     floor = np.sqrt(3) * NG_SIGMA
-    full, geometric = run("mdh+compliance+backlash"), run("mdh")
+    # the report recomputes per-reading errors: it needs the readings' torques too
+    full = run("mdh+compliance+backlash", "--report", str(tmp_path / "full.html"))
+    assert (tmp_path / "full.html").exists()
+    geometric = run("mdh")
     assert full["validation"]["after"]["position_rms"] < NOISE_MARGIN * floor
     assert geometric["validation"]["after"]["position_rms"] > NG_SEVERAL * floor
 

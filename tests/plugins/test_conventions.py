@@ -1,8 +1,9 @@
-"""Every registered convention against Pinocchio: for every catalogue robot and for 200 random
+"""Every registered convention against Pinocchio: for every catalogue robot and for 100 random
 chains of 1-8 joints mixing R and P (generic and with each special consecutive-axis relation),
 ``forward(from_screw(chain))`` agrees with Pinocchio's forward kinematics and
 ``to_screw(from_screw(chain))`` is the same robot."""
 
+import functools
 import re
 
 import numpy as np
@@ -24,10 +25,13 @@ from kinmodels.model.inputs import neutral_inputs
 FK_TOL = 1e-10
 #: Same-robot tolerance (relative to L, and rad) after the round trip through a convention.
 SAME_TOL = 1e-9
-N_RANDOM_CHAINS = 200
+#: 100 chains give each consecutive-axis relation a dozen draws of structure and geometry
+#: (tests/plugins/test_contract.py adds the hand-made chain cases for every model)
+N_RANDOM_CHAINS = 100
 CONFIGS = 8
 
 
+@functools.cache
 def random_chains():
     rng = np.random.default_rng(20261213)
     chains = []
