@@ -7,13 +7,15 @@ facade of :mod:`kinmodels.model.kinds`, :class:`kinmodels.robots.Robot` and the 
 and there the rules are one:
 
 - what the plugin prints goes to standard error, so it cannot mix into a command's output
-  (``kinmodels fk --json``);
+  (``kinmodels fk --json``); while a plugin loads (``fd_level``) that holds at the level of the
+  file descriptor too, for ``os.write(1, ...)`` and a C library's ``printf``;
 - a :class:`~kinmodels.errors.KinmodelsError` passes as raised: the plugin said what was wrong;
 - ``KeyboardInterrupt`` passes: the user's Ctrl-C ends the command (exit 130), as in pluggy
-  and pytest, whoever's code was running; so do the other exceptions that are not errors
-  (``GeneratorExit``, the conformance harness's time-limit alarm);
+  and pytest, whoever's code was running; so does the conformance harness's time-limit
+  alarm;
 - any other exception, ``SystemExit`` included (a plugin cannot end the process with a code
-  of its choice, nor have its exit read as a verdict), becomes a
+  of its choice, nor have its exit read as a verdict; ``os._exit`` raises :class:`PluginExit`
+  while plugin code runs, so it is caught the same way), becomes a
   :class:`~kinmodels.errors.ModelContractError` naming the plugin's model or robot and the
   method, chained to the original.
 
@@ -24,9 +26,68 @@ of the user: a hostile one is out of reach of any check in process.
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 
 from kinmodels.errors import KinmodelsError, ModelContractError, RobotContractError
+
+
+class PluginExit(SystemExit):
+    """``os._exit(code)`` called by plugin code: raised in its place, so that the process goes
+    on and the exit is charged to the plugin like ``sys.exit``."""
+
+
+def _refusing_exit(real_exit, pid: int):
+    def refused(code=0):
+        if os.getpid() != pid:  # a child the plugin forked ends as it asked
+            real_exit(code)
+        raise PluginExit(code)
+    return refused
+
+
+@contextlib.contextmanager
+def _no_process_exit():
+    """``os._exit`` raises :class:`PluginExit` within the block (in this process)."""
+    real = os._exit
+    os._exit = _refusing_exit(real, os.getpid())
+    try:
+        yield
+    finally:
+        os._exit = real
+
+
+def _flush_c_stdio() -> None:
+    """Flush the C library's stdio buffers (a plugin's ``printf`` sits there until then)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError, TypeError):  # no C library to reach: nothing buffered
+        pass
+
+
+@contextlib.contextmanager
+def _stdout_descriptor_to_stderr():
+    """File descriptor 1 points at standard error within the block."""
+    with contextlib.suppress(OSError, ValueError):
+        sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no standard output to protect
+        yield
+        return
+    try:
+        os.dup2(2, 1)
+    except OSError:
+        os.close(saved)
+        yield
+        return
+    try:
+        yield
+    finally:
+        _flush_c_stdio()
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def plugin_failure(owner: str, method: str, exc: BaseException, *, robot: bool = False,
@@ -35,7 +96,9 @@ def plugin_failure(owner: str, method: str, exc: BaseException, *, robot: bool =
     plugin: a :class:`~kinmodels.errors.RobotContractError` if ``robot``, a
     :class:`~kinmodels.errors.ModelContractError` naming the reading kind if ``kind``, else
     one naming the model."""
-    if isinstance(exc, SystemExit):
+    if isinstance(exc, PluginExit):
+        message = f"called os._exit({exc.code!r}): a plugin cannot end the process"
+    elif isinstance(exc, SystemExit):
         message = f"raised SystemExit({exc.code!r}): a plugin cannot end the process"
     else:
         text = str(exc)
@@ -52,16 +115,20 @@ def plugin_failure(owner: str, method: str, exc: BaseException, *, robot: bool =
 
 
 def call_plugin(owner: str, method: str, function, /, *args, robot: bool = False,
-                kind: bool = False, **kwargs):
+                kind: bool = False, fd_level: bool = False, **kwargs):
     """``function(*args, **kwargs)``, plugin code of the model (or, with ``robot``, the
     robot; with ``kind``, the reading kind) ``owner``, under the rules of the module
-    docstring."""
+    docstring. ``fd_level`` also points file descriptor 1 at standard error meanwhile (two
+    system calls and a flush: for a plugin's import and registration, not per method call)."""
     redirect = (contextlib.redirect_stdout(sys.stderr) if sys.stdout is not sys.stderr
                 else contextlib.nullcontext())
-    with redirect:
+    descriptor = _stdout_descriptor_to_stderr() if fd_level else contextlib.nullcontext()
+    with descriptor, redirect, _no_process_exit():
         try:
             return function(*args, **kwargs)
         except KinmodelsError:
             raise
-        except (Exception, SystemExit) as exc:  # noqa: BLE001 - charged to the plugin
+        # GeneratorExit too: it is thrown into a generator being closed, at its yield, and
+        # so never reaches here through a frame of kinmodels; raised by a plugin, it is a fault
+        except (Exception, SystemExit, GeneratorExit) as exc:  # noqa: BLE001 - the plugin's
             raise plugin_failure(owner, method, exc, robot=robot, kind=kind) from exc

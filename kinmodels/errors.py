@@ -247,3 +247,14 @@ class OutputPathError(KinmodelsError):
 class SchedulerError(KinmodelsError):
     """The Dask scheduler of a conformance run (:mod:`kinmodels.conformance.pool`) cannot be
     reached (exit code 2)."""
+
+
+class InputFileError(KinmodelsError, OSError):
+    """An input file cannot be read as one (:mod:`kinmodels.io.input_files`): missing, not a
+    regular file (a FIFO, a device such as ``/dev/zero``, a folder), larger than the limit for
+    its kind, or not UTF-8 text (``line`` says where). ``file`` names it."""
+
+    def __init__(self, message: str, *, file: str, line: int | None = None):
+        where = f"{file}, line {line}" if line is not None else str(file)
+        super().__init__(f"{where}: {message}")
+        self.file, self.line = str(file), line

@@ -60,6 +60,27 @@ class Robot:
     tip: str | None = None
     _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
+    def __post_init__(self):
+        """Refuse, when a plugin builds it, a field of the wrong type (found otherwise only
+        when a command first uses the robot, as a traceback)."""
+        text, call, opt_call = (lambda v: isinstance(v, str)), callable, (
+            lambda v: v is None or callable(v))
+        rules = [("name", lambda v: isinstance(v, str) and v != "", "a non-empty string"),
+                 *((f, text, "a string") for f in ("summary", "source", "reference_label",
+                                                   "limits_source")),
+                 ("loader", call, "callable"), ("reference", opt_call, "callable or None"),
+                 ("limits_loader", opt_call, "callable or None"),
+                 ("urdf", lambda v: v is None or isinstance(v, (str, Path)), "a path or None"),
+                 ("tip", lambda v: v is None or isinstance(v, str), "a frame name or None")]
+        for label, ok, words in rules:
+            if not ok(getattr(self, label)):
+                raise RobotContractError(f"{label} must be {words}, got "
+                                         f"{getattr(self, label)!r:.60}", robot=str(self.name),
+                                         method="Robot")
+        if (self.urdf is None) != (self.tip is None):
+            raise RobotContractError("urdf and tip go together: a URDF needs the frame that "
+                                     "ends the chain", robot=self.name, method="Robot")
+
     def joint_limits(self) -> np.ndarray:
         """Limits ``(n, 2)`` (lower, upper; rad or m) of the chain's joints, in the chain's
         joint order, as the robot's source states them; a row of NaN for a joint without

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.metadata
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -13,7 +14,7 @@ import pytest
 
 from kinmodels import hookspecs
 from kinmodels import robots as robots_module
-from kinmodels.errors import ModelContractError, RobotDataError
+from kinmodels.errors import ModelContractError, RobotContractError, RobotDataError
 from kinmodels.kinematics.chain import Chain, forward_kinematics
 from kinmodels.kinematics.dh_table import screw_from_dh
 from kinmodels.kinematics.screw import pose_error
@@ -218,3 +219,19 @@ def test_joint_limits_without_a_source_and_a_bad_loader():
                 limits_loader=lambda: np.tile([1.0, -1.0], (6, 1)))
     with pytest.raises(ModelContractError, match="lower <= upper"):
         bad.joint_limits()
+
+
+@pytest.mark.parametrize("fields,words", [
+    ({"loader": 3}, "loader must be callable, got 3"),
+    ({"name": ""}, "name must be a non-empty string"),
+    ({"summary": None}, "summary must be a string"),
+    ({"reference": "pinocchio"}, "reference must be callable or None"),
+    ({"urdf": 7, "tip": "tool0"}, "urdf must be a path or None"),
+    ({"urdf": "arm.urdf"}, "urdf and tip go together"),
+])
+def test_a_robot_with_a_field_of_the_wrong_type_is_refused_when_built(fields, words):
+    """A plugin's Robot(loader=3) registered, then broke the first command that used it."""
+    args = {"name": "arm", "summary": "an arm", "source": "here", "loader": lambda: None,
+            **fields}
+    with pytest.raises(RobotContractError, match=re.escape(words)):
+        Robot(**args)

@@ -21,13 +21,13 @@ import difflib
 import os
 import sys
 import tempfile
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from kinmodels.errors import ArgumentTypeError, ParameterError, URDFError
+from kinmodels.io.urdf_xml import scan_urdf_xml
 from kinmodels.kinematics.chain import Chain, Joint, check_joint_readings
 
 #: Name of the operational frame that :func:`model_from_chain` puts at the tool pose ``T0``.
@@ -128,26 +128,6 @@ def pinocchio_forward(target, q) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- URDF -> chain
-def _scan_urdf_xml(path: Path) -> dict[str, dict]:
-    """Joint name -> ``{"type": str, "mimic": bool}`` from the XML; raise on a parse error."""
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        line, col = exc.position
-        raise URDFError(f"{path}: not well-formed XML: line {line}, column {col}: {exc}") from None
-    except OSError as exc:
-        raise URDFError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    if root.tag != "robot":
-        raise URDFError(f"{path}: not a URDF file: root element is <{root.tag}>, not <robot>")
-    joints = {}
-    for el in root.iter("joint"):
-        name = el.get("name")
-        if name is None or el.get("type") is None:
-            continue  # e.g. <transmission><joint name=...>: not a kinematic joint
-        joints[name] = {"type": el.get("type"), "mimic": el.find("mimic") is not None}
-    return joints
-
-
 @contextlib.contextmanager
 def _captured_stderr():
     """Capture what C++ code writes to file descriptor 2; yields a list filled on exit."""
@@ -277,7 +257,7 @@ def chain_from_urdf(path, tip_frame: str, *, base_frame: str | None = None) -> C
     path = Path(path)
     if not path.is_file():
         raise URDFError(f"{path}: no such URDF file")
-    xml_joints = _scan_urdf_xml(path)
+    xml_joints = scan_urdf_xml(path)
     model = _build_urdf_model(path, xml_joints)
     tip_id = _find_frame(model, tip_frame, path, "tip frame")
     base_id = 0 if base_frame is None else _find_frame(model, base_frame, path, "base frame")
@@ -340,7 +320,7 @@ def urdf_forward(path, tip_frame: str, joint_names, q) -> np.ndarray:
     neutral: a reference independent of any canonical chain. Returns ``(4, 4)`` or
     ``(N, 4, 4)``."""
     path = Path(path)
-    model = _build_urdf_model(path, _scan_urdf_xml(path))
+    model = _build_urdf_model(path, scan_urdf_xml(path))
     frame_id = _find_frame(model, tip_frame, path, "tip frame")
     configs = readings_to_configuration(model, joint_names, q)
     poses = pinocchio_forward((model, frame_id), np.atleast_2d(configs))
@@ -362,7 +342,7 @@ def urdf_joint_torques(urdf_path, tip_frame: str, joint_names, q, payload_mass=N
     path = Path(urdf_path)
     if not path.is_file():
         raise URDFError(f"{path}: no such URDF file")
-    model = _build_urdf_model(path, _scan_urdf_xml(path))
+    model = _build_urdf_model(path, scan_urdf_xml(path))
     frame = _find_frame(model, tip_frame, path, "tip frame")
     names = list(joint_names)
     q = np.atleast_2d(np.asarray(q, dtype=float))

@@ -34,6 +34,36 @@ SAME_ROBOT_TOLERANCE = 1e-9
 _ROUNDOFF = 8 * np.finfo(float).eps
 
 
+#: Longest joint name accepted: far above any robot description's (ROS names run to a few
+#: dozen characters), low enough that a name is never a file's worth of text in a message.
+MAX_NAME_LENGTH = 256
+
+
+def check_joint_name(name) -> str:
+    """``name`` if it can name a joint in every file and library kinmodels hands it to (chain
+    files, URDF, Pinocchio's C++ strings, terminal messages); else :class:`ChainError`.
+
+    A name is a non-empty ``str`` of at most :data:`MAX_NAME_LENGTH` characters, encodable as
+    UTF-8 (no lone surrogate, which ``json`` reads from ``"\\ud800"``), without control
+    characters (which XML 1.0 cannot hold and a terminal would act on).
+    """
+    if not isinstance(name, str) or not name:
+        raise ChainError(f"joint name must be a non-empty string, got {name!r}")
+    if len(name) > MAX_NAME_LENGTH:
+        raise ChainError(f"joint name {name[:40]!r}... is {len(name)} characters long "
+                         f"(at most {MAX_NAME_LENGTH})")
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        raise ChainError(f"joint name {name!r} is not valid Unicode text (a lone surrogate)"
+                         ) from None
+    bad = next((c for c in name if ord(c) < 32 or 127 <= ord(c) < 160), None)
+    if bad is not None:
+        raise ChainError(f"joint name {name!r} holds the control character "
+                         f"U+{ord(bad):04X}")
+    return name
+
+
 def check_unit_vector(v, what: str) -> np.ndarray:
     """Return ``v`` as a float ``(3,)`` array if finite and of unit length; raise otherwise."""
     arr = np.asarray(v, dtype=float)
@@ -60,8 +90,12 @@ def check_transform(t, what: str) -> np.ndarray:
         raise ChainError(f"{what}: last row is {arr[3].tolist()}, not [0, 0, 0, 1]")
     rot = arr[:3, :3]
     dev = float(np.max(np.abs(rot.T @ rot - np.eye(3))))
-    if dev > ORTHONORMAL_TOLERANCE or np.linalg.det(rot) < 0:
-        raise ChainError(f"{what}: rotation block is not a proper rotation (deviation {dev:.3g})")
+    if dev > ORTHONORMAL_TOLERANCE:
+        raise ChainError(f"{what}: rotation block is not orthonormal (largest entry of "
+                         f"R^T R - I is {dev:.3g}, tolerance {ORTHONORMAL_TOLERANCE:g})")
+    if np.linalg.det(rot) < 0:
+        raise ChainError(f"{what}: rotation block has determinant -1: a reflection (a "
+                         "left-handed frame, or one axis negated), not a rotation")
     out = np.eye(4)
     out[:3, 3] = arr[:3, 3]
     if dev <= _ROUNDOFF:
@@ -86,6 +120,7 @@ class Joint:
     name: str
 
     def __post_init__(self):
+        check_joint_name(self.name)
         if self.kind not in ("R", "P"):
             raise ChainError(f"joint {self.name!r}: kind must be 'R' or 'P', not {self.kind!r}")
         u = check_unit_vector(self.axis, f"joint {self.name!r} axis")

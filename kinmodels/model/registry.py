@@ -17,6 +17,7 @@ Loading a plugin runs its code: this isolates broken plugins, not hostile ones.
 from __future__ import annotations
 
 import functools
+import hashlib
 import importlib
 import importlib.metadata as md
 import importlib.util
@@ -30,7 +31,7 @@ from pathlib import Path
 import pluggy
 
 from kinmodels import hookspecs
-from kinmodels.boundary import call_plugin
+from kinmodels.boundary import PluginExit, call_plugin
 from kinmodels.errors import (
     MAX_SHOWN_NAME,
     KinmodelsError,
@@ -147,18 +148,26 @@ class Registry:
         for impl in reversed(hook.get_hookimpls()):
             plugin_name = self.pm.get_name(impl.plugin) or repr(impl.plugin)
             caller = self._plugin_hook(impl.plugin, "model_from_name")
+
+            def answer(caller=caller):
+                # the model's name is plugin code too (a property may raise or print)
+                model = caller(name=name, lookup=self.convention)
+                is_model = isinstance(model, (Model, CheckedModel))
+                return model, (model.name if is_model else None), is_model
+
             try:
-                model = call_plugin(plugin_name, "model_from_name", caller, name=name,
-                                    lookup=self.convention)
+                model, model_name, is_model = call_plugin(plugin_name, "model_from_name", answer)
             except ModelContractError as exc:
                 raised = getattr(exc, "raised", exc)
                 raise PluginError(f"plugin {plugin_name!r}: model_from_name({name!r}) raised "
                                   f"{type(raised).__name__}: {raised}") from exc
             if model is None:
                 continue
-            if not isinstance(model, (Model, CheckedModel)) or model.name != name:
+            if not is_model or model_name != name:
+                got = (f"a model named {model_name!r}" if is_model
+                       else f"a {type(model).__name__}")
                 raise PluginError(f"plugin {plugin_name!r}: model_from_name({name!r}) returned "
-                                  f"{model!r}, not a kinmodels.Model named {name!r} or None")
+                                  f"{got}, not a kinmodels.Model named {name!r} or None")
             return plugin_name, checked_model(model)
         return None
 
@@ -264,7 +273,8 @@ class Registry:
         """``(result, None)`` of plugin code run through the boundary, or ``(None, error)``:
         what the plugin raised, or the :class:`KinmodelsError` kinmodels raised about it."""
         try:
-            return call_plugin(info.name, stage, function, *args, **kwargs), None
+            return call_plugin(info.name, stage, function, *args, fd_level=True,
+                               **kwargs), None
         except KinmodelsError as exc:
             return None, getattr(exc, "raised", exc)
 
@@ -330,7 +340,8 @@ class Registry:
 
     def _fail(self, info: PluginInfo, stage: str, exc: BaseException) -> None:
         if isinstance(exc, SystemExit):
-            error = f"SystemExit({exc.code!r}): the plugin tried to end the process"
+            call = "os._exit" if isinstance(exc, PluginExit) else "SystemExit"
+            error = f"{call}({exc.code!r}): the plugin tried to end the process"
         else:
             error = f"{type(exc).__name__}: {exc}"
         if len(error) > MAX_FAILURE_MESSAGE:  # the whole text stays in ``detail``
@@ -358,7 +369,12 @@ def _import_file(path: Path):
     """Import a loose ``.py`` file under a private module name."""
     if not path.is_file():
         raise PluginError(f"no such plugin file: {path}")
-    mod_name = "kinmodels_user_" + re.sub(r"\W", "_", str(path.resolve()))
+    # one module per file, told apart by the whole path (foo-x.py and foo_x.py both read as
+    # foo_x once made an identifier; the digest keeps them two)
+    resolved = str(path.resolve())
+    digest = hashlib.sha256(resolved.encode("utf-8", "surrogatepass")).hexdigest()[:16]
+    stem = re.sub(r"\W", "_", path.stem)
+    mod_name = f"kinmodels_user_{stem}_{digest}"
     if mod_name in sys.modules:
         return sys.modules[mod_name]
     spec = importlib.util.spec_from_file_location(mod_name, path)

@@ -1,5 +1,7 @@
 """The canonical chain: validation, normalisation, batched FK and Jacobians."""
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -134,3 +136,30 @@ def test_the_characteristic_length_of_a_huge_chain_is_finite():
     tool[0, 3] = 1e300
     chain = Chain.from_arrays("R", [[0, 0, 1]], [[-1e300, 0, 0]], tool)
     assert chain.characteristic_length() == pytest.approx(2e300, rel=1e-15)
+
+
+@pytest.mark.parametrize("name,words", [
+    ("\ud800", "lone surrogate"), ("a\x07b", "control character U+0007"),
+    ("a\nb", "control character U+000A"), ("", "non-empty string"), (7, "non-empty string"),
+    ("x" * 257, "257 characters long"),
+])
+def test_a_joint_name_no_file_or_library_can_hold_is_refused(name, words):
+    """A lone surrogate reached Pinocchio's C++ strings as a UnicodeEncodeError traceback; a
+    control character reached a URDF that no XML parser reads back."""
+    with pytest.raises(ChainError, match=re.escape(words)):
+        Joint("R", np.array([0.0, 0.0, 1.0]), np.zeros(3), name)
+
+
+def test_names_of_real_robots_pass():
+    for name in ("shoulder_pan_joint", "panda_joint1", "Gelenk_ä", "関節1", "j" * 256):
+        assert Joint("R", np.array([0.0, 0.0, 1.0]), np.zeros(3), name).name == name
+
+
+def test_a_reflected_tool_is_called_a_reflection_not_deviation_0():
+    tool = np.diag([-1.0, 1.0, 1.0, 1.0])
+    with pytest.raises(ChainError, match="determinant -1: a reflection"):
+        Chain.from_arrays("R", [[0, 0, 1]], [[0, 0, 0]], tool=tool)
+    skewed = np.eye(4)
+    skewed[0, 1] = 0.1
+    with pytest.raises(ChainError, match="not orthonormal"):
+        Chain.from_arrays("R", [[0, 0, 1]], [[0, 0, 0]], tool=skewed)

@@ -1,0 +1,108 @@
+"""Reading an input file as what it claims to be: a regular file of bounded size, as UTF-8
+text.
+
+A FIFO named as an input blocks ``open`` until a writer comes, forever; ``/dev/zero`` is endless
+and fills the memory; both pass ``Path.exists``. :func:`read_input_bytes` opens without blocking,
+checks the opened descriptor (so a file swapped for a FIFO after a check cannot slip through),
+and reads at most the limit of the input's kind plus one byte. ``-`` reads standard input, under
+the same limit.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+import sys
+
+from kinmodels.errors import InputFileError
+
+__all__ = ["MIB", "SMALL_INPUT_BYTES", "LARGE_INPUT_BYTES", "read_input_bytes",
+           "read_input_text", "STDIN"]
+
+MIB = 1 << 20
+#: Chain files, parameter tables, configuration lists, plugin files: a 100-joint chain file is
+#: ~30 kB; 64 MiB is three decades of room and still reads in a second.
+SMALL_INPUT_BYTES = 64 * MIB
+#: Measurement files: a million readings of a 7-joint pose are ~150 MB as CSV and about twice
+#: that as JSON; 1 GiB leaves room for twice that, and stays within the 2 GB a calibration of
+#: that size may use.
+LARGE_INPUT_BYTES = 1024 * MIB
+#: The name that reads standard input.
+STDIN = "-"
+
+_KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"),
+          (stat.S_ISDIR, "a folder"))
+
+
+def _what_it_is(mode: int) -> str:
+    return next((words for test, words in _KINDS if test(mode)), "not a regular file")
+
+
+def read_input_bytes(path, what: str, limit: int = SMALL_INPUT_BYTES) -> bytes:
+    """The bytes of the regular file ``path`` (or of standard input for ``"-"``), at most
+    ``limit``. ``what`` names the input in messages ("measurement file").
+
+    Raises :class:`~kinmodels.errors.InputFileError`: missing or unreadable; a FIFO, device,
+    socket or folder; more than ``limit`` bytes (with the size, and the limit).
+    """
+    name = str(path)
+    if name == STDIN:
+        data = sys.stdin.buffer.read(limit + 1)
+        return _within(data, name, what, limit)
+    try:
+        fd = os.open(name, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except FileNotFoundError:
+        raise InputFileError(f"no such {what}", file=name) from None
+    except OSError as exc:
+        raise InputFileError(f"cannot read the {what}: {exc.strerror or exc}",
+                             file=name) from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise InputFileError(f"the {what} is {_what_it_is(info.st_mode)}, not a regular "
+                                 "file", file=name)
+        if info.st_size > limit:
+            raise InputFileError(_too_large(what, info.st_size, limit), file=name)
+        os.set_blocking(fd, True)
+        chunks, left = [], limit + 1
+        while left > 0:
+            chunk = os.read(fd, min(left, 16 * MIB))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            left -= len(chunk)
+    except InputFileError:
+        raise
+    except OSError as exc:
+        raise InputFileError(f"cannot read the {what}: {exc.strerror or exc}",
+                             file=name) from None
+    finally:
+        os.close(fd)
+    return _within(b"".join(chunks), name, what, limit)
+
+
+def _too_large(what: str, size: int, limit: int) -> str:
+    return (f"the {what} holds {size / MIB:.1f} MiB, more than the {limit / MIB:.0f} MiB a "
+            f"{what} may hold")
+
+
+def _within(data: bytes, name: str, what: str, limit: int) -> bytes:
+    if len(data) > limit:  # a file grown since fstat, or standard input
+        raise InputFileError(f"the {what} holds more than the {limit / MIB:.0f} MiB a {what} "
+                             "may hold", file=name)
+    return data
+
+
+def read_input_text(path, what: str, limit: int = SMALL_INPUT_BYTES) -> str:
+    """:func:`read_input_bytes` decoded as UTF-8 (a byte-order mark dropped). A byte that is
+    not UTF-8 is reported by line and column, not by byte offset."""
+    data = read_input_bytes(path, what, limit)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        start = exc.start
+        line = data.count(b"\n", 0, start) + 1
+        column = start - (data.rfind(b"\n", 0, start) + 1) + 1
+        raise InputFileError(f"column {column}: byte 0x{data[start]:02x} is not UTF-8 text "
+                             f"(save the {what} as UTF-8)", file=str(path), line=line) from None
