@@ -24,7 +24,9 @@ compliances (1, 1, 1.5, 2, 2, 2) urad/N m, 0.01 deg of backlash on every joint, 
 held-out RMS of mdh, mdh+backlash, mdh+compliance and mdh+compliance+backlash against the
 floor and the noise drawn, and the largest |z| of the recovered compliances and backlashes.
 Then the same robot at 10..40 degC with steel's 11.5 ppm/K: mdh against mdh+thermal.
-``--base cpc`` runs them over another base convention.
+``--base cpc`` runs them over another base convention. Both draw within the UR10's joint
+limits, as ``kinmodels simulate`` does; the figures of docs/non-geometric.md come from its
+own commands, run by benchmarks/nongeometric_figures.py.
 
 Then the issue's timing job: the PUMA 560 with 1 mm / 0.1 deg errors on all DH parameters,
 the position of one tool point off the flange, 100 + 100 readings, 0.05 mm noise, fitted with
@@ -171,7 +173,8 @@ def nongeometric_jobs(registry, seeds, base: str = "mdh") -> None:
                    orientation_noise=NG_SIGMA, kind="pose", markers=NG_MARKER, seed=seed,
                    compliance=NG_COMPLIANCE * 1e-6, backlash=backlash, torques=torques,
                    payload=(5.0, np.array([0.05, 0.0, 0.1])),
-                   test_payload=(12.0, np.array([0.0, 0.05, 0.15])))
+                   test_payload=(12.0, np.array([0.0, 0.05, 0.15])),
+                   limits=nominal.joint_limits)  # as `kinmodels simulate` draws
         sim = simulate(chain, **job)
         drawn = _drawn(sim, simulate(chain, **(job | dict(position_noise=0.0,
                                                           orientation_noise=0.0))))
@@ -191,7 +194,7 @@ def nongeometric_jobs(registry, seeds, base: str = "mdh") -> None:
                   f"{r.jacobian_method}")
     job = dict(count=150, test_count=100, position_noise=NG_SIGMA, orientation_noise=NG_SIGMA,
                kind="pose", markers=NG_MARKER, seed=1, temperature=(10.0, 40.0),
-               expansion=11.5e-6)
+               expansion=11.5e-6, limits=nominal.joint_limits)
     sim = simulate(chain, **job)
     print("\nUR10 at 10..40 degC, expansion 11.5 ppm/K (steel)")
     for name in (base, f"{base}+thermal"):

@@ -2,9 +2,13 @@
 job of :mod:`calibration_job`, run inside that peer's virtual environment (which has no
 kinmodels), as
 
-    python benchmarks/calibration_peers.py NAME DATA.npz OUT.json [--repeats N]
+    python benchmarks/calibration_peers.py NAME DATA.npz OUT.json [--variant V]
 
-writing the peer's time, scores and parameter count as JSON.
+writing the peer's time, scores and parameter count as JSON. The time is
+:func:`calibration_job.timed_fit`'s: the fit alone, after the peer's setup (its robot's
+constructor, FIGAROH's URDF, YAML and CSV) and one untimed warm-up, as kinmodels' is timed. A
+peer without a recipe for the job's kind (pybotics and robotkinecal fit positions only)
+writes ``{"error": ...}``.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from calibration_job import COUNT, best_of, scores
+from calibration_job import COUNT, scores, timed_fit
 
 
 def mdh_from_dh(dh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -31,44 +35,55 @@ def mdh_from_dh(dh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mdh, last
 
 
-def peer_pybotics(job: dict, repeats: int) -> dict:
+def peer_pybotics(job: dict, variant: str) -> dict:
     """pybotics' own calibration recipe: an OptimizationHandler over its MDH chain and tool
-    position, and scipy's least_squares on its per-reading absolute position errors."""
+    position, and scipy's least_squares on its per-reading absolute position errors
+    (``variant``: the solver's method, ``trf`` scipy's default or ``lm`` MINPACK's)."""
     import scipy.optimize
     from pybotics.optimization import OptimizationHandler, optimize_accuracy
     from pybotics.robot import Robot
 
     mdh, last = mdh_from_dh(job["nominal_dh"])
-    robot = Robot.from_parameters(mdh)
-    tool = last.copy()
-    tool[:3, 3] = last[:3, :3] @ job["tool_point"] + last[:3, 3]
-    robot.tool.matrix = tool
-    robot.joint_limits = np.array([[-np.pi] * 6, [np.pi] * 6])  # the job's readings span +-pi
 
-    def fit():
+    def setup():
+        robot = Robot.from_parameters(mdh)
+        tool = last.copy()
+        tool[:3, 3] = last[:3, :3] @ job["tool_point"] + last[:3, 3]
+        robot.tool.matrix = tool
+        robot.joint_limits = np.radians(job["limits_deg"]).T
         handler = OptimizationHandler(robot=robot, kinematic_chain_mask=True,
                                       tool_mask=[True, True, True, False, False, False])
-        x0 = handler.generate_optimization_vector()
-        res = scipy.optimize.least_squares(optimize_accuracy, x0,
+        return handler, handler.generate_optimization_vector()
+
+    def fit(state, max_nfev=None):
+        handler, x0 = state
+        res = scipy.optimize.least_squares(optimize_accuracy, x0, method=variant,
+                                           max_nfev=max_nfev,
                                            args=(handler, job["q_train"], job["p_train"]))
         handler.apply_optimization_vector(res.x)
         return handler, res
 
-    elapsed, (handler, res) = best_of(fit, repeats)
+    # a fit takes tens of seconds (lm) to minutes (trf): the warm-up is one of its steps
+    elapsed, (handler, res) = timed_fit(setup, fit, warm=lambda state: fit(state, 2))
     pred = np.array([handler.robot.fk(q)[:3, 3] for q in job["q_test"]])
     return {"time_s": elapsed, "parameters": int(len(res.x)),
-            "note": f"MDH chain (24) + tool position (3), least_squares trf: {res.message}",
-            **scores(job, pred)}
+            "note": f"MDH chain (24) + tool position (3), least_squares {variant}: "
+                    f"{res.message}", **scores(job, pred)}
 
 
-def run_peer(name: str, data: Path, out: Path, repeats: int) -> None:
+def run_peer(name: str, data: Path, out: Path, variant: str | None) -> None:
     job = dict(np.load(data))
-    result = {"pybotics": peer_pybotics, "robotkinecal": peer_robotkinecal,
-              "figaroh": peer_figaroh}[name](job, repeats)
+    job["kind"] = str(job["kind"])
+    if job["kind"] == "pose" and name != "figaroh":  # their recipes fit positions only
+        result = {"error": f"no pose recipe here: {name}'s is of positions"}
+    elif name == "pybotics":
+        result = peer_pybotics(job, variant or "trf")
+    else:
+        result = {"robotkinecal": peer_robotkinecal, "figaroh": peer_figaroh}[name](job)
     out.write_text(json.dumps(result))
 
 
-def peer_robotkinecal(job: dict, repeats: int) -> dict:
+def peer_robotkinecal(job: dict) -> dict:
     """robotkinecal's SerialRobotKineCal (POE, Li et al. 2016) on a roboticstoolbox Robot of the
     nominal table: link i is ``Tz(d) Tx(a) Rx(alpha)`` of row i - 1, ``Rz(theta_i)`` and the
     joint's ``Rz(q_i)`` (the variable last, as roboticstoolbox requires); the tool point last."""
@@ -89,14 +104,17 @@ def peer_robotkinecal(job: dict, repeats: int) -> dict:
     links.append(rtb.Link(const * et.tx(x) * et.ty(y) * et.tz(z), name="ee", parent=parent))
     robot = rtb.Robot(links)
 
-    def fit():
+    def setup():
         cal = SerialRobotKineCal(robot, ee_name="ee")
         cal.set_observations(list(job["q_train"]), list(job["p_train"]))
+        return cal
+
+    def fit(cal):
         with contextlib.redirect_stdout(io.StringIO()):  # its rank warnings
             result = cal.solve()
         return cal, result
 
-    elapsed, (cal, result) = best_of(fit, repeats)
+    elapsed, (cal, result) = timed_fit(setup, fit)
     pred = np.array([cal.forward_kinematics(cal.N_JOINTS + 1, q).t for q in job["q_test"]])
     last = result.iteration_results[-1]
     rank = int(np.linalg.matrix_rank(last.A_all))  # what it identifies; the rest stay put
@@ -108,7 +126,7 @@ def peer_robotkinecal(job: dict, repeats: int) -> dict:
             **scores(job, pred)}
 
 
-def peer_figaroh(job: dict, repeats: int) -> dict:
+def peer_figaroh(job: dict) -> dict:
     """FIGAROH's BaseCalibration (``full_params``: six placement errors per joint, reduced to
     the identifiable base set by its QR analysis; the tool point as unknown ``pEE``) on a URDF
     of the nominal robot written by kinmodels.io.urdf_out, its unified YAML configuration and its
@@ -124,9 +142,13 @@ def peer_figaroh(job: dict, repeats: int) -> dict:
     from figaroh.calibration.calibration_tools import calc_updated_fkm
 
     names = [f"j{i + 1}" for i in range(6)]
+    pose = job["kind"] == "pose"
     work = Path(tempfile.mkdtemp(prefix="figaroh-"))
     (work / "robot.urdf").write_text(str(job["urdf"]))
     table = {"x1": job["p_train"][:, 0], "y1": job["p_train"][:, 1], "z1": job["p_train"][:, 2]}
+    if pose:  # its CSV layout: roll, pitch, yaw (pinocchio's rpy) as phix1, phiy1, phiz1
+        rpy = np.array([pin.rpy.matrixToRpy(r) for r in job["R_train"]])
+        table.update(phix1=rpy[:, 0], phiy1=rpy[:, 1], phiz1=rpy[:, 2])
     table.update({n: job["q_train"][:, i] for i, n in enumerate(names)})
     pd.DataFrame(table).to_csv(work / "train.csv", index=False)
     config = {"schema_version": "2.0", "robot": {"name": "puma560"}, "tasks": {"calibration": {
@@ -135,34 +157,46 @@ def peer_figaroh(job: dict, repeats: int) -> dict:
         "joints": {"active_joints": names},
         "parameters": {"calibration_level": "full_params", "include_non_geometric": False,
                        "outlier_threshold": 1.0},  # no outliers in this job: keep every row
-        "measurements": {"markers": [{"measurable_dof": [True] * 3 + [False] * 3}],
+        "measurements": {"markers": [{"measurable_dof": [True] * 3 + [pose] * 3}],
                          "poses": {"base_pose": None, "tool_pose": None}},
         "data": {"number_of_samples": COUNT, "source_file": str(work / "train.csv")}}}}
     (work / "config.yaml").write_text(yaml.safe_dump(config))
 
     class PositionCalibration(BaseCalibration):
+        # unweighted, as FIGAROH's: the job's 0.05 mm and 0.05 mrad are equal in m and rad
         def cost_function(self, var):
-            return self.PEE_measured - calc_updated_fkm(self.model, self.data, var,
-                                                        self.q_measured, self.calib_config)
+            res = self.PEE_measured - calc_updated_fkm(self.model, self.data, var,
+                                                       self.q_measured, self.calib_config)
+            if pose:  # component-major rows; an angle difference across +-pi is wrapped
+                res = res.reshape(6, -1).copy()
+                res[3:] = np.angle(np.exp(1j * res[3:]))
+                res = res.ravel()
+            return res
 
-    def fit():
+    def setup():  # reading the URDF and the YAML: setup, as kinmodels' chain and options
         robot = pin.RobotWrapper.BuildFromURDF(str(work / "robot.urdf"))
         with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
             warnings.simplefilter("ignore")
             cal = PositionCalibration(robot, str(work / "config.yaml"))
-            cal.calib_config["known_baseframe"] = True  # the instrument frame is the base
-            cal.calib_config["known_tipframe"] = False  # the tool point is identified
+        cal.calib_config["known_baseframe"] = True  # the instrument frame is the base
+        cal.calib_config["known_tipframe"] = False  # the tool point is identified
+        return cal
+
+    def fit(cal):  # its identifiable base set (QR) and the fit, as kinmodels' identification
+        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
             cal.initialize()
             cal.solve(enable_logging=False)
         return cal
 
-    elapsed, cal = best_of(fit, repeats)
-    # positions come component-major: all x, then all y, then all z
+    elapsed, cal = timed_fit(setup, fit)
+    # component-major: all x, then all y, then all z (then the rpy angles)
     pred = np.asarray(calc_updated_fkm(cal.model, cal.data, cal.var_, job["q_test"],
-                                       cal.calib_config)).reshape(3, -1).T
+                                       cal.calib_config)).reshape(6 if pose else 3, -1).T
+    rotations = np.array([pin.rpy.rpyToMatrix(a) for a in pred[:, 3:]]) if pose else None
     return {"time_s": elapsed, "parameters": int(len(cal.var_)),
             "note": f"full_params base set ({len(cal.var_)}), {cal.STATUS}",
-            **scores(job, pred)}
+            **scores(job, pred[:, :3], rotations)}
 
 
 def main() -> None:
@@ -170,9 +204,9 @@ def main() -> None:
     parser.add_argument("name", choices=["pybotics", "robotkinecal", "figaroh"])
     parser.add_argument("data", type=Path)
     parser.add_argument("out", type=Path)
-    parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--variant", help="pybotics: least_squares' method (trf, lm)")
     args = parser.parse_args()
-    run_peer(args.name, args.data, args.out, args.repeats)
+    run_peer(args.name, args.data, args.out, args.variant)
 
 
 if __name__ == "__main__":

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import json
 import math
+import re
+import shlex
 import signal
 import threading
 import time
@@ -33,7 +35,7 @@ from kinmodels.io.chain_io import chain_to_json
 from kinmodels.kinematics.screw import vector_from_rotation
 from kinmodels.model.checked import checked
 
-from . import strategies
+from . import partner_memo, strategies
 from .cases import Case
 from .completeness import check_completeness
 from .describe import describe_chain
@@ -45,6 +47,11 @@ from .sample import SHRINK_DRAWS, SHRINK_EVALUATIONS, measure_family
 
 #: Geometries drawn per family and property, by default.
 DEFAULT_SAMPLES = 20
+#: Longest time limit of one check, seconds (a day). The limit arms ``signal.setitimer`` in
+#: the worker, which overflows the platform's ``time_t`` between 2**31 s and 1e10 s on Linux,
+#: and a check measures one geometry in milliseconds: a limit of more than a day is a typo, not
+#: a limit.
+MAX_CHECK_TIMEOUT = 86400.0
 #: Seconds one check of one geometry may take. Generous: the slowest built-in check (a
 #: higher-pair model's complex-step Jacobian over ~150 parameters) takes well under a second.
 DEFAULT_CHECK_TIMEOUT = 60.0
@@ -85,6 +92,14 @@ class _HarnessFault(BaseException):
 #: Set by a worker process: called with ``time.monotonic()`` when a check starts and 0.0 when
 #: it ends, so the process that runs the pool can kill a check the alarm could not stop.
 check_clock = None
+
+
+def running_code(model: str, partner: str | None) -> str:
+    """Whose code a check of ``model`` was running, for a time limit's or a crash's message:
+    ``partner``'s (a model equivalence maps into and from) if set."""
+    if partner and partner != model:
+        return f"partner model {partner!r}'s code, in a check of {model},"
+    return f"a check of {model}"
 
 
 def is_joint_error_model(model) -> bool:
@@ -128,7 +143,9 @@ def family_strategy(family: str, options: Options, registry=None):
 def _alarm(timeout: float | None):
     """Arms SIGALRM for the checks of a cell where it can (the main thread of a POSIX
     process); yields whether it did."""
-    usable = (timeout is not None and hasattr(signal, "setitimer")
+    # a longer limit than setitimer takes is left to the pool's kill (``conform`` refuses it)
+    usable = (timeout is not None and timeout <= MAX_CHECK_TIMEOUT
+              and hasattr(signal, "setitimer")
               and threading.current_thread() is threading.main_thread())
     # an alarm someone else set (pytest-timeout's, in the pytest door) is left alone: it
     # then bounds the checks instead
@@ -139,8 +156,8 @@ def _alarm(timeout: float | None):
         yield False
         return
 
-    def on_alarm(signum, frame):
-        raise CheckTimedOut()
+    def on_alarm(signum, frame):  # the partner whose code runs is read now, not unwound
+        raise CheckTimedOut(partner_memo.running)
 
     previous = signal.signal(signal.SIGALRM, on_alarm)
     try:
@@ -166,9 +183,9 @@ def _guarded(check, model, timeout: float | None, armed: bool):
             finally:
                 if armed:
                     signal.setitimer(signal.ITIMER_REAL, 0)
-        except CheckTimedOut:
-            raise CheckTimedOut(f"a check of {model.name} ran longer than {timeout:g} s on "
-                                f"{case.description}") from None
+        except CheckTimedOut as exc:
+            raise CheckTimedOut(f"{running_code(model.name, exc.args[0] if exc.args else None)}"
+                                f" ran longer than {timeout:g} s on {case.description}") from None
         except KinmodelsError as exc:
             return Measurement.from_error(exc, 0.0, case, model.name)
         except Exception as exc:  # noqa: BLE001 - not the plugin's: see the module docstring
@@ -267,7 +284,7 @@ def _measured(model, prop, family, options, strategy, armed) -> CellResult:
         case, m = run.counterexample
         counterexample = (f"{'minimal' if run.shrunk else 'worst'} failing geometry: "
                           f"{case.description} [{describe_chain(case.chain)}]: {m.message}")
-        geometry = counterexample_geometry(model.name, prop, case, m, run.shrunk)
+        geometry = counterexample_geometry(model.name, prop, case, m, run.shrunk, family)
     extra = {}
     if is_joint_error_model(model) and run.measured:
         extra["dependence"] = dependence_finding(model, run.measured[0][0],
@@ -294,12 +311,57 @@ def _measured(model, prop, family, options, strategy, armed) -> CellResult:
                       geometry=geometry)
 
 
-def replay_command(model: str, prop: str, chain_file: str = "FILE") -> str:
-    """The command that measures ``prop`` of ``model`` on the geometry of a chain file."""
-    return f"kinmodels conform {model} --chain {chain_file} --property {prop}"
+def counterexample_file(model: str, prop: str, family: str) -> str:
+    """The name ``--save-counterexamples DIR`` gives a cell's chain file in DIR."""
+    return re.sub(r"[^A-Za-z0-9_.+-]", "_", f"{model}--{prop}--{family}.json")
 
 
-def counterexample_geometry(model: str, prop: str, case, m: Measurement, shrunk: bool) -> dict:
+def replay_argv(model: str, prop: str, chain_file: str, plugins=(), seed: int = 0
+                ) -> list[str]:
+    """The command line that measures ``prop`` of ``model`` on the geometry of a chain file,
+    loading the ``plugins`` (modules or ``.py`` files, as given) the model and its equivalence
+    partners came from."""
+    argv = ["kinmodels"]
+    for plugin in dict.fromkeys(str(p) for p in plugins):
+        argv += ["--plugin", plugin]
+    argv += ["conform", model, "--chain", str(chain_file), "--property", prop]
+    return argv + (["--seed", str(seed)] if seed else [])
+
+
+def replay_command(model: str, prop: str, chain_file: str, plugins=(), seed: int = 0) -> str:
+    """:func:`replay_argv` as a shell runs it."""
+    return shlex.join(replay_argv(model, prop, chain_file, plugins, seed))
+
+
+def replay_hint(model: str, prop: str, family: str, plugins=(), seed: int = 0,
+                rerun=None) -> str:
+    """How to replay a counterexample whose chain file was not written: which option writes
+    it (added to this run, or to the ``rerun`` command line that measures the same cell), under
+    what name, and the command that then replays it."""
+    name = counterexample_file(model, prop, family)
+    how = (f"run {shlex.join([*rerun, '--save-counterexamples', 'DIR'])} to write"
+           if rerun else "add --save-counterexamples DIR to write")
+    return (f"{how} this geometry to DIR/{name}, then run "
+            + replay_command(model, prop, f"DIR/{name}", plugins, seed))
+
+
+def set_replay(geometry: dict, model: str, prop: str, family: str, *, chain_file=None,
+               plugins=(), seed: int = 0, rerun=None) -> None:
+    """Fill a counterexample's ``replay`` (the command, or None without a chain file),
+    ``replay_argv`` (the same as a list) and ``replay_hint`` (how to get the chain file;
+    ``rerun`` as :func:`replay_hint`)."""
+    if chain_file is None:
+        geometry.update(replay=None, replay_argv=None,
+                        replay_hint=replay_hint(model, prop, family, plugins, seed, rerun))
+        return
+    geometry.update(chain_file=str(chain_file),
+                    replay=replay_command(model, prop, chain_file, plugins, seed),
+                    replay_argv=replay_argv(model, prop, chain_file, plugins, seed),
+                    replay_hint=None)
+
+
+def counterexample_geometry(model: str, prop: str, case, m: Measurement, shrunk: bool,
+                            family: str) -> dict:
     """Everything needed to reproduce a failing geometry: its chain file, the tool's
     orientation, the measurement (whose details hold the failing parameter values) and the
     command replaying it (on the chain file, written by ``--save-counterexamples DIR``)."""
@@ -315,5 +377,7 @@ def counterexample_geometry(model: str, prop: str, case, m: Measurement, shrunk:
                              "angle_rad": float(math.hypot(*rotvec))},
         "measurement": m.to_dict(),
         "parameters": m.details.get("parameters"),
-        "replay": replay_command(model, prop),
+        "replay": None,
+        "replay_argv": None,
+        "replay_hint": replay_hint(model, prop, family),
     }

@@ -10,7 +10,6 @@ errors (a bug in kinmodels: no verdict).
 from __future__ import annotations
 
 import math
-import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +27,7 @@ from rich.progress import (
 
 from kinmodels.errors import PluginError, UsageError
 from kinmodels.io.chain_io import load_chain, write_atomic
+from kinmodels.io.provenance import Provenance, provenance_record
 from kinmodels.kinematics.structure import check_structure
 from kinmodels.model.registry import is_file_target, load_registry
 
@@ -36,10 +36,12 @@ from .cells import (
     CHAIN_FAMILY,
     DEFAULT_CHECK_TIMEOUT,
     DEFAULT_SAMPLES,
+    MAX_CHECK_TIMEOUT,
     Options,
+    counterexample_file,
     equivalence_partners,
     is_joint_error_model,
-    replay_command,
+    set_replay,
 )
 from .junit import write_junit
 from .outputs import Output, check_outputs
@@ -73,7 +75,15 @@ class ConformRequest:
     save_counterexamples: str | None = None
     fail_under: float | None = None
     requirements: dict = field(default_factory=dict)
-    command: str = "kinmodels conform"
+    #: the command line as the CLI received it, program first (a Python caller's own words
+    #: otherwise): the reports' provenance and the Markdown's "Measured by"
+    argv: list[str] = field(default_factory=lambda: ["kinmodels", "conform"])
+
+    @property
+    def command(self) -> str:
+        import shlex
+
+        return shlex.join(self.argv)
 
 
 def check_score(option: str, value) -> float:
@@ -87,15 +97,36 @@ def check_score(option: str, value) -> float:
     return score
 
 
+#: Most geometries per family and property. Hypothesis draws them one after the other: at
+#: the 4.5 ms measured per completeness sample of dh (``--samples 5``: 1.45 s, ``105``:
+#: 1.90 s), 10**5 samples take about 8 minutes per cell, 10**9 would take 52 days.
+MAX_SAMPLES = 100_000
+
+
 def check_timeout(value) -> float:
-    """A time limit in seconds: finite and positive."""
+    """A time limit in seconds: finite, positive and at most :data:`MAX_CHECK_TIMEOUT`."""
     try:
         seconds = float(value)
     except (TypeError, ValueError):
         raise UsageError(f"--check-timeout: {value!r} is not a number of seconds") from None
     if not math.isfinite(seconds) or seconds <= 0:
         raise UsageError(f"--check-timeout: {value!r} is not a finite number of seconds > 0")
+    if seconds > MAX_CHECK_TIMEOUT:
+        raise UsageError(f"--check-timeout: {value!r} s is more than a day "
+                         f"({MAX_CHECK_TIMEOUT:g} s), the longest limit a check takes: one "
+                         "check measures one geometry in milliseconds")
     return seconds
+
+
+def check_samples(value: int) -> int:
+    """Geometries per family and property: between 1 and :data:`MAX_SAMPLES`."""
+    if value < 1:
+        raise UsageError(f"--samples {value}: at least 1")
+    if value > MAX_SAMPLES:
+        raise UsageError(f"--samples {value}: at most {MAX_SAMPLES} (at a few milliseconds a "
+                         f"geometry, {MAX_SAMPLES} already take minutes per cell; {value} "
+                         "would run for days)")
+    return value
 
 
 def parse_requirement(text: str) -> tuple[str, float]:
@@ -160,7 +191,8 @@ def _raise_if_failed(registry, target: str) -> None:
 def _outputs(request: ConformRequest) -> list[Output]:
     named = [("--json", request.json_path), ("--junitxml", request.junitxml),
              ("--markdown", request.markdown), ("--plot", request.plot)]
-    outs = [Output(option, str(path)) for option, path in named if path]
+    # `--json -` goes to standard output: no file to check
+    outs = [Output(option, str(path)) for option, path in named if path and path != "-"]
     if request.save_counterexamples:
         outs.append(Output("--save-counterexamples", str(request.save_counterexamples), True))
     return outs
@@ -208,8 +240,8 @@ def validate(request: ConformRequest) -> None:
         raise UsageError(f"--property: unknown {', '.join(bad)}; one of {', '.join(PROPERTIES)}")
     if request.check_timeout is not None:
         request.check_timeout = check_timeout(request.check_timeout)
-    if request.samples is not None and request.samples < 1:
-        raise UsageError(f"--samples {request.samples}: at least 1")
+    if request.samples is not None:
+        request.samples = check_samples(request.samples)
     if request.scheduler:
         try:
             import distributed  # noqa: F401
@@ -219,25 +251,40 @@ def validate(request: ConformRequest) -> None:
     check_outputs(_outputs(request), _inputs(request))
 
 
-def _safe_name(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.+-]", "_", text)
+def replay_plugins(request: ConformRequest, registry) -> list[str]:
+    """The plugins a replay must load, as given: every ``--plugin`` and every target that is
+    a plugin (a ``.py`` file, a module) rather than a model name."""
+    return request.plugins + [t for t in request.targets if is_file_target(t) or (
+        t not in registry.models and "+" not in t and "." in t)]
 
 
-def save_counterexamples(folder, scores) -> list[Path]:
-    """One chain file per failing cell; each counterexample's replay command names it."""
-    folder = Path(folder)
-    folder.mkdir(exist_ok=True)
+def save_counterexamples(folder, scores, plugins=(), seed: int = 0) -> list[Path]:
+    """One chain file per failing cell in ``folder`` (None: none written); each
+    counterexample's replay runs as printed on its file, loading ``plugins``, or says how to
+    get the file."""
     written = []
     for s in scores.values():
         for c in s.cells:
             if not c.geometry:
                 continue
-            path = folder / _safe_name(f"{c.model}--{c.property}--{c.family}.json")
-            write_atomic(path, report.strict_dumps(c.geometry["chain"], indent=2) + "\n")
-            c.geometry["chain_file"] = str(path)
-            c.geometry["replay"] = replay_command(c.model, c.property, str(path))
-            written.append(path)
+            path = None
+            if folder is not None:
+                Path(folder).mkdir(exist_ok=True)
+                path = Path(folder) / counterexample_file(c.model, c.property, c.family)
+                write_atomic(path, report.strict_dumps(c.geometry["chain"], indent=2) + "\n")
+                written.append(path)
+            set_replay(c.geometry, c.model, c.property, c.family, chain_file=path,
+                       plugins=plugins, seed=seed)
     return written
+
+
+def run_provenance(request: ConformRequest, registry, names) -> Provenance:
+    """The run's provenance: its command line, the plugin and chain files it read (hashed),
+    the robots and models."""
+    files = {"--plugin": [t for t in request.plugins if is_file_target(t)],
+             "target": [t for t in request.targets if is_file_target(t)],
+             "--chain": list(request.chains)}
+    return provenance_record(request.argv, files, robot=request.robots, model=names)
 
 
 def _progress(console: Console) -> Progress:
@@ -265,8 +312,7 @@ def conform(request: ConformRequest, console: Console | None = None) -> int:
     tasks = plan_cells(registry, names, options, tuple(request.properties) or PROPERTIES)
     # what a Dask worker loads to find the models: the plugins and the targets that are
     # plugins (files, modules), not model names
-    plugins = request.plugins + [t for t in request.targets if is_file_target(t) or (
-        t not in registry.models and "+" not in t and "." in t)]
+    plugins = replay_plugins(request, registry)
     seconds: dict = {}  # cell key -> wall time, for the JUnit report
     with _progress(console) as bar:
         task = bar.add_task(escape(", ".join(names)[:50]), total=len(tasks))
@@ -288,7 +334,9 @@ def conform(request: ConformRequest, console: Console | None = None) -> int:
     scores = score_models(_in_order(records, names, options), names)
     for name, s in scores.items():
         s.category = registry.model(name).category
-    return _report_and_gate(request, console, registry, names, scores, seconds)
+    provenance = run_provenance(request, registry, names)
+    save_counterexamples(request.save_counterexamples, scores, plugins, request.seed)
+    return _report_and_gate(request, console, registry, names, scores, seconds, provenance)
 
 
 def _in_order(records, names, options):
@@ -298,9 +346,7 @@ def _in_order(records, names, options):
     return sorted(records, key=lambda r: rank.get(r.key, len(rank)))
 
 
-def _report_and_gate(request, console, registry, names, scores, seconds) -> int:
-    if request.save_counterexamples:
-        save_counterexamples(request.save_counterexamples, scores)
+def _report_and_gate(request, console, registry, names, scores, seconds, provenance) -> int:
     if len(scores) == 1 or not request.all_models:
         for s in scores.values():
             report.print_model(console, s)
@@ -312,13 +358,14 @@ def _report_and_gate(request, console, registry, names, scores, seconds) -> int:
             "robots": request.robots, "families": request.families or None,
             "properties": request.properties or None, "fail_under": request.fail_under,
             "requirements": request.requirements or None,
-            "gate_failures": [f.text for f in failures]}
+            "gate_failures": [f.text for f in failures], "provenance": provenance.to_dict()}
     if request.json_path:
         report.write_json(request.json_path, scores, meta)
     if request.junitxml:
-        write_junit(request.junitxml, scores, failed_cells(scores, failures), seconds)
+        write_junit(request.junitxml, scores, failed_cells(scores, failures), seconds,
+                    provenance)
     if request.markdown:
-        outputs.update_markdown(request.markdown, report.markdown_table(scores, request.command))
+        outputs.update_markdown(request.markdown, report.markdown_table(scores, provenance))
     if request.plot:
         from .plot import write_plot
 

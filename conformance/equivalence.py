@@ -79,8 +79,10 @@ def check_equivalence(model, others: dict, case, rng: np.random.Generator) -> Me
                                  (f"{name} -> {model.name}", "from")):
             try:
                 if direction == "into":  # this model's parameters, mapped into the other
-                    s_o = other.structure_for(canonical)
-                    err = _error(ours, other.forward(other.from_screw(canonical), q, s_o), length)
+                    with partner_memo.partner_running(name):
+                        s_o = other.structure_for(canonical)
+                        theirs = other.forward(other.from_screw(canonical), q, s_o)
+                    err = _error(ours, theirs, length)
                     reason = (f"{name}'s parameters mapped from {model.name}'s give poses "
                               f"{{:.3g}} L from {model.name}'s own, beyond {EQUIVALENCE_TOL:g} L")
                 else:  # the other's parameters, mapped into this model

@@ -3,7 +3,9 @@
 A testcase fails exactly where the gate (``--fail-under``, ``--require``) fails its cell, so a
 CI reading the XML and one reading the exit code see the same verdict; without a gate none
 fails. A harness error is an ``<error>`` (the run exits 2). Each testcase carries the cell's
-score and counterexample as properties and in its ``system-out``.
+score and counterexample as properties and in its ``system-out``; the testsuite carries the
+run's provenance (command, inputs with their SHA-256, robots, models, version, date) as
+properties.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import xml.etree.ElementTree as ET
 
 from kinmodels.io.chain_io import write_atomic
 
-from .report import strict_dumps
+from .report import replay_text, strict_dumps
 from .scoring import ModelScore
 
 SUITE_NAME = "kinmodels.conformance"
@@ -38,18 +40,23 @@ def _cell_output(cell) -> str:
     if cell.counterexample:
         lines.append(cell.counterexample)
     if cell.geometry:
-        lines.append(f"replay: {cell.geometry['replay']}")
+        lines.append(f"replay: {replay_text(cell.geometry)}")
         lines.append("chain: " + strict_dumps(cell.geometry["chain"]))
     return "\n".join(lines) + "\n"
 
 
-def junit_document(scores: dict[str, ModelScore], gate: dict, seconds: dict | None = None
-                   ) -> ET.ElementTree:
+def junit_document(scores: dict[str, ModelScore], gate: dict, seconds: dict | None = None,
+                   provenance=None) -> ET.ElementTree:
     """The XML tree; ``gate`` maps a cell key to why the gate fails it (see
-    :func:`~kinmodels.conformance.scoring.failed_cells`), ``seconds`` a key to its run time."""
+    :func:`~kinmodels.conformance.scoring.failed_cells`), ``seconds`` a key to its run time,
+    ``provenance`` (a :class:`~kinmodels.io.provenance.Provenance`) the suite's properties."""
     seconds = seconds or {}
     suites = ET.Element("testsuites")
     suite = ET.SubElement(suites, "testsuite", name=SUITE_NAME)
+    if provenance is not None:
+        props = ET.SubElement(suite, "properties")
+        for name, value in provenance.properties():
+            ET.SubElement(props, "property", name=name, value=_text(value))
     counts = {"tests": 0, "failures": 0, "errors": 0, "skipped": 0}
     total_time = 0.0
     keyed = {c.key for s in scores.values() for c in s.cells}
@@ -65,7 +72,7 @@ def junit_document(scores: dict[str, ModelScore], gate: dict, seconds: dict | No
                                 ("family", cell.family), ("status", cell.status),
                                 ("passed", cell.passed), ("total", cell.total),
                                 ("score", cell.fraction), ("counterexample", cell.counterexample),
-                                ("replay", (cell.geometry or {}).get("replay"))):
+                                ("replay", replay_text(cell.geometry))):
                 ET.SubElement(props, "property", name=name, value=_text(value))
             if cell.status == "harness-error":
                 counts["errors"] += 1
@@ -93,9 +100,9 @@ def junit_document(scores: dict[str, ModelScore], gate: dict, seconds: dict | No
     return ET.ElementTree(suites)
 
 
-def write_junit(path, scores: dict[str, ModelScore], gate: dict, seconds: dict | None = None
-                ) -> None:
-    tree = junit_document(scores, gate, seconds)
+def write_junit(path, scores: dict[str, ModelScore], gate: dict, seconds: dict | None = None,
+                provenance=None) -> None:
+    tree = junit_document(scores, gate, seconds, provenance)
     ET.indent(tree)
     write_atomic(path, ET.tostring(tree.getroot(), encoding="unicode", xml_declaration=True)
                  + "\n")

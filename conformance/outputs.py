@@ -111,11 +111,15 @@ def update_markdown(path, table_md: str) -> None:
     section if the file has none), keeping everything else of the file as it is."""
     check_markdown_target(path)  # markers that do not pair up: refused, nothing lost
     path = Path(path)
-    text = path.read_text(encoding="utf-8") if path.exists() else ""
+    raw = path.read_bytes().decode("utf-8") if path.exists() else ""
+    # the file's own line ends (a CRLF file stays CRLF), and its byte-order mark
+    crlf, bom = "\r\n" in raw, raw.startswith("\ufeff")
+    text = raw.removeprefix("\ufeff").replace("\r\n", "\n")
     block = f"{MARK_START}\n{table_md}{MARK_END}"
     pattern = re.compile(re.escape(MARK_START) + r".*?" + re.escape(MARK_END), re.S)
     if pattern.search(text):
         text = pattern.sub(lambda _: block, text)
     else:
         text = (text.rstrip() + "\n\n" if text else "") + block + "\n"
-    write_atomic(path, text)
+    write_atomic(path, ("\ufeff" if bom else "") + (text.replace("\n", "\r\n") if crlf
+                                                     else text))

@@ -19,11 +19,36 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 
 from kinmodels.errors import KinmodelsError
+
+#: The partner model whose code this process runs now (``None``: the model under test's or
+#: the harness's), so that a time limit striking in it names it (:func:`partner_running`).
+running: str | None = None
+#: Set by a worker process: called with the partner's name when its code starts and ``None``
+#: when it ends, so that the pool, which cannot read this process's variables, can name the
+#: partner whose code hung or crashed its worker.
+on_running = None
+
+
+@contextmanager
+def partner_running(name: str):
+    """Marks partner ``name``'s code as running (:data:`running`) for the ``with`` block."""
+    global running
+    previous, running = running, name
+    if on_running:
+        on_running(name)
+    try:
+        yield
+    finally:
+        running = previous
+        if on_running:
+            on_running(previous)
+
 
 #: Entries kept in a process's own memory (each a few kilobytes): more than one run's
 #: equivalence draws (5 families x ~30 geometries x a dozen partners).
@@ -64,9 +89,15 @@ def _array_bytes(a) -> tuple:
     return a.tobytes(), str(a.shape).encode()
 
 
-def partner_side(other, chain, q) -> PartnerSide:
+def partner_side(other, chain, q, name: str | None = None) -> PartnerSide:
     """``other``'s own results for ``chain`` at ``q``, computed (in the order the mapping
-    needs them: structure and parameters, canonical chain, then forward kinematics)."""
+    needs them: structure and parameters, canonical chain, then forward kinematics), its
+    code marked as partner ``name``'s (default ``other.name``) while it runs."""
+    with partner_running(name or other.name):
+        return _partner_side(other, chain, q)
+
+
+def _partner_side(other, chain, q) -> PartnerSide:
     try:
         structure = other.structure_for(chain)
         params = other.from_screw(chain)
@@ -97,7 +128,7 @@ class PartnerMemo:
     def side(self, name: str, other, chain, q) -> PartnerSide:
         """:func:`partner_side` of partner ``name`` (the model ``other``)."""
         return self.remembered("side", (name.encode(), *chain_bytes(chain), *_array_bytes(q)),
-                               lambda: partner_side(other, chain, q))
+                               lambda: partner_side(other, chain, q, name))
 
     def perturbed(self, chain, direction, size: float):
         """:func:`kinmodels.kinematics.sampling.perturb_chain` (harness-side work: every model's

@@ -105,9 +105,11 @@ def _single_threaded_blas() -> None:
 def _measure_in_child(task: CellTask, registry, options, out_fd: int, clock: mmap.mmap):
     """The child's work: measure, send the record, exit without running anything else."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's clean-up handler
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 1)  # a plugin printing must not garble the parent's terminal
     cells.check_clock = lambda t: clock.__setitem__(slice(0, 8), struct.pack("d", t))
+    partner_memo.on_running = lambda name: _write_partner(clock, name)
     _single_threaded_blas()
     try:
         record = measure_task(task, registry, options)
@@ -136,10 +138,21 @@ def measure_task(task: CellTask, registry, options) -> CellResult:
     return cells.measure_cell(model, task.property, task.family, options, registry)
 
 
+#: Bytes of the shared page that carry the running partner's name (UTF-8, cut): a model
+#: name is short (a longer one is shown cut, with its start).
+PARTNER_NAME_BYTES = 248
+
+
+def _write_partner(clock: mmap.mmap, name: str | None) -> None:
+    data = (name or "").encode("utf-8", "replace")[:PARTNER_NAME_BYTES]
+    clock[8:8 + PARTNER_NAME_BYTES] = data.ljust(PARTNER_NAME_BYTES, b"\0")
+
+
 class _Child:
     def __init__(self, task, registry, options):
         self.task = task
-        self.clock = mmap.mmap(-1, 8)
+        # the check's start time (a double), then the partner model whose code runs
+        self.clock = mmap.mmap(-1, 8 + PARTNER_NAME_BYTES)
         read_fd, write_fd = os.pipe()
         pid = os.fork()
         if pid == 0:  # the child
@@ -156,6 +169,11 @@ class _Child:
     def check_started(self) -> float:
         return struct.unpack("d", self.clock[:8])[0]
 
+    def partner(self) -> str | None:
+        """The partner model whose code the child was running, if any."""
+        name = self.clock[8:8 + PARTNER_NAME_BYTES].rstrip(b"\0")
+        return name.decode("utf-8", "replace") or None
+
     def read(self) -> bool:
         """Reads what the child sent; True at end of file."""
         chunk = os.read(self.fd, 1 << 16)
@@ -165,6 +183,7 @@ class _Child:
     def finish(self) -> CellResult:
         os.close(self.fd)
         _, status = os.waitpid(self.pid, 0)
+        partner = self.partner()
         self.clock.close()
         t = self.task
         if self.killed_for:
@@ -172,8 +191,10 @@ class _Child:
         try:
             return CellResult.from_dict(pickle.loads(bytes(self.data)))
         except Exception:  # noqa: BLE001 - nothing, or a partial record: the child died
+            where = (f" in partner model {partner!r}'s code" if partner and partner != t.model
+                     else "")
             return CellResult.crashed(t.model, t.property, t.family,
-                                      f"crashed: {_crash_reason(status)}")
+                                      f"crashed{where}: {_crash_reason(status)}")
 
     def kill(self, reason: str | None = None) -> None:
         self.killed_for = reason
@@ -206,11 +227,15 @@ def run_local(tasks, registry, options: cells.Options, *, workers: int, on_done=
     # the children share what is the same in every model's cells, through files (with one
     # model there is nothing to share: each cell's geometries are its own)
     shared = len({t.model for t in tasks}) > 1
-    memo_dir = tempfile.mkdtemp(prefix="kinmodels-partners-") if shared else None
-    previous_memo = partner_memo.memo
-    partner_memo.share_through(memo_dir, enabled=shared)
+    previous_term = _clean_up_on_sigterm()  # before the folder exists: none is left behind
+    memo_dir, previous_memo = None, partner_memo.memo
     try:
+        memo_dir = tempfile.mkdtemp(prefix="kinmodels-partners-") if shared else None
+        partner_memo.share_through(memo_dir, enabled=shared)
         while pending or running:
+            if _TERMINATED:
+                _TERMINATED.clear()
+                raise Terminated
             while pending and len(running) < max(1, workers):
                 child = _Child(pending.pop(0), registry, options)
                 running[child.fd] = child
@@ -230,8 +255,9 @@ def run_local(tasks, registry, options: cells.Options, *, workers: int, on_done=
                 started = child.check_started()
                 if limit is not None and started and now - started > limit + KILL_GRACE \
                         and not child.killed_for:
-                    child.kill(f"timed out: a check of {child.task.model} ran longer than "
-                               f"{limit:g} s and did not stop; its worker was killed")
+                    whose = cells.running_code(child.task.model, child.partner())
+                    child.kill(f"timed out: {whose} ran longer than {limit:g} s and did not "
+                               "stop; its worker was killed")
             if on_poll:
                 on_poll()
     finally:
@@ -243,7 +269,37 @@ def run_local(tasks, registry, options: cells.Options, *, workers: int, on_done=
         partner_memo.memo = previous_memo
         if memo_dir:
             shutil.rmtree(memo_dir, ignore_errors=True)
+        if previous_term is not None:
+            signal.signal(signal.SIGTERM, previous_term)
     return [results[t] for t in tasks]
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill``, a CI runner's cancel) during a run: raised like Ctrl-C by the
+    scheduling loop (within a poll period), so that the children are killed and the shared
+    folder removed on the way out (the signal's default action ends the process at once,
+    leaving both behind)."""
+
+
+#: Set by the SIGTERM handler, read by the scheduling loop: raising from the handler itself
+#: could land in code that ignores exceptions (a logging lock's release, a __del__), and the
+#: run would go on.
+_TERMINATED = []
+
+
+def _raise_terminated(signum, frame):
+    _TERMINATED.append(signum)
+
+
+def _clean_up_on_sigterm():
+    """Make SIGTERM raise :class:`Terminated` (main thread only, where Python runs signal
+    handlers); the previous handler, to restore, or ``None`` where none was set."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    _TERMINATED.clear()
+    return signal.signal(signal.SIGTERM, _raise_terminated)
 
 
 # ------------------------------------------------------------------------------- Dask

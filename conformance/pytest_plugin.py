@@ -6,9 +6,13 @@ options, the fixtures the suite uses, and a collector that writes every measured
 pytest-xdist workers. A test that crashes is recorded as a crashed cell, identified by the
 test's parameters (model, property, family), never by parsing its name. With
 ``--kinmodels-fail-under X`` (and ``--kinmodels-require PROPERTY=X``) the session gates like
-``kinmodels conform``: the tests record their cells without failing for a failing geometry,
-and the session fails when a score is below its requirement. It imports nothing heavy until a
-conformance test is collected, so it costs nothing in other test runs::
+``kinmodels conform``, cell by cell: a model's first test measures all of that model's selected
+cells, scores them, and each test fails exactly when the gate fails its cell (the cells
+``kinmodels conform --junitxml`` fails), stating the requirement it misses. Cells travel to
+the collector on the test reports' own attributes, not as JUnit properties (which the default
+``xunit2`` family does not allow); the run's provenance goes into the JUnit testsuite's
+properties (``record_testsuite_property``; pytest records none from xdist workers). It imports
+nothing heavy until a conformance test is collected, so it costs nothing in other test runs::
 
     pytest --pyargs kinmodels.conformance --kinmodels-model mymodel
 """
@@ -19,8 +23,12 @@ import json
 
 import pytest
 
-CELL_PROPERTY = "kinmodels.cell"
-CELL_KEY_PROPERTY = "kinmodels.cell_key"  # [model, property, family] of a conformance test
+#: Report attributes (JSON text, so that pytest-xdist carries them to the controller): the
+#: measured cell of a test's call, and the [model, property, family] of a conformance test.
+CELL_ATTRIBUTE = "kinmodels_cell"
+CELL_KEY_ATTRIBUTE = "kinmodels_cell_key"
+CELL_KEY = pytest.StashKey[str]()
+CELL = pytest.StashKey[str]()
 REPORT_SCHEMA = "kinmodels.conformance.cells"
 REPORT_VERSION = 1
 
@@ -61,15 +69,14 @@ class _Collector:
 
     @pytest.hookimpl
     def pytest_runtest_logreport(self, report):
-        # user properties ride on the setup, call and teardown reports alike: take the call's
-        cells = [json.loads(v) for k, v in report.user_properties
-                 if k == CELL_PROPERTY and report.when == "call"]
-        self.cells.extend(cells)
-        keys = [json.loads(v) for k, v in report.user_properties if k == CELL_KEY_PROPERTY]
-        if report.failed and not cells and keys and report.when in ("setup", "call"):
+        cell = getattr(report, CELL_ATTRIBUTE, None) if report.when == "call" else None
+        if cell is not None:
+            self.cells.append(json.loads(cell))
+        key = getattr(report, CELL_KEY_ATTRIBUTE, None)
+        if report.failed and cell is None and key and report.when in ("setup", "call"):
             from .results import CellResult
 
-            model, prop, family = keys[0]
+            model, prop, family = json.loads(key)
             self.cells.append(CellResult.crashed(
                 model, prop, family, f"crashed at {report.when}: {_short_error(report)}"
             ).to_dict())
@@ -91,6 +98,7 @@ class _Collector:
             from .report import strict_dumps
 
             doc = {"schema": REPORT_SCHEMA, "schema_version": REPORT_VERSION,
+                   "provenance": session_provenance(session.config).to_dict(),
                    "cells": self.cells,
                    "errors": [{k: c[k] for k in ("model", "property", "family", "status",
                                                  "error")}
@@ -166,7 +174,7 @@ def _context(config):
         from kinmodels.conformance.cells import DEFAULT_SAMPLES, Options, equivalence_partners
         from kinmodels.conformance.strategies import FAMILIES
 
-        from kinmodels.errors import StructureError
+        from kinmodels.errors import KinmodelsError, StructureError
         from kinmodels.kinematics.structure import check_structure
         from kinmodels.model.registry import load_registry
 
@@ -181,8 +189,16 @@ def _context(config):
         bad = [f for f in families if f not in FAMILIES]
         if bad:
             raise pytest.UsageError(f"--kinmodels-family: unknown {bad}; known: {FAMILIES}")
+        from .conform import check_samples  # the CLI's bound on --samples, with its reason
+
+        samples = config.getoption("--kinmodels-samples") or DEFAULT_SAMPLES
+        try:
+            check_samples(samples)
+        except KinmodelsError as exc:
+            raise pytest.UsageError(str(exc).replace("--samples", "--kinmodels-samples")
+                                    ) from None
         options = Options(
-            samples=config.getoption("--kinmodels-samples") or DEFAULT_SAMPLES,
+            samples=samples,
             seed=config.getoption("--kinmodels-seed"),
             structure=config.getoption("--kinmodels-structure"),
             robots=tuple(config.getoption("--kinmodels-robot")),
@@ -223,21 +239,65 @@ def pytest_generate_tests(metafunc):
         metafunc.parametrize("kinmodels_family", options.families, ids=options.families)
 
 
+def cell_key(item) -> tuple[str, str, str] | None:
+    """The (model, property, family) a conformance test measures, from its parameters."""
+    params = getattr(getattr(item, "callspec", None), "params", {})
+    name = getattr(item, "originalname", "") or ""
+    if "kinmodels_model_name" in params and name.startswith("test_"):
+        return (params["kinmodels_model_name"], name[len("test_"):],
+                params.get("kinmodels_family", ""))
+    return None
+
+
 def pytest_collection_modifyitems(items):
     """Each conformance test carries its cell's identity, so a crash is charged exactly."""
     for item in items:
-        params = getattr(getattr(item, "callspec", None), "params", {})
-        name = getattr(item, "originalname", "")
-        if "kinmodels_model_name" in params and name.startswith("test_"):
-            key = [params["kinmodels_model_name"], name[len("test_"):],
-                   params.get("kinmodels_family", "")]
-            item.user_properties.append((CELL_KEY_PROPERTY, json.dumps(key)))
+        key = cell_key(item)
+        if key is not None:
+            item.stash[CELL_KEY] = json.dumps(list(key))
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item, call):
+    report = yield
+    key = item.stash.get(CELL_KEY, None)
+    if key is not None:
+        setattr(report, CELL_KEY_ATTRIBUTE, key)
+        if call.when == "call" and CELL in item.stash:
+            setattr(report, CELL_ATTRIBUTE, item.stash[CELL])
+    return report
+
+
+def session_provenance(config):
+    """The session's :class:`~kinmodels.io.provenance.Provenance`: pytest's arguments, the
+    plugin files (hashed), robots and models asked for."""
+    from kinmodels.io.provenance import provenance_record
+
+    cached = getattr(config, "_kinmodels_provenance", None)
+    if cached is None:
+        files = [t for t in config.getoption("--kinmodels-plugin", []) if _is_path(t)]
+        models = config.getoption("--kinmodels-model", [])
+        if "all" in models:
+            models = sorted(_context(config)[0].models)
+        cached = config._kinmodels_provenance = provenance_record(
+            ["pytest", *config.invocation_params.args], {"--kinmodels-plugin": files},
+            robot=config.getoption("--kinmodels-robot", []), model=models)
+    return cached
 
 
 def gating(config) -> bool:
     """Whether the session gates on scores (the tests then record without failing)."""
     return config.getoption("--kinmodels-fail-under", None) is not None or bool(
         config.getoption("--kinmodels-require", []))
+
+
+@pytest.fixture(scope="session")
+def kinmodels_provenance(request, record_testsuite_property):
+    """The session's provenance, recorded once as JUnit testsuite properties."""
+    provenance = session_provenance(request.config)
+    for name, value in provenance.properties():
+        record_testsuite_property(name, value)
+    return provenance
 
 
 @pytest.fixture

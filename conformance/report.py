@@ -10,6 +10,8 @@ list, as that string.
 
 from __future__ import annotations
 
+import sys
+
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
@@ -29,12 +31,23 @@ def _pct(v) -> str:
 
 
 def report_document(scores: dict[str, ModelScore], meta: dict) -> dict:
-    return {"schema": REPORT_SCHEMA, "schema_version": REPORT_VERSION, "run": meta,
+    """The JSON document: ``provenance`` (a
+    :meth:`kinmodels.io.provenance.Provenance.to_dict`, from ``meta["provenance"]``), the
+    ``run``'s settings and verdicts, and the ``models``' scores and cells."""
+    run = {k: v for k, v in meta.items() if k != "provenance"}
+    return {"schema": REPORT_SCHEMA, "schema_version": REPORT_VERSION,
+            "provenance": meta.get("provenance"), "run": run,
             "models": [s.to_dict() for s in scores.values()]}
 
 
 def write_json(path, scores, meta) -> None:
-    write_atomic(path, strict_dumps(report_document(scores, meta), indent=2) + "\n")
+    """The report as JSON, to ``path`` (atomically) or, for ``"-"``, to standard output."""
+    text = strict_dumps(report_document(scores, meta), indent=2) + "\n"
+    if str(path) == "-":
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    else:
+        write_atomic(path, text)
 
 
 def model_table(score: ModelScore) -> Table:
@@ -98,13 +111,32 @@ def print_model(console: Console, score: ModelScore) -> None:
     for c in score.cells:
         if c.counterexample:
             console.print(f"  [bold]{c.property}, {c.family}[/bold]: {escape(c.counterexample)}")
-            replay = (c.geometry or {}).get("replay")
+            replay = replay_text(c.geometry)
             if replay:
                 console.print(f"    replay: {escape(replay)}")
     for e in score.errors:
         colour = "red" if e["status"] == "crashed" else "magenta"
         console.print(f"  [{colour}]{e['property']}, {e['family']}: {e['status']}: "
                       f"{escape(e['error'])}[/{colour}]")
+
+
+def replay_text(geometry: dict | None) -> str | None:
+    """A counterexample's replay command, or how to get the chain file it needs."""
+    geometry = geometry or {}
+    return geometry.get("replay") or geometry.get("replay_hint")
+
+
+def provenance_lines(provenance) -> list[str]:
+    """A :class:`~kinmodels.io.provenance.Provenance` in Markdown: the command, version, date,
+    models and robots in a sentence, then one line per input file with its SHA-256."""
+    lines = [f"Measured by `{provenance.command}` (kinmodels {provenance.version}, "
+             f"{provenance.date}; models: {', '.join(provenance.model) or '-'}; robots: "
+             f"{', '.join(provenance.robot) or 'the catalogue'})."]
+    if provenance.inputs:
+        lines += ["", "Inputs:", ""]
+        lines += [f"- `{i.path}` ({i.option}, SHA-256 `{i.sha256}`, {i.size} bytes)"
+                  for i in provenance.inputs]
+    return lines
 
 
 def _grouped(names: list[str]) -> str:
@@ -130,11 +162,13 @@ def side_by_side(scores: dict[str, ModelScore]) -> Table:
     return table
 
 
-def markdown_table(scores: dict[str, ModelScore], command: str) -> str:
+def markdown_table(scores: dict[str, ModelScore], provenance) -> str:
+    """The side-by-side table and the per-family one, after the run's ``provenance`` (a
+    :class:`~kinmodels.io.provenance.Provenance`)."""
     families = list(dict.fromkeys(c.family for s in scores.values() for c in s.cells))
     head = ["model"] + list(PROPERTIES) + ["overall"]
-    lines = [f"Measured by `{command}`.", "", "| " + " | ".join(head) + " |",
-             "|" + "---|" * len(head)]
+    lines = provenance_lines(provenance) + ["", "| " + " | ".join(head) + " |",
+                                            "|" + "---|" * len(head)]
     for s in scores.values():
         lines.append("| " + " | ".join([f"`{s.model}`"] + [_pct(s.properties.get(p))
                                                               for p in PROPERTIES]

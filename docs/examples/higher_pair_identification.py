@@ -8,7 +8,7 @@ nominal design by
 * link errors: every modified-DH parameter perturbed (1 mm, 1 mrad);
 * (a) a bent bar: the boom is a circular arc of radius ``BAR_RADIUS`` (200 m) in a plane at
   ``BAR_PLANE`` to the joint frame's x axis, so the carriage pitches by ``s / R`` and deviates
-  sideways by ``R (1 - cos(s / R)) ~ s^2 / 2R`` (0.6 mm at the end of travel); the bar is also
+  sideways by ``R (1 - cos(s / R)) ~ s^2 / 2R`` (0.625 mm at the end of travel); the bar is also
   twisted, ``ROLL_PER_M`` rad per metre of travel;
 * (b) an eccentric bearing and gear on joint 1: transmission error ``GEAR_ERROR sin(q - 0.4)``,
   tilt wobble ``WOBBLE cos q`` about the joint frame's x axis and radial runout
@@ -216,15 +216,49 @@ def _plot(path, q, lp, hp, fig_data):
     plt.close(fig)
 
 
+def summary(f: dict) -> str:
+    """The figures of docs/higher-pairs.md's table, one line per model (3 significant digits)."""
+    def um(x):
+        return f"{x * 1e6:.3g}"
+    return (f"(i) lower pair (mdh), {f['lower_pair_free']} of {f['lower_pair_parameters']} "
+            f"parameters free: held out {um(f['lower_pair_rms_position_m'])} um position, "
+            f"{um(f['lower_pair_rms_rotation_rad'])} urad rotation per axis, "
+            f"{um(f['lower_pair_rms_position_vs_truth_m'])} um against the noise-free truth, "
+            f"largest {um(f['lower_pair_max_position_m'])} um\n"
+            f"(ii) higher pair, {f['higher_pair_free']} of {f['higher_pair_parameters']} "
+            f"parameters free (rank {f['higher_pair_rank_all_free']} with every one free): held "
+            f"out {um(f['higher_pair_rms_position_m'])} um position, "
+            f"{um(f['higher_pair_rms_rotation_rad'])} urad rotation per axis, "
+            f"{um(f['higher_pair_rms_position_vs_truth_m'])} um against the noise-free truth, "
+            f"largest {um(f['higher_pair_max_position_m'])} um")
+
+
+def seed_ranges(first: int, last: int, train: int, test: int) -> str:
+    """The range of both models' held-out position RMS per axis over seeds first..last."""
+    runs = [run_example(seed=s, train=train, test=test) for s in range(first, last + 1)]
+    hp = [r["higher_pair_rms_position_m"] * 1e6 for r in runs]
+    lp = [r["lower_pair_rms_position_m"] * 1e6 for r in runs]
+    return (f"seeds {first}-{last}, held-out position RMS per axis: higher pair "
+            f"{min(hp):.1f}-{max(hp):.1f} um, lower pair {min(lp):.1f}-{max(lp):.1f} um")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--train", type=int, default=60)
     ap.add_argument("--test", type=int, default=40)
     ap.add_argument("--plot", help="write the residual plot here (PNG)")
+    ap.add_argument("--summary", action="store_true",
+                    help="print the figures of docs/higher-pairs.md's table instead of JSON")
+    ap.add_argument("--seeds", metavar="FIRST-LAST",
+                    help="print the range of the held-out position RMS over these seeds")
     args = ap.parse_args(argv)
+    if args.seeds:
+        first, _, last = args.seeds.partition("-")
+        print(seed_ranges(int(first), int(last or first), args.train, args.test))
+        return
     figures = run_example(seed=args.seed, plot_path=args.plot, train=args.train, test=args.test)
-    print(json.dumps(figures, indent=2))
+    print(summary(figures) if args.summary else json.dumps(figures, indent=2))
 
 
 if __name__ == "__main__":

@@ -27,6 +27,11 @@ FAR_ANGLE, FAR_LENGTH = 0.3, 0.1
 #: Residuals below this many times the stated noise (RMS) say the stated noise is too large:
 #: with 100 readings the RMS of unit normal residuals stays within 1 +- 0.1.
 RESIDUAL_SCALE_LOW = 0.5
+#: Positions and orientations fitted to residual scales this many times apart were not both
+#: stated right: the RMS of k unit-normal rows is within 1 +- 1/sqrt(2k) (20 pose readings,
+#: 60 rows of each: +- 9%) and a fit's residuals shrink by at most sqrt(dof / rows) (~0.7 at
+#: as many unknowns as half the rows), so a factor of 3 is not chance.
+UNIT_RATIO_LIMIT = 3.0
 
 
 def change(estimate) -> float:
@@ -91,11 +96,7 @@ def diagnose(result, train, kinds: str, length: float) -> list[str]:
                        "at nearly parallel axes), so they mean nothing one by one and a "
                        "convention proportional there (`kinmodels conform`) describes the "
                        "robot with small changes")
-    if result.residual_scale < RESIDUAL_SCALE_LOW:
-        out.append(f"the residuals are {result.residual_scale:.3g} times the stated noise: the "
-                   "stated noise is larger than the real one (a bare number is in metres or "
-                   "radians: check its unit), so the standard deviations are too large and "
-                   "outliers go unseen")
+    out.extend(_stated_noise(result))
     if not np.isfinite(result.condition_number) or result.condition_number > CONDITION_LIMIT:
         pairs = ", ".join(f"{a}/{b} ({r:+.3f})" for a, b, r in result.strong_correlations[:5])
         out.append(f"the identification Jacobian is poorly conditioned (condition number "
@@ -108,6 +109,36 @@ def diagnose(result, train, kinds: str, length: float) -> list[str]:
         out.append("joints barely moving across the readings (range): " + ", ".join(narrow)
                    + ": their axes are poorly located; spread the poses")
     return out
+
+
+def _stated_noise(result) -> list[str]:
+    """What the residuals say of the stated noise: positions and orientations fitted to
+    scales :data:`UNIT_RATIO_LIMIT` apart (one of the two stated wrong, which reweighs
+    them), or a residual scale below :data:`RESIDUAL_SCALE_LOW` (both too large). The
+    covariance is scaled by the residual variance and outliers are judged against the
+    residuals' own spread, so a common factor on the stated noise leaves the standard
+    deviations and the outliers as they are; what it changes is everything measured in units
+    of the stated noise."""
+    scales = getattr(result, "unit_scales", None) or {}
+    if len(scales) == 2 and min(scales.values()) > 0:
+        sm, sr = scales["m"], scales["rad"]
+        if max(sm, sr) / min(sm, sr) > UNIT_RATIO_LIMIT:
+            return [f"positions are fitted to {sm:.3g} times their stated noise and "
+                    f"orientations to {sr:.3g} times theirs: the two stated noises are not in "
+                    "the readings' proportion (a bare number is in metres or radians: check "
+                    "the unit of each); the fit weighs positions against orientations by them, "
+                    "so the estimates and their standard deviations follow that weighting"]
+    scale = result.residual_scale
+    if not scale < RESIDUAL_SCALE_LOW:
+        return []
+    return [f"the residuals are {scale:.3g} times the stated noise: the stated noise is "
+            f"{1 / scale:.3g} times what the readings show (a bare number is in metres or "
+            "radians: check its unit); the standard deviations and outliers come from the "
+            "residuals and stand, but whatever is measured in units of the stated noise is "
+            "off by that factor: the held-out errors against it (the gate of --fail-above), "
+            "a robust loss's scale (3 stated sigmas: every reading then weighs as in a linear "
+            "fit), the test that restarts a fit stalled above the noise, and the weight of "
+            "priors (by its square)"]
 
 
 def _where(outliers) -> str:
@@ -174,6 +205,10 @@ def verdicts(result, residual_variance: float, equations: int) -> list[str]:
                    f"standard error of the best ({_compared(best, mine, bound)}); these "
                    f"readings support no more than {best.label} (kinmodels compare chooses by "
                    "cross-validation)")
+    elif held.scale is not None and held.scale < RESIDUAL_SCALE_LOW:
+        out.append(f"the held-out errors are {held.scale:.3g} times the stated noise, as the "
+                   "fit's own residuals are: they agree with the fit, and say the stated noise "
+                   "is too large")
     elif held.scale is not None and held.scale <= RESIDUAL_SCALE_LIMIT:
         out.append(f"the held-out readings confirm the fit: their errors are {held.scale:.3g} "
                    "times the stated noise")

@@ -111,6 +111,19 @@ def _estimates(problem: CalibrationProblem, unknowns: stages.Unknowns, fitted: F
     return out
 
 
+def unit_scales(problem, x) -> dict[str, float]:
+    """The RMS of ``problem``'s normalised residuals at ``x``, by the unit of their rows
+    (:attr:`~kinmodels.model.kinds.ReadingKind.row_units`): ``{"m": 0.98, "rad": 1.02}``."""
+    normalized, mask = problem.normalized_errors(x), problem.mask()
+    units = np.asarray(problem.kind.row_units)
+    out = {}
+    for unit in dict.fromkeys(problem.kind.row_units):
+        rows = mask & (units == unit)[None, :]
+        if rows.any():
+            out[unit] = float(np.sqrt(np.mean(normalized[rows] ** 2)))
+    return out
+
+
 def _reading_errors(problem: CalibrationProblem, level_problem, x_before, x_after) -> dict:
     """Per reading the position error norm (m) before (frames only) and after, by set."""
     def norms(prob, xx):
@@ -170,7 +183,8 @@ def result(problem: CalibrationProblem, frames: Fit, unknowns: stages.Unknowns, 
         validation_source=levels[-1].source, outliers=outliers, diagnoses=[],
         identification_time=times[0], levels=levels,
         reading_errors=_reading_errors(problem, level_problem, frames.x, x),
-        baseline_time=times[1], reading_sigmas=sp.sigmas)
+        baseline_time=times[1], reading_sigmas=sp.sigmas,
+        unit_scales=unit_scales(level_problem, x))
     out.extra["level"] = problem.level
     first = [restart_note] if restart_note else []
     if problem.extra.spread is not None and problem.level == "geometric":

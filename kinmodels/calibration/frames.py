@@ -47,7 +47,7 @@ def closed_form_frames(problem: Problem, x: np.ndarray, free: set) -> np.ndarray
     p, _ = problem.predict(out)  # in the robot's base frame
     a, b = p[full], meas.positions[full]
     ca, cb = a.mean(axis=0), b.mean(axis=0)
-    _, s, _ = np.linalg.svd(a - ca)
+    s = np.linalg.svd(a - ca, compute_uv=False)  # (3,): an (N, N) U is 75 GiB at 10^5
     if s[1] <= 1e-9 * max(s[0], 1e-300):
         return None
     rot = _nearest_rotation((b - cb).T @ (a - ca))

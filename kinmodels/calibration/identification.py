@@ -30,7 +30,6 @@ from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg  # noqa: F401 - loads the LAPACK that single_threaded() limits
-import scipy.optimize
 
 from kinmodels.errors import ParameterError
 from kinmodels.kinematics.screw import pose_error, vee
@@ -374,6 +373,8 @@ def fit_parameters(model, structure, q, measured, p0, *, length: float = 1.0,
         full = identification_jacobian(model, expand(x), q, structure, length=length,
                                        measurement=measurement)
         return -full[:, mask]
+
+    import scipy.optimize  # here, not at import: a command that fits nothing never loads it
 
     with single_threaded():
         result = scipy.optimize.least_squares(fun, p0[mask] / scales, jac=jac, method="lm",

@@ -5,6 +5,7 @@ robot's length scale where no chain gives one, and the calibrated chain."""
 from __future__ import annotations
 
 import difflib
+import re
 
 import numpy as np
 
@@ -22,12 +23,21 @@ from kinmodels.kinematics.chain import SAME_ROBOT_TOLERANCE, forward_kinematics
 MARKER_REACH = 2.0
 
 
+#: A marker's or plane's unknowns as named before the id had its separator (``marker1_x``,
+#: ``markert_x`` of a marker ``t``): still read, for one release.
+_FORMER_GROUP = re.compile(r"^(marker|plane)(?!_|s$)(.+)$")
+
+
 def resolved_unknowns(names, wanted, what: str) -> list[int]:
     """Indices of the unknowns ``wanted`` among ``names``; a group name (``frame``,
-    ``marker{id}``, ``plane{id}``, ``markers``) names all of its unknowns. ``what`` the user
-    does with them, for the message of a name that is none (with the close ones)."""
+    ``marker_{id}``, ``plane_{id}``, ``markers``) names all of its unknowns. ``what`` the user
+    does with them, for the message of a name that is none (with the close ones). The former
+    spellings without the separator (``marker1``, ``marker1_x``) name the same unknowns."""
     out = []
     for w in wanted:
+        former = _FORMER_GROUP.match(w)
+        if former and w not in names:
+            w = f"{former.group(1)}_{former.group(2)}"
         group = [i for i, n in enumerate(names) if n.startswith(f"{w}_")
                  and w.startswith(("frame", "marker", "plane"))]
         if w == "markers":
@@ -40,8 +50,8 @@ def resolved_unknowns(names, wanted, what: str) -> list[int]:
             close = difflib.get_close_matches(w, list(names), n=3)
             hint = f"; did you mean {', '.join(map(repr, close))}?" if close else ""
             raise CalibrationError(f"cannot {what} {w!r}: no such unknown{hint} (unknowns: "
-                                   f"{', '.join(names)}; groups: frame, markers, marker{{id}}, "
-                                   f"plane{{id}})")
+                                   f"{', '.join(names)}; groups: frame, markers, marker_{{id}}, "
+                                   f"plane_{{id}})")
     return out
 
 

@@ -31,7 +31,7 @@ def structure_from_names(model, table) -> str | None:
     ``table`` (a file; what ``kinmodels convert`` writes for such a robot, per-joint options
     included, as hayati's ``beta``), else ``None``: the names decide the joint count and each
     joint's option."""
-    from kinmodels.io.param_tables import table_names
+    from kinmodels.io.param_tables import names_fit, table_names
     from kinmodels.model.convert import structure_text
 
     names = set(table_names(table))
@@ -40,7 +40,7 @@ def structure_from_names(model, table) -> str | None:
         for combo in itertools.product(options, repeat=n if options != (None,) else 0):
             try:  # some options are not allowed on some joints (beta on the last)
                 struct = model.make_structure("R" * n, dict(enumerate(combo, start=1)) or None)
-                if set(model.parameter_names(struct)) == names:
+                if names_fit(names, model.parameter_names(struct)):  # base, tool optional
                     return structure_text(struct)
             except KinmodelsError:
                 continue
@@ -48,12 +48,15 @@ def structure_from_names(model, table) -> str | None:
 
 
 def nominal_start(model, nominal: NominalRobot | None = None, *, table=None,
-                  structure: str | None = None, joint_count: int | None = None):
+                  structure: str | None = None, joint_count: int | None = None,
+                  notes: list | None = None):
     """``model``'s start ``(params (k,), structure)``: from the ``nominal`` robot's chain
     (``model.from_screw``, in the structure ``model`` uses for it, which ``structure``, if
     given, must be), or from a parameter ``table`` file (then no nominal robot) in
     ``structure``, else the table's own ``"structure"``, else the all-revolute one whose
-    parameter names are the table's, else ``joint_count`` revolute joints."""
+    parameter names are the table's, else ``joint_count`` revolute joints. A table's names
+    may carry units (``d1[mm]``) and leave out the base and tool entries (zero); ``notes``, if
+    given, receives what was assumed."""
     if table is None:
         if nominal is None:
             raise CalibrationError("a start needs the nominal robot or a parameter table")
@@ -70,7 +73,8 @@ def nominal_start(model, nominal: NominalRobot | None = None, *, table=None,
     text = (structure or table_structure(table) or structure_from_names(model, table)
             or "R" * int(joint_count or 0))
     parsed = parsed_structure(model, text)
-    return read_parameter_table(table, model.parameter_names(parsed)), parsed
+    return read_parameter_table(table, model.parameter_names(parsed),
+                                units=model.parameter_units(parsed), notes=notes), parsed
 
 
 def drawing_limits(nominal: NominalRobot) -> tuple[np.ndarray, str]:

@@ -37,7 +37,7 @@ class FitOptions:
     the robot's base in the instrument's frame (default identity).
 
     The unknowns: ``fix`` / ``free`` name unknowns to hold at their stated values / to choose
-    before any other (``"frame"``, ``"marker{id}"`` name a group at once); ``priors`` ``{name:
+    before any other (``"frame"``, ``"marker_{id}"`` name a group at once); ``priors`` ``{name:
     (mean, std)}``; ``lower_pair`` holds unconstrained joint twists (``poe``) to lower pairs
     (:mod:`.constraints`); ``level``: one of :data:`~.levels.LEVELS`.
 

@@ -49,6 +49,71 @@ GREEDY_RIDGE = 1e-9
 EXCHANGE_RTOL = 1e-12
 
 
+def plan_memory(candidates: int, parameters: int, rows: int) -> int:
+    """Bytes :func:`plan_configurations` needs for ``candidates`` of a model with
+    ``parameters`` parameters ``p``, ``rows`` ``r`` (6 pose, 3 position) rows a reading.
+
+    In 8-byte words a candidate: the identification Jacobian and its scaled copies
+    (``4 r p``), the information blocks with the greedy start's trial copies and eigenvalue
+    work (``4 p**2``). Measured with dh on puma560 (p = 30, pose rows): 5000 -> 20000
+    candidates raised the peak resident memory from 219548 kB to 682152 kB, 31 kB a
+    candidate, where this gives 34.6 kB.
+    """
+    return 8 * int(candidates) * (4 * rows * parameters + 4 * parameters ** 2)
+
+
+#: Bytes a simulated reading of a six-joint robot takes, from drawing to the text written
+#: (peak resident memory of ``simulate --robot puma560 -o x.csv``: ``--count 20000`` 100112 kB,
+#: ``100000`` 325196 kB, so 2.8 kB a pose reading; JSON and point readings take less).
+SIMULATION_BYTES_PER_READING = 3000
+
+
+def simulation_memory(readings: int, joints: int) -> int:
+    """Bytes ``simulate`` needs for ``readings`` readings of a robot of ``joints`` joints
+    (:data:`SIMULATION_BYTES_PER_READING`, in proportion above six joints)."""
+    return int(SIMULATION_BYTES_PER_READING * int(readings) * max(1.0, joints / 6))
+
+
+def available_memory() -> int | None:
+    """Bytes a new allocation can have on this machine: ``MemAvailable`` of ``/proc/meminfo``
+    (Linux), else the physical memory (``os.sysconf``), else ``None`` (unknown)."""
+    import os
+
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def byte_text(count: float) -> str:
+    """``2.7 TiB``: a number of bytes in binary units."""
+    if count < 1024:
+        return f"{int(count)} B"
+    unit = "KiB"
+    for unit in ("KiB", "MiB", "GiB", "TiB"):
+        count /= 1024
+        if count < 1024:
+            break
+    return f"{count:.3g} {unit}"
+
+
+def memory_shortfall(needed: float) -> str | None:
+    """Why ``needed`` bytes cannot be allocated here (``None`` if they can, or the machine's
+    memory is unknown): the need and what is available, in binary units."""
+    have = available_memory()
+    if have is None or needed <= have:
+        return None
+    return (f"would need about {byte_text(needed)} of memory, more than the {byte_text(have)} "
+            "available on this machine")
+
+
 @dataclass(frozen=True, eq=False)
 class Plan:
     """What :func:`plan_configurations` chose, with the index before and after.
@@ -86,6 +151,9 @@ def candidate_configurations(limits, count: int, rng: np.random.Generator) -> np
                          f"{lim.tolist()}")
     if count < 1:
         raise ShapeError(f"candidate count must be at least 1, got {count}")
+    short = memory_shortfall(8.0 * count * lim.shape[0])
+    if short:
+        raise ParameterError(f"{count} candidates: drawing them {short}", parameter="count")
     return rng.uniform(lim[:, 0], lim[:, 1], size=(count, lim.shape[0]))
 
 
@@ -184,6 +252,11 @@ def plan_configurations(model, params, structure: str, candidates, k: int, *,
     rows = 6 if measurement == "pose" else 3
     if not 1 <= k <= cand.shape[0]:
         raise ShapeError(f"k = {k}: choose between 1 and the {cand.shape[0]} candidates")
+    short = memory_shortfall(plan_memory(cand.shape[0], len(model.parameter_names(structure)),
+                                         rows))
+    if short:
+        raise ParameterError(f"{cand.shape[0]} candidates: a plan of them {short}",
+                             parameter="candidates")
     if length is None:
         length = model.to_screw(params, structure).characteristic_length()
     jac = identification_jacobian(model, params, cand, structure, length=length,

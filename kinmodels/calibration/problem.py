@@ -118,7 +118,7 @@ class Problem:
 
     def names(self) -> tuple[str, ...]:
         comps = "xyz" if self.marker_width == 3 else ("x", "y", "z", "rx", "ry", "rz")
-        marker = tuple(f"marker{m}_{c}" for m in self.marker_ids for c in comps)
+        marker = tuple(f"marker_{m}_{c}" for m in self.marker_ids for c in comps)
         own = tuple(name for name, _ in self.kind.unknowns())
         return tuple(self.model.parameter_names(self.structure)) + FRAME_NAMES + marker + own
 

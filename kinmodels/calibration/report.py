@@ -21,112 +21,37 @@ from __future__ import annotations
 
 import base64
 import html
-import io
 import os
 from pathlib import Path
 
 import numpy as np
 
 from kinmodels.calibration.diagnosis import change
+from kinmodels.calibration.report_figures import (
+    against_joints_png,
+    against_reading_png,
+    correlation_png,
+    histogram_png,
+    unplottable,
+)
 from kinmodels.calibration.result import position_mm
 from kinmodels.errors import ReportError
 from kinmodels.io.chain_io import write_atomic
 
-#: Resolution of the figures: legible tick labels at a page's width.
-_PNG_DPI = 110
+#: A nominal value within this of zero (times the robot's characteristic length L for a
+#: length, in rad for an angle, as is for a dimensionless entry) is a zero blurred by the
+#: round-off of converting a chain into the model's convention, and prints as 0. That residue
+#: is tens of ulps (PUMA 560, L = 1.2 m: 8.2e-17 m in CPC's l4_y, 1.9e-16 rad in DH's tool_rx);
+#: 1e-12 L is a picometre on a metre-sized arm, below any machined dimension.
+NOMINAL_ROUNDOFF = 1e-12
 
 
-def _finite(values: np.ndarray) -> np.ndarray:
-    """The finite entries (readings without a position row are NaN; a diverged one may be
-    infinite, which no histogram can bin)."""
-    values = np.asarray(values, float)
-    return values[np.isfinite(values)]
-
-
-# --------------------------------------------------------------------------- figures
-def _png(fig) -> bytes:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    FigureCanvasAgg(fig)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=_PNG_DPI, bbox_inches="tight")
-    return buf.getvalue()
-
-
-def _histogram_png(sets: dict) -> bytes:
-    """``sets``: label -> (before (N,), after (N,)) position errors in m. One row per set,
-    before and after side by side, each on its own scale (after is often 100x smaller)."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(8.4, 2.8 * len(sets)), layout="constrained")
-    for i, (label, pair) in enumerate(sets.items()):
-        for j, (when, errors) in enumerate(zip(("before", "after"), pair)):
-            errors = _finite(errors)
-            ax = fig.add_subplot(len(sets), 2, 2 * i + j + 1)
-            ax.hist(errors * 1e3, bins=30, color="C1" if j else "C0")
-            ax.set_xlabel("position error (mm)")
-            ax.set_ylabel("readings")
-            rms = np.sqrt(np.mean(errors ** 2)) if errors.size else np.nan
-            ax.set_title(f"{label}, {when} (RMS {rms * 1e3:.3g} mm)")
-    return _png(fig)
-
-
-def _against_reading_png(sets: dict) -> bytes:
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(8.4, 3.2))
-    ax = fig.add_subplot(1, 1, 1)
-    start = 0
-    for label, (before, after) in sets.items():
-        idx = np.arange(start, start + before.size)
-        for when, errors in (("before", before), ("after", after)):
-            ok = np.isfinite(errors)
-            ax.semilogy(idx[ok], np.maximum(errors[ok] * 1e3, 1e-6), ".",
-                        label=f"{label}, {when}")
-        start += before.size
-    ax.set_xlabel("reading")
-    ax.set_ylabel("position error (mm)")
-    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    return _png(fig)
-
-
-def _against_joints_png(q: np.ndarray, after: np.ndarray) -> bytes:
-    """Calibrated error against each joint's reading: a pattern (a period in a joint's
-    angle) is what a lower-pair model leaves of a joint that is not a lower pair."""
-    from matplotlib.figure import Figure
-
-    n = q.shape[1]
-    cols = min(n, 4)
-    rows = -(-n // cols)
-    fig = Figure(figsize=(2.3 * cols, 2.1 * rows), layout="constrained")
-    for i in range(n):
-        ax = fig.add_subplot(rows, cols, i + 1)
-        ok = np.isfinite(after)
-        ax.plot(q[ok, i], after[ok] * 1e3, ".", markersize=3)
-        ax.set_xlabel(f"q{i + 1}")
-        if i % cols == 0:
-            ax.set_ylabel("error after (mm)")
-    return _png(fig)
-
-
-def _correlation_png(names, corr) -> bytes:
-    from matplotlib.figure import Figure
-
-    n = len(names)
-    size = min(2.5 + 0.22 * n, 12)
-    fig = Figure(figsize=(size + 1, size))
-    ax = fig.add_subplot(1, 1, 1)
-    image = ax.imshow(corr, cmap="RdBu_r", vmin=-1, vmax=1)
-    ax.set_xticks(range(n), names, rotation=90, fontsize=7)
-    ax.set_yticks(range(n), names, fontsize=7)
-    fig.colorbar(image, ax=ax, label="correlation")
-    return _png(fig)
-
-
-# --------------------------------------------------------------------------- content
-def _value_text(value: float, unit: str) -> str:
+def _value_text(value: float, unit: str, zero_within: float = 0.0) -> str:
+    """``value`` (SI) in the report's unit (mm, deg); within ``zero_within`` (SI) of zero, 0
+    (never ``-0``)."""
     if not np.isfinite(value):
         return "-"
+    value = 0.0 if abs(value) <= zero_within else value + 0.0  # + 0.0: -0.0 becomes 0.0
     if unit == "m":
         return f"{value * 1e3:.5g}"
     if unit == "rad":
@@ -163,18 +88,42 @@ def _level_rows(result) -> list[list[str]]:
     return rows
 
 
+def _roundoff(result, unit: str) -> float:
+    """How near zero a nominal value in ``unit`` is round-off (:data:`NOMINAL_ROUNDOFF`)."""
+    if unit != "m":
+        return NOMINAL_ROUNDOFF
+    if result.chain is not None:
+        return NOMINAL_ROUNDOFF * result.chain.characteristic_length()
+    lengths = [abs(e.nominal) for e in result.estimates if e.unit == "m"
+               and np.isfinite(e.nominal)]
+    return NOMINAL_ROUNDOFF * max(lengths + [1.0])  # no chain (a joint-error model): 1 m
+
+
+def _provenance_blocks(provenance) -> list[tuple]:
+    from kinmodels.io.provenance import Provenance
+
+    if isinstance(provenance, dict):
+        provenance = Provenance.from_dict(provenance)
+    return [("h", 2, "Provenance"),
+            ("table", ["of this report", "value"], [list(r) for r in provenance.rows()])]
+
+
 def report_blocks(result, *, model=None, measurements=None, validation=None,
-                  gates=None) -> list[tuple]:
+                  gates=None, provenance=None) -> list[tuple]:
     """The report as blocks: ``("h", level, text)``, ``("p", text)``, ``("list", items)``,
     ``("table", header, rows)``, ``("figure", name, png_bytes, caption)``. ``measurements``
     (the training readings, with any ``test`` rows) adds the figure against the joints;
     ``gates`` (the gates asked for: ``{"fail_above": ..., "max_error": ..., "failed":
     [message, ...], "not_written": [path, ...]}``) adds their verdict first; ``model`` and
-    ``validation`` are accepted for callers of earlier versions, unused."""
+    ``validation`` are accepted for callers of earlier versions, unused; ``provenance`` (a
+    :class:`~kinmodels.io.provenance.Provenance` or its ``to_dict()``) adds where the report
+    came from, second."""
     pose = result.validation_after is not None and \
         result.validation_after.orientation_rms is not None or \
         result.train_after.orientation_rms is not None
     blocks: list[tuple] = [("h", 1, f"Calibration of {result.model_name} ({result.structure})")]
+    if provenance is not None:
+        blocks += _provenance_blocks(provenance)
     gates = gates or {}
     asked = {k: v for k, v in gates.items() if k in ("fail_above", "max_error")
              and v is not None}
@@ -233,7 +182,8 @@ def report_blocks(result, *, model=None, measurements=None, validation=None,
     for e in result.estimates:
         unit = e.label or _UNIT_SHOWN.get(e.unit, e.unit)
         shown = "1" if e.label else e.unit
-        prow.append([e.name, unit, _value_text(e.nominal, shown), _value_text(e.value, shown),
+        prow.append([e.name, unit, _value_text(e.nominal, shown, _roundoff(result, shown)),
+                     _value_text(e.value, shown),
                      _value_text(change(e), shown), _value_text(e.std, shown),
                      e.status, e.note])
     blocks.append(("table", ["unknown", "unit", "nominal", "calibrated", "change", "std",
@@ -254,9 +204,12 @@ def report_blocks(result, *, model=None, measurements=None, validation=None,
     sets = {k: v for k, v in result.reading_errors.items() if len(v[0])}
     blocks.append(("h", 2, "Figures"))
     if sets:
-        blocks += [("figure", "errors_histogram.png", _histogram_png(sets),
+        left_out = unplottable(sets)
+        if left_out:
+            blocks.append(("list", left_out))
+        blocks += [("figure", "errors_histogram.png", histogram_png(sets),
                     "Position error per reading, before (frames only) and after calibration"),
-                   ("figure", "errors_by_reading.png", _against_reading_png(sets),
+                   ("figure", "errors_by_reading.png", against_reading_png(sets),
                     "Position error against reading (identification readings first)")]
         if measurements is not None:
             train = measurements.subset(measurements.sets == "train")
@@ -264,7 +217,7 @@ def report_blocks(result, *, model=None, measurements=None, validation=None,
             if train.count != len(after):
                 raise ReportError(f"{measurements.source}: {train.count} training readings, "
                                   f"the result has {len(after)}")
-            blocks.append(("figure", "errors_by_joint.png", _against_joints_png(train.q, after),
+            blocks.append(("figure", "errors_by_joint.png", against_joints_png(train.q, after),
                            "Calibrated position error of the identification readings against "
                            "each joint reading"))
         else:
@@ -274,7 +227,7 @@ def report_blocks(result, *, model=None, measurements=None, validation=None,
         blocks.append(("p", "Per-reading errors were not recorded in this result."))
     if len(result.identified) > 1:
         blocks.append(("figure", "correlation.png",
-                       _correlation_png(list(result.identified), result.correlation),
+                       correlation_png(list(result.identified), result.correlation),
                        "Correlation matrix of the identified unknowns"))
     return blocks
 
@@ -340,17 +293,18 @@ def render_html(blocks) -> str:
 
 
 def write_report(result, path: str | os.PathLike, *, model=None, measurements=None,
-                 validation=None, gates=None) -> list[Path]:
+                 validation=None, gates=None, provenance=None) -> list[Path]:
     """Write the report to ``path`` (``.md`` or ``.html``/``.htm``), atomically; a Markdown
     report's figures go to ``<stem>_files/`` beside it. ``model``, ``measurements`` (the
     identification file, with any ``test`` rows) and ``validation`` (held-out readings) add
-    the per-reading figures; ``gates`` as :func:`report_blocks`. Returns the files written."""
+    the per-reading figures; ``gates`` and ``provenance`` as :func:`report_blocks`. Returns
+    the files written."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".md", ".html", ".htm"):
         raise ReportError(f"{path}: a report is .md or .html, not {suffix or 'no suffix'!r}")
     blocks = report_blocks(result, model=model, measurements=measurements,
-                           validation=validation, gates=gates)
+                           validation=validation, gates=gates, provenance=provenance)
     if suffix != ".md":
         write_atomic(path, render_html(blocks))
         return [path]
@@ -361,9 +315,7 @@ def write_report(result, path: str | os.PathLike, *, model=None, measurements=No
         (path.parent / folder).mkdir(exist_ok=True)
     for rel, data in files.items():
         target = path.parent / rel
-        tmp = target.with_name(f".{target.name}.tmp")
-        tmp.write_bytes(data)
-        os.replace(tmp, target)
+        write_atomic(target, data)
         written.append(target)
     write_atomic(path, text)
     return [path, *written]

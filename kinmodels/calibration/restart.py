@@ -21,9 +21,9 @@ lowers the chi-square significantly.
 from __future__ import annotations
 
 import numpy as np
-import scipy.stats
 
 from kinmodels.calibration.pilot import pilot_start, stationarity_gain
+from kinmodels.calibration.quantiles import chi2_upper_quantile
 from kinmodels.calibration.solve import (
     SIGNIFICANCE,
     fit_from,
@@ -61,7 +61,7 @@ def restart_if_stuck(model, structure, nominal, problem, fit, stages, scales, ex
     if nominal is None:
         return fit, None
     variance = residual_variance(fit.sol, len(fit.chosen))
-    threshold = scipy.stats.chi2.ppf(1 - SIGNIFICANCE, 1) * variance
+    threshold = chi2_upper_quantile(SIGNIFICANCE, 1) * variance
     gain = None
     if certify:
         candidates = [i for stage in stages for i in stage]

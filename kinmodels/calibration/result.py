@@ -218,6 +218,10 @@ class CalibrationResult:
     baseline_time: float = 0.0
     #: Per training reading, how many sigmas out it is (as :attr:`Outlier.sigmas`) ``(N,)``.
     reading_sigmas: np.ndarray | None = None
+    #: The RMS of the training residuals in units of the stated noise, by the unit of their
+    #: rows (``{"m": ..., "rad": ...}``; only the units the readings have): a unit far from
+    #: 1 while the other is near it says which stated noise is wrong.
+    unit_scales: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)
 
     @property

@@ -20,9 +20,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.stats
 
 from kinmodels.calibration.fit import calibrate
+from kinmodels.calibration.quantiles import chi2_upper_quantile
 from kinmodels.calibration.restart import complete_convention
 from kinmodels.calibration.solve import SIGNIFICANCE
 from kinmodels.calibration.validate import DEFAULT_FOLDS, held_out_score, one_standard_error_choice
@@ -119,7 +119,7 @@ def select(problems, *, folds: int = DEFAULT_FOLDS) -> Selection:
     if len(complete) > 1:
         low = min(complete, key=lambda c: c.chi2)
         variance = low.chi2 / max(low.dof, 1)
-        bound = scipy.stats.chi2.ppf(1 - SIGNIFICANCE, 1) * max(variance, 1e-300)
+        bound = chi2_upper_quantile(SIGNIFICANCE, 1) * max(variance, 1e-300)
         for c in complete:
             if c.chi2 - low.chi2 > bound:
                 notes.append(f"{c.label} and {low.label} are complete conventions of the same "

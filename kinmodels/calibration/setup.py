@@ -311,8 +311,12 @@ def _build(given: Given, options: FitOptions) -> CalibrationProblem:
     x0 = np.concatenate([x0, reading_kind.start()])
     names, units = problem.names(), problem.units()
     fixed = set(resolved_unknowns(names, options.fix, "fix"))
-    freed = [i for i in dict.fromkeys(resolved_unknowns(names, options.free, "free"))
-             if i not in fixed]
+    asked_free = list(dict.fromkeys(resolved_unknowns(names, options.free, "free")))
+    both = [names[i] for i in asked_free if i in fixed]
+    if both:  # one of the two would be dropped without a word
+        raise CalibrationError(f"{', '.join(both)}: both held (fix) and chosen first (free); "
+                               "give each unknown one of them")
+    freed = asked_free
     prior_ix = stated_priors(names, options.priors)
     k = problem.k
     twists = twist_groups(names[:k], kinds) if options.lower_pair else []

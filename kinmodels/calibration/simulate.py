@@ -159,6 +159,11 @@ def simulate(chain: Chain, *, count: int = 100, test_count: int = 0, length_erro
     if count < 1 or test_count < 0:
         raise ParameterError(f"need count >= 1 and test_count >= 0, got {count}, {test_count}",
                              parameter="count")
+    from kinmodels.calibration.planning import memory_shortfall, simulation_memory
+
+    short = memory_shortfall(simulation_memory(count + test_count, chain.n))
+    if short:  # refused before drawing: a billion readings would fill the machine first
+        raise ParameterError(f"{count + test_count} readings {short}", parameter="count")
     if kind == "plane":  # contacts are solved for: options of readings cannot apply
         given = [name for name, value in (
             ("configurations", configurations), ("true_poses", true_poses),

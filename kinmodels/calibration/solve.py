@@ -7,11 +7,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
-import scipy.stats
 
 from kinmodels.calibration.constraints import ExtraRows
 from kinmodels.calibration.identifiability import choose_unknowns
+from kinmodels.calibration.quantiles import chi2_upper_quantile
 from kinmodels.calibration.rank import (
     needs_moved_jacobian,
     perturbed_parameters,
@@ -73,6 +72,8 @@ def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int):
     creeps. Measured on the PUMA 560 point job of ``benchmarks/calibration_figures.py``
     (``dh``, 27 unknowns): 19 evaluations for MINPACK with its Jacobian scaling, 15 with
     none, 7 here, to the same chi-square."""
+    import scipy.optimize  # here, not at import: a command that fits nothing never loads it
+
     z0 = np.zeros(len(obj.chosen))
     return scipy.optimize.least_squares(obj.fun, z0, jac=obj.jac, method="trf",
                                         max_nfev=max_nfev, xtol=SOLVER_TOL,
@@ -152,7 +153,7 @@ def stalled(sol, rows: int, unknowns: int) -> bool:
     probability :data:`SIGNIFICANCE` for the stated noise (a local minimum, or a model or a
     noise that does not fit): one fit at the noise in a thousand gets a pilot for nothing."""
     dof = max(rows - unknowns, 1)
-    return chi_square(sol, rows) > scipy.stats.chi2.ppf(1 - SIGNIFICANCE, dof)
+    return chi_square(sol, rows) > chi2_upper_quantile(SIGNIFICANCE, dof)
 
 
 def significantly_better(new: Fit, old: Fit) -> bool:
@@ -161,4 +162,4 @@ def significantly_better(new: Fit, old: Fit) -> bool:
     equal to round-off (say, on two branches of DH's angles) keep the first one."""
     variance = residual_variance(new.sol, len(new.chosen))
     gain = 2 * (old.sol.cost - new.sol.cost)
-    return gain > scipy.stats.chi2.ppf(1 - SIGNIFICANCE, 1) * variance
+    return gain > chi2_upper_quantile(SIGNIFICANCE, 1) * variance

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinmodels.calibration.quantiles import f_upper_quantile
 from kinmodels.calibration.result import ErrorStats
 from kinmodels.calibration.solve import SIGNIFICANCE, Objective, solve
 from kinmodels.errors import CalibrationError
@@ -111,8 +112,6 @@ def beyond_noise(held: ErrorStats, held_rows: int, residual_variance: float, unk
     ``m (1 - 1/folds)`` equations. The test is approximate: cross-validated errors and ``s^2``
     come from the same readings, so they are not independent, and the F quantile is a guide,
     not an exact null; the practical ratio keeps it from firing on small excesses."""
-    import scipy.stats
-
     if held is None or held.scale is None or held_rows == 0:
         return None
     dof = max(equations - unknowns, 1)
@@ -121,7 +120,7 @@ def beyond_noise(held: ErrorStats, held_rows: int, residual_variance: float, unk
         return None  # as many unknowns as equations per fit: no prediction is expected
     expected = max(residual_variance, 1e-300) * (1 + unknowns / (fitted - unknowns - 1))
     ratio = held.scale ** 2 / expected
-    if ratio > scipy.stats.f.ppf(1 - SIGNIFICANCE, held_rows, dof) and \
+    if ratio > f_upper_quantile(SIGNIFICANCE, held_rows, dof) and \
             ratio > PRACTICAL_RATIO ** 2:
         return float(np.sqrt(ratio))
     return None

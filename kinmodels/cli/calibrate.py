@@ -5,16 +5,23 @@ The command reads its options into the nominal robot
 (:func:`kinmodels.calibration.nominal.nominal_start`) and the
 :class:`~kinmodels.calibration.FitOptions`, builds the
 :class:`~kinmodels.calibration.CalibrationProblem` and calibrates it. Every input is read and
-validated, and every output rendered to text, before the first file is written; each file is
-written atomically. Bad input exits with code 2 and writes nothing; a gate (``--fail-above``,
+validated, and every output rendered to text, before the first file is written; the outputs
+are written as a set (each to a temporary beside it, then all renamed: a full disk leaves every
+file as it was). Bad input exits with code 2 and writes nothing; a gate (``--fail-above``,
 ``--max-error``) not met exits with code 1, after writing the ``--json`` and ``--report`` that
-show why (not the calibrated chain or URDF).
+show why (not the calibrated chain or URDF); so does an output that cannot be made (a model
+with no lower-pair chain, a URDF the chain does not fit), the reason in both.
+
+``--urdf-out`` writes the calibration into the nominal URDF (``--urdf``, or the URDF of a
+catalogue robot read from one; :func:`kinmodels.io.urdf_into.calibrated_urdf`): only the
+calibrated joints' origins change. The instrument frame stays out of the robot unless
+``--world-link NAME`` adds it as a fixed joint from the link NAME to the URDF's root.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import re
-import sys
 from pathlib import Path
 
 import click
@@ -24,40 +31,39 @@ from kinmodels.calibration.levels import LEVELS
 from kinmodels.calibration.options import LOSSES, FitOptions
 from kinmodels.calibration.sanity import CHECKS
 from kinmodels.cli.calibrate_text import gates_failed, print_result, print_selection
-from kinmodels.cli.common import CheckFailed, KinmodelsCLIError, guard, make_console, registry_of
+from kinmodels.cli.common import (
+    ArgvCommand,
+    CheckFailed,
+    KinmodelsCLIError,
+    guard,
+    info,
+    invocation_argv,
+    make_console,
+    registry_of,
+)
+from kinmodels.cli.files import checked_outputs
 from kinmodels.cli.inputs import (
     POSE_HELP,
     angle_of,
-    checked_outputs,
     length_of,
     nominal_of,
     parse_markers,
     parse_payload,
     parse_pose,
+    parse_priors,
     parse_quantity,
-    write_all,
 )
-from kinmodels.numbers import ascii_float
+from kinmodels.cli.options import (
+    DEFAULT_POSITION_NOISE,
+    STDIO,
+    json_option,
+    marker_option,
+    measurements_option,
+    noise_options,
+)
+from kinmodels.io.write_set import commit_staged, discard_staged, stage_atomic
 
 __all__ = ["calibrate_cmd", "parse_quantity", "fit_options"]
-
-_PRIOR = re.compile(r"^([^=]+)=([^,]+),(.+)$")
-
-
-def _parse_priors(entries) -> dict:
-    out = {}
-    for entry in entries:
-        m = _PRIOR.match(entry.strip())
-        try:
-            mean, std = (ascii_float(m.group(2)), ascii_float(m.group(3))) if m else (0.0, 0.0)
-        except ValueError:
-            mean = std = 0.0
-        if not (m and np.isfinite(mean) and np.isfinite(std) and std > 0):
-            raise KinmodelsCLIError(f"--prior: expected NAME=MEAN,STD (SI units, finite, "
-                                    f"STD > 0), got {entry!r}")
-        out[m.group(1).strip()] = (mean, std)
-    return out
-
 
 def _positive(value, what):
     if value is not None and not (np.isfinite(value) and value > 0):
@@ -82,10 +88,11 @@ def fit_options(opts: dict, *, cross_validation: bool | None = None) -> FitOptio
         return opts.get(name, default)
 
     return FitOptions(
-        sigma_position=length_of(get("sigma_position", "0.1mm"), "--sigma-position"),
-        sigma_orientation=angle_of(get("sigma_orientation"), "--sigma-orientation"),
+        sigma_position=length_of(get("position_noise", DEFAULT_POSITION_NOISE),
+                                 "--position-noise"),
+        sigma_orientation=angle_of(get("orientation_noise"), "--orientation-noise"),
         markers=parse_markers(get("markers", ())), frame=parse_pose(get("frame_text"), "--frame"),
-        fix=get("fix", ()), free=get("free", ()), priors=_parse_priors(get("priors", ())),
+        fix=get("fix", ()), free=get("free", ()), priors=parse_priors(get("priors", ())),
         lower_pair=bool(get("lower_pair", False)), level=get("level", "geometric"),
         loss=get("loss", "linear"),
         max_nfev=_max_nfev(get("max_nfev"), get("max_evaluations")),
@@ -94,7 +101,7 @@ def fit_options(opts: dict, *, cross_validation: bool | None = None) -> FitOptio
         kfold=get("kfold"), cross_validation=cross_validation)
 
 
-@click.command("calibrate")
+@click.command("calibrate", cls=ArgvCommand)
 @click.argument("model_name", metavar="MODEL")
 @click.option("--robot", help="Nominal robot from the catalogue.")
 @click.option("--chain", "chain_file", type=click.Path(dir_okay=False), help="Nominal chain file.")
@@ -107,27 +114,25 @@ def fit_options(opts: dict, *, cross_validation: bool | None = None) -> FitOptio
               help="Nominal parameters of MODEL: JSON {name: value} or CSV name,value (SI "
                    "units), as `kinmodels convert` writes.")
 @click.option("--structure", help="The model's structure for --params (default R per joint).")
-@click.option("--measurements", "meas_file", required=True, type=click.Path(dir_okay=False))
+@measurements_option()
 @click.option("--validate", "validate_file", type=click.Path(dir_okay=False),
               help="Held-out readings (besides the 'test' rows of --measurements).")
 @click.option("--kfold", type=click.IntRange(2), help="Cross-validate when nothing is held out "
               "(by default 5 folds where the readings are fewer than 10 equations per unknown).")
-@click.option("--sigma-position", default="0.1mm", show_default=True,
-              help="Position noise per coordinate (a unit: mm, um; bare numbers in metres).")
-@click.option("--sigma-orientation", help="Orientation noise per component (rad, mrad, urad, "
-                                          "deg; default sigma-position / L).")
+@noise_options(assumed=True, aliases=("--sigma-position", "--sigma-orientation"))
 @click.option("--frame", "frame_text", metavar="POSE",
               help="Nominal pose of the robot's base in the instrument's frame, " + POSE_HELP
               + "; fitted unless held (--fix frame).")
-@click.option("--marker", "markers", multiple=True, metavar="ID=x,y,z[,rx,ry,rz]",
-              help="Nominal marker pose in the tool frame (repeatable; default zero): an offset "
-                   "and, for pose readings, a rotation vector (a camera turned on the flange).")
+@marker_option("Nominal marker pose in the tool frame (repeatable; default zero; a camera "
+               "turned on the flange has a rotation).")
 @click.option("--fix", "fix", multiple=True, metavar="NAME",
-              help="Hold an unknown at its stated value (frame, marker<ID> hold a frame's or "
+              help="Hold an unknown at its stated value (frame, marker_<ID> hold a frame's or "
                    "marker's unknowns at once).")
 @click.option("--free", "free", multiple=True, metavar="NAME",
               help="Choose this unknown before any other.")
-@click.option("--prior", "priors", multiple=True, metavar="NAME=MEAN,STD")
+@click.option("--prior", "priors", multiple=True, metavar="NAME=MEAN,STD",
+              help="A Gaussian prior on an unknown: both values lengths or angles with units "
+                   "(d1=400mm,0.5mm), bare in SI (repeatable).")
 @click.option("--loss", default="linear", show_default=True, type=click.Choice(LOSSES),
               help="The solver's loss (scipy.optimize.least_squares's loss; f_scale 3 sigma).")
 @click.option("--lower-pair", is_flag=True,
@@ -150,9 +155,15 @@ def fit_options(opts: dict, *, cross_validation: bool | None = None) -> FitOptio
               help="Exit 1 if the held-out position RMS exceeds LENGTH (0.5mm).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
               help="Write the calibrated chain file.")
-@click.option("--json", "json_path", type=click.Path(dir_okay=False),
-              help="Write the full result as JSON.")
-@click.option("--urdf-out", type=click.Path(dir_okay=False), help="Write a calibrated URDF.")
+@json_option("Write the full result as JSON.")
+@click.option("--urdf-out", type=click.Path(dir_okay=False),
+              help="Write the calibrated URDF: the nominal URDF (--urdf, or a catalogue "
+                   "robot's) with only its calibrated joints' origins changed; otherwise one "
+                   "made of the chain, with its joint names and limits.")
+@click.option("--world-link", metavar="LINK",
+              help="With --urdf-out: add the link LINK (the instrument's frame) and a fixed "
+                   "joint from it to the URDF's root at the fitted frame; without it the "
+                   "instrument frame is only reported (--json 'frame').")
 @click.option("--report", "report_path", type=click.Path(dir_okay=False),
               help="Write a report (.md or .html).")
 @click.option("--payload", help="Payload of readings whose file states none: MASS,x,y,z (kg; "
@@ -167,7 +178,8 @@ def fit_options(opts: dict, *, cross_validation: bool | None = None) -> FitOptio
 @click.pass_context
 @guard
 def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, urdf_out,
-                  report_path, select_level, fail_above, max_error, **opts) -> None:
+                  world_link, report_path, select_level, fail_above, max_error,
+                  **opts) -> None:
     """Identify MODEL's parameters from measured points, poses or plane contacts."""
     from kinmodels.calibration import CalibrationProblem, calibrate
     from kinmodels.calibration.nominal import nominal_start
@@ -180,6 +192,12 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
                      "--params": opts["params_file"]},
                     {"-o": output, "--json": json_path, "--urdf-out": urdf_out,
                      "--report": report_path})
+    if world_link is not None and not urdf_out:
+        raise KinmodelsCLIError("--world-link names a link of the calibrated URDF: give "
+                                "--urdf-out FILE")
+    if urdf_out and opts.get("base") is not None:
+        raise KinmodelsCLIError("--urdf-out writes the chain from the URDF's root; a chain "
+                                "from --base has no place in it (leave out --base)")
     if select_level and ctx.get_parameter_source("level").name != "DEFAULT":
         raise KinmodelsCLIError("--select chooses the level from the data: give it or "
                                 "--level, not both")
@@ -197,12 +215,30 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
     if table is not None and any(opts[k] is not None for k in ("robot", "chain_file", "urdf")):
         raise KinmodelsCLIError("give one of --robot, --chain, --urdf or --params")
     nominal = None if table is not None else nominal_of(registry, opts)
+    notes: list[str] = []
     start = nominal_start(model, nominal, table=table, structure=opts["structure"],
-                          joint_count=meas.joint_count)
+                          joint_count=meas.joint_count, notes=notes)
+    for note in notes:
+        click.echo(f"note: {note}", err=True)
     problem = CalibrationProblem.from_measurements(model, nominal, meas, options, start=start,
                                                    validation=validation,
                                                    kind=registry.reading_kinds.get(meas.kind))
-    console = make_console()
+    from kinmodels.io.provenance import provenance_record
+
+    inputs = {"--measurements": meas_file, "--validate": validate_file,
+              "--chain": opts["chain_file"], "--urdf": opts["urdf"],
+              "--params": opts["params_file"]}
+    provenance = provenance_record(invocation_argv(ctx), inputs, robot=opts["robot"],
+                                   model=model_name)
+    target = _urdf_target(registry, opts, nominal) if urdf_out else {}
+    if world_link is not None and target.get("urdf"):
+        from kinmodels.io.urdf_frames import link_and_joint_names
+
+        taken = link_and_joint_names(target["urdf"])
+        if {world_link, f"{world_link}_joint"} & taken:
+            raise KinmodelsCLIError(f"--world-link {world_link}: {target['urdf']} already has "
+                                    f"a link or joint {world_link!r} or {world_link + '_joint'!r}")
+    console = make_console(stderr=json_path == STDIO)
     if select_level:
         from kinmodels.calibration.select import select
 
@@ -212,50 +248,156 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
     result = calibrate(problem)
     gates = {"failed": gates_failed(result, **limits), **limits}
     paths = {"-o": output, "--json": json_path, "--urdf-out": urdf_out}
-    outputs = _outputs(result, problem, paths, gates,
-                       {"measurements": meas_file, "validate": validate_file})
+    outputs, unwritten = _outputs(result, problem, paths, gates,
+                                  {"measurements": meas_file, "validate": validate_file,
+                                   "provenance": provenance.to_dict(),
+                                   "command": provenance.command},
+                                  target | {"world_link": world_link})
+    if unwritten:
+        result = dataclasses.replace(result, diagnoses=list(result.diagnoses) + [
+            f"not written: {option} {paths[option]}: {why}" for option, why in unwritten.items()])
     print_result(result, console)
+    to_stdout = [text for path, text in outputs if path == STDIO]
+    outputs = [(path, text) for path, text in outputs if path != STDIO]
+    staged = stage_atomic(outputs)  # every output to a temporary first: all or none
     written = []
-    if report_path:  # first: it computes the most, so a failure leaves nothing written
-        from kinmodels.calibration.report import write_report
+    try:
+        if report_path:
+            from kinmodels.calibration.report import write_report
 
-        skipped = [p for p in (output, urdf_out) if p] if gates["failed"] else []
-        written += [str(p) for p in write_report(result, report_path, measurements=meas,
-                                                 gates=gates | {"not_written": skipped})]
-    write_all(outputs)
+            skipped = [p for p in (output, urdf_out) if p] if gates["failed"] else []
+            written += [str(p) for p in write_report(result, report_path, measurements=meas,
+                                                     gates=gates | {"not_written": skipped},
+                                                     provenance=provenance)]
+    except BaseException:
+        discard_staged(staged)
+        raise
+    commit_staged(staged)
+    for text in to_stdout:  # --json -
+        click.echo(text, nl=False)
     for path in written + [path for path, _ in outputs]:
-        click.echo(f"wrote {path}")
+        info(f"wrote {path}", stderr=bool(to_stdout))
     if gates["failed"]:
         skipped = [p for p in (output, urdf_out) if p]
         raise CheckFailed("; ".join(gates["failed"]) + (f"; not written: {', '.join(skipped)}"
                                                         if skipped else ""))
+    if unwritten:
+        raise CheckFailed("; ".join(f"{option} {paths[option]} not written: {why}"
+                                    for option, why in unwritten.items()))
 
 
-def _outputs(result, problem, paths: dict, gates: dict, sources: dict) -> list[tuple[str, str]]:
+#: Parameter names of unconstrained joint twists (the ``poe`` model's), which only
+#: ``--lower-pair`` holds to a lower-pair chain.
+_TWIST = re.compile(r"^xi\d+_(vx|vy|vz|wx|wy|wz)$")
+
+
+def _no_chain_reason(result) -> str:
+    if any(_TWIST.match(name) for name in result.parameter_names):
+        return (f"model {result.model_name!r} fits unconstrained twists, and unconstrained "
+                "twists have no lower-pair chain: calibrate with --lower-pair to get one")
+    return (f"model {result.model_name!r}: no lower-pair chain is the calibrated robot (its "
+            "joint corrections vary with the readings); --json and --report keep its "
+            "parameters")
+
+
+def _urdf_target(registry, opts: dict, nominal) -> dict:
+    """Where a calibrated URDF goes: ``urdf`` (the nominal URDF's path) and ``tip`` for a
+    --urdf source or a catalogue robot read from one (else a URDF is made of the nominal
+    chain); and the ``nominal`` chain, whose joint names the calibrated chain takes."""
+    chain = None if nominal is None else nominal.chain
+    if opts.get("urdf"):
+        return {"urdf": opts["urdf"], "tip": opts["tip"], "nominal": chain}
+    if opts.get("robot") is not None:
+        entry = registry.robot(opts["robot"])
+        if getattr(entry, "urdf", None) is not None:
+            return {"urdf": str(entry.urdf_path()), "tip": entry.tip, "nominal": chain}
+    return {"nominal": chain}
+
+
+def _outputs(result, problem, paths: dict, gates: dict, sources: dict, target: dict
+             ) -> tuple[list[tuple[str, str]], dict]:
     """The ``(path, text)`` of the outputs ``paths`` asks for (``{option: path or None}``):
     the calibrated chain and URDF unless a gate failed (``gates["failed"]``), the JSON with the
-    input ``sources`` and the gates."""
-    from kinmodels.io.chain_io import chain_to_json
+    input ``sources``, the gates and what could not be written; and ``{option: reason}`` of
+    the outputs that cannot be made. ``target`` is :func:`_urdf_target`'s, with the
+    ``world_link`` asked for."""
+    from kinmodels.io.chain_io import chain_to_json, with_names_and_limits
     from kinmodels.strict_json import strict_dumps
 
     failed = gates["failed"]
     output, urdf_out = paths["-o"], paths["--urdf-out"]
-    if (output or urdf_out) and result.chain is None and not failed:
-        raise KinmodelsCLIError(f"model {result.model_name!r}: no lower-pair chain is the "
-                                "calibrated robot (its joint corrections vary with the "
-                                "readings): no chain or URDF written; --json or --report alone "
-                                "keep its parameters")
+    unwritten: dict[str, str] = {}
+    texts: dict[str, str] = {}
+    if (output or urdf_out) and not failed:
+        if result.chain is None:
+            why = _no_chain_reason(result)
+            unwritten |= {option: why for option in ("-o", "--urdf-out") if paths[option]}
+        else:
+            texts = _chain_texts(result, problem, target, paths, unwritten,
+                                 chain_to_json, with_names_and_limits)
     outputs = []
-    if output and not failed:
-        outputs.append((output, chain_to_json(result.chain) + "\n"))
+    if output and "-o" in texts:
+        outputs.append((output, texts["-o"]))
     if paths["--json"]:
-        data = result.to_dict() | {"command": "kinmodels " + " ".join(sys.argv[1:]),
-                                   **sources, "gates": gates}
+        data = result.to_dict() | {**sources, "gates": gates,
+                                   "not_written": {paths[k]: v for k, v in unwritten.items()}}
+        data["diagnoses"] = list(data.get("diagnoses", [])) + [
+            f"not written: {option} {paths[option]}: {why}" for option, why in unwritten.items()]
+        if "--urdf-out" in texts:
+            data["urdf"] = {"path": urdf_out, "tip": texts["tip"],
+                            "world_link": target.get("world_link")}
         outputs.append((paths["--json"], strict_dumps(data, indent=2) + "\n"))
-    if urdf_out and not failed:
-        from kinmodels.io.urdf_out import urdf_from_chain
+    if urdf_out and "--urdf-out" in texts:
+        outputs.append((urdf_out, texts["--urdf-out"]))
+    return outputs, unwritten
 
-        outputs.append((urdf_out, urdf_from_chain(result.chain,
-                                                  name=f"{result.model_name}_calibrated",
-                                                  limits=problem.joint_limits)))
-    return outputs
+
+def _chain_texts(result, problem, target, paths, unwritten, chain_to_json,
+                 with_names_and_limits) -> dict:
+    """The calibrated chain file and URDF texts, named and limited as the nominal robot."""
+    import xml.etree.ElementTree as ET
+
+    from kinmodels.errors import KinmodelsError
+    from kinmodels.io.chain_io import joint_limits_of
+    from kinmodels.io.urdf_frames import urdf_ratings
+    from kinmodels.io.urdf_into import calibration_urdf
+
+    nominal = target.get("nominal")
+    names = nominal.names if nominal is not None and nominal.n == result.chain.n else None
+    limits = problem.joint_limits
+    if limits is not None and np.shape(limits) != (result.chain.n, 2):
+        limits = None
+    urdf = target.get("urdf")
+    try:
+        urdf_text = Path(urdf).read_text(encoding="utf-8") if urdf else None
+        ratings = (urdf_ratings(urdf_text, names) if urdf_text and names else
+                   [joint_limits_of(j) for j in nominal.joints] if names else None)
+    except (KinmodelsError, OSError, ET.ParseError) as exc:
+        urdf_text, ratings = None, None
+        unwritten["--urdf-out"] = f"cannot read {urdf}: {exc}"
+    chain = with_names_and_limits(result.chain, names, limits, ratings)
+    texts = {"-o": chain_to_json(chain) + "\n"} if paths["-o"] else {}
+    if paths["--urdf-out"] and "--urdf-out" not in unwritten:
+        try:
+            made = calibration_urdf(
+                chain, name=f"{result.model_name}_calibrated",
+                urdf_text=urdf_text,
+                tip=target.get("tip"), nominal=_named(nominal, names, limits, chain),
+                limits=limits, source=str(urdf or "the chain's URDF"),
+                world_link=target.get("world_link"), frame=result.frame)
+        except (KinmodelsError, OSError) as exc:
+            unwritten["--urdf-out"] = str(exc)
+        else:
+            texts |= {"--urdf-out": made.text, "tip": made.tip}
+    return texts
+
+
+def _named(nominal, names, limits, chain):
+    """The nominal chain with the names, limits, effort and velocity the calibrated one
+    carries (the URDF made of it is the one the calibration is written into)."""
+    from kinmodels.io.chain_io import joint_limits_of, with_names_and_limits
+
+    if nominal is None or names is None:
+        return chain
+    return with_names_and_limits(nominal, names, limits,
+                                 [joint_limits_of(j) for j in chain.joints])

@@ -3,11 +3,13 @@ same readings, the errors, the diagnoses, a selection's table, and the gates' ve
 
 from __future__ import annotations
 
+import click
 import numpy as np
 from rich.markup import escape
 from rich.table import Table
 
 from kinmodels.calibration.result import position_mm
+from kinmodels.cli.common import verbosity
 
 
 def _scale(stats) -> str:
@@ -75,6 +77,12 @@ def print_result(result, console) -> None:
                   f"{result.residual_scale:.3g} x stated noise")
     for d in result.diagnoses:
         console.print(f"[yellow]note:[/yellow] {escape(d)}")
+    if verbosity() > 0:
+        click.echo(f"stated noise: {result.sigma_position * 1e3:.4g} mm per coordinate, "
+                   f"{result.sigma_orientation:.4g} rad per component", err=True)
+        for e in result.estimates:
+            if e.status != "identified":
+                click.echo(f"{e.status}: {e.name} at {e.value:.9g} {e.unit}", err=True)
 
 
 def print_selection(selection, console) -> None:

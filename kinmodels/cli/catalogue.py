@@ -37,7 +37,7 @@ def plugins_cmd(ctx: click.Context, strict: bool) -> None:
     for f in reg.failures:
         table.add_row(f.name, f.distribution or "-", f.version or "-", f.source, "-",
                       f"[red]failed at {f.stage}: {f.error}[/red]")
-    make_console().print(table)
+    make_console(result=True).print(table)
     raise_if_named_plugin_failed(reg)
     if strict and reg.failures:
         raise KinmodelsCLIError(f"{len(reg.failures)} plugin(s) failed: "
@@ -107,6 +107,6 @@ def robots_cmd(ctx: click.Context) -> None:
         except KinmodelsError as exc:  # a faulty robot must not break the listing
             structure = f"[red]error: {exc}[/red]"
         table.add_row(name, structure, robot.summary, robot.source)
-    make_console().print(table)
+    make_console(result=True).print(table)
 
 

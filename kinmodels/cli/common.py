@@ -16,11 +16,16 @@ from rich.console import Console
 
 from kinmodels.errors import ChainFileError, KinmodelsError
 
+#: The path that means standard input (for an input) or standard output (for an output).
+STDIO = "-"
+
 EXIT_CHECK_FAILED = 1
 EXIT_USAGE = 2
 #: Exit code of a command stopped by KeyboardInterrupt (128 + SIGINT, as a shell reports it):
 #: neither success nor a failed check, whoever raised it (the user's Ctrl-C or plugin code).
 EXIT_INTERRUPTED = 130
+#: Exit code of a run ended by SIGTERM (128 + 15).
+EXIT_TERMINATED = 143
 
 
 class KinmodelsCLIError(click.ClickException):
@@ -33,8 +38,32 @@ class CheckFailed(click.ClickException):
     exit_code = EXIT_CHECK_FAILED
 
 
-def make_console() -> Console:
-    return Console(highlight=False, soft_wrap=True)
+def verbosity() -> int:
+    """The session's verbosity: -1 under ``--quiet``, 1 under ``--verbose``, else 0 (and 0
+    outside a command)."""
+    ctx = click.get_current_context(silent=True)
+    obj = ctx.find_root().obj if ctx is not None else None
+    return obj.get("verbosity", 0) if isinstance(obj, dict) else 0
+
+
+def make_console(*, stderr: bool = False, result: bool = False) -> Console:
+    """The console of the terminal tables: silent under ``--quiet`` unless the table is the
+    command's ``result`` (a listing); on standard error when standard output carries a
+    result (``--json -``, ``-o -``)."""
+    return Console(highlight=False, soft_wrap=True, quiet=verbosity() < 0 and not result,
+                   stderr=stderr)
+
+
+def info(message: str, *, stderr: bool = False) -> None:
+    """A line for people (``wrote FILE``): left out under ``--quiet``."""
+    if verbosity() >= 0:
+        click.echo(message, err=stderr)
+
+
+def detail(message: str) -> None:
+    """A line of progress or detail, on standard error under ``--verbose`` only."""
+    if verbosity() > 0:
+        click.echo(message, err=True)
 
 
 def registry_of(ctx: click.Context, *, listing: bool = False):
@@ -98,3 +127,21 @@ def chain_of(ctx, robot: str | None, chain_file: str | None):
     return registry_of(ctx).robot(robot).chain()
 
 
+class ArgvCommand(click.Command):
+    """A command that keeps the arguments click parsed for it (``ctx.meta["kinmodels.argv"]``),
+    so a report states the command line it was run with, in process (click's test runner) as
+    from a shell."""
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        ctx.meta["kinmodels.argv"] = list(args)
+        return super().parse_args(ctx, args)
+
+
+def invocation_argv(ctx: click.Context) -> list[str]:
+    """The command line of ``ctx``'s command, program first: the group's ``--plugin`` options
+    (the only options the group takes) and the command's own arguments as click parsed them."""
+    root = ctx.find_root()
+    argv = ["kinmodels"]
+    for plugin in root.params.get("plugins", ()):
+        argv += ["--plugin", plugin]
+    return argv + [ctx.info_name, *ctx.meta.get("kinmodels.argv", [])]

@@ -9,8 +9,23 @@ import click
 from kinmodels.calibration.sanity import CHECKS
 from kinmodels.cli.calibrate import fit_options
 from kinmodels.cli.calibrate_text import print_selection
-from kinmodels.cli.common import KinmodelsCLIError, guard, make_console, registry_of
-from kinmodels.cli.inputs import POSE_HELP, checked_outputs, nominal_of, write_all
+from kinmodels.cli.common import (
+    KinmodelsCLIError,
+    detail,
+    guard,
+    info,
+    make_console,
+    registry_of,
+)
+from kinmodels.cli.files import checked_outputs, write_all
+from kinmodels.cli.inputs import POSE_HELP, nominal_of
+from kinmodels.cli.options import (
+    STDIO,
+    json_option,
+    marker_option,
+    measurements_option,
+    noise_options,
+)
 
 __all__ = ["compare_cmd"]
 
@@ -22,26 +37,22 @@ __all__ = ["compare_cmd"]
 @click.option("--urdf", type=click.Path(dir_okay=False), help="Nominal URDF (with --tip).")
 @click.option("--tip", help="The URDF frame ending the chain.")
 @click.option("--base", help="The URDF frame starting the chain (default its root).")
-@click.option("--measurements", "meas_file", required=True, type=click.Path(dir_okay=False))
+@measurements_option()
 @click.option("--kfold", type=click.IntRange(2), default=5, show_default=True,
               help="Folds of the cross-validation.")
-@click.option("--sigma-position", default="0.1mm", show_default=True,
-              help="Position noise per coordinate.")
-@click.option("--sigma-orientation", help="Orientation noise (default sigma-position / L).")
+@noise_options(assumed=True, aliases=("--sigma-position", "--sigma-orientation"))
 @click.option("--frame", "frame_text", metavar="POSE",
               help="Nominal pose of the robot's base in the instrument's frame, " + POSE_HELP)
-@click.option("--marker", "markers", multiple=True, metavar="ID=x,y,z[,rx,ry,rz]",
-              help="Nominal marker pose in the tool frame (repeatable).")
+@marker_option("Nominal marker pose in the tool frame (repeatable; default zero).")
 @click.option("--payload", help="Payload of readings whose file states none: MASS,x,y,z (kg; "
                                 "the centre of mass in the tool frame), for models of torques.")
 @click.option("--accept", "accept", multiple=True, type=click.Choice(CHECKS),
               help="Skip one check of the readings against the robot (repeatable).")
-@click.option("--json", "json_path", type=click.Path(dir_okay=False),
-              help="Write the table and the choice as JSON.")
+@json_option("Write the table and the choice as JSON.")
 @click.pass_context
 @guard
 def compare_cmd(ctx, model_names, robot, chain_file, urdf, tip, base, meas_file, kfold,
-                sigma_position, sigma_orientation, frame_text, markers, payload, accept,
+                position_noise, orientation_noise, frame_text, markers, payload, accept,
                 json_path) -> None:
     """Fit frames only, joint offsets and each MODEL to the same readings, cross-validate
     them on the same folds, and name the fewest unknowns within one standard error of the
@@ -55,9 +66,11 @@ def compare_cmd(ctx, model_names, robot, chain_file, urdf, tip, base, meas_file,
                     {"--json": json_path})
     if len(set(model_names)) != len(model_names):
         raise KinmodelsCLIError(f"each MODEL once, got {list(model_names)}")
-    options = fit_options(dict(sigma_position=sigma_position,
-                               sigma_orientation=sigma_orientation, markers=markers,
-                               frame_text=frame_text, payload=payload, accept=accept))
+    noise = dict(position_noise=position_noise, orientation_noise=orientation_noise)
+    # fit_options reads the noise under calibrate's parameter names, former or new
+    options = fit_options(noise | dict(sigma_position=position_noise,
+                                       sigma_orientation=orientation_noise, markers=markers,
+                                       frame_text=frame_text, payload=payload, accept=accept))
     registry = registry_of(ctx)
     meas = load_measurements(meas_file, kind_columns=registry.kind_columns())
     nominal = nominal_of(registry, dict(robot=robot, chain_file=chain_file, urdf=urdf, tip=tip,
@@ -66,8 +79,11 @@ def compare_cmd(ctx, model_names, robot, chain_file, urdf, tip, base, meas_file,
     problems = [CalibrationProblem.from_measurements(registry.model(name), nominal, meas,
                                                      options, kind=kind)
                 for name in model_names]
+    detail(f"{len(problems)} models on {meas.count} {meas.kind} readings of {meas.source}, "
+           f"{kfold}-fold cross-validated")
     selection = select(problems, folds=kfold)
-    print_selection(selection, make_console())
+    print_selection(selection, make_console(stderr=json_path == STDIO))
     if json_path:
         write_all([(json_path, strict_dumps(selection.to_dict(), indent=2) + "\n")])
-        click.echo(f"wrote {json_path}")
+        if json_path != STDIO:
+            info(f"wrote {json_path}")

@@ -3,11 +3,18 @@
 
 from __future__ import annotations
 
-import sys
-
 import click
 
-from kinmodels.cli.common import EXIT_INTERRUPTED, guard, make_console
+from kinmodels.cli.common import (
+    EXIT_INTERRUPTED,
+    EXIT_TERMINATED,
+    STDIO,
+    ArgvCommand,
+    guard,
+    invocation_argv,
+    make_console,
+)
+from kinmodels.cli.options import json_option
 
 
 def _conform_number(check):
@@ -38,7 +45,7 @@ def _conform_timeout(value):
     return check_timeout(value)
 
 
-@click.command("conform")
+@click.command("conform", cls=ArgvCommand)
 @click.argument("targets", nargs=-1, metavar="[MODEL|MODULE|FILE.py]...")
 @click.option("--all", "all_models", is_flag=True, help="Judge every registered model.")
 @click.option("--robot", "robots", multiple=True, help="Narrow the catalogue family (repeatable).")
@@ -60,8 +67,8 @@ def _conform_timeout(value):
 @click.option("--check-timeout", type=float, default=60.0, show_default=True,
               callback=_conform_number(_conform_timeout), metavar="SECONDS",
               help="Time limit of one check; past it the check fails as timed out.")
-@click.option("--json", "json_path", type=click.Path(dir_okay=False),
-              help="Write the scored report as JSON.")
+@json_option("Write the scored report as JSON ('-': standard output, the tables on standard "
+             "error).")
 @click.option("--junitxml", type=click.Path(dir_okay=False),
               help="Write JUnit XML: a testcase per cell, failed where the gate fails it.")
 @click.option("--markdown", type=click.Path(dir_okay=False),
@@ -80,7 +87,7 @@ def conform_cmd(ctx, targets, all_models, robots, structure, families, propertie
                 samples, workers, scheduler, check_timeout, json_path, junitxml, markdown, plot,
                 save_counterexamples, fail_under, requirements) -> None:
     """Judge models: completeness, equivalence and proportionality, scored per family."""
-    from kinmodels.conformance.conform import ConformRequest, conform, parse_requirement
+    from kinmodels.conformance.conform import ConformRequest, conform
 
     request = ConformRequest(
         targets=list(targets), all_models=all_models, plugins=list(ctx.find_root().obj["plugins"]),
@@ -89,14 +96,30 @@ def conform_cmd(ctx, targets, all_models, robots, structure, families, propertie
         workers=workers, scheduler=scheduler, check_timeout=check_timeout,
         json_path=json_path, junitxml=junitxml, markdown=markdown, plot=plot,
         save_counterexamples=save_counterexamples, fail_under=fail_under,
-        requirements=dict(parse_requirement(r) for r in requirements),
-        command="kinmodels conform " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["conform"]
-        else "kinmodels conform")
+        requirements=_requirements(requirements),
+        argv=invocation_argv(ctx))
     try:
-        code = conform(request, make_console())
-    except KeyboardInterrupt:
+        code = conform(request, make_console(stderr=json_path == STDIO))
+    except KeyboardInterrupt as exc:
+        from kinmodels.conformance.pool import Terminated
+
         click.echo("conform: interrupted; no report written", err=True)
-        code = EXIT_INTERRUPTED  # the shell's code for SIGINT: never a verdict
+        # the shell's code for SIGINT (SIGTERM: 128 + 15): never a verdict
+        code = EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
     ctx.exit(code)
 
 
+def _requirements(texts) -> dict[str, float]:
+    """``--require PROPERTY=SCORE`` options by property. A property given twice is refused
+    (exit 2), whatever the scores: keeping either would let the later option switch off the
+    gate the earlier one set."""
+    from kinmodels.conformance.conform import parse_requirement
+
+    out: dict[str, float] = {}
+    for text in texts:
+        prop, score = parse_requirement(text)
+        if prop in out:
+            raise click.UsageError(f"--require {prop} given twice ({out[prop]:g} and "
+                                   f"{score:g}): give each property once")
+        out[prop] = score
+    return out

@@ -15,12 +15,14 @@ from pathlib import Path
 import click
 
 from kinmodels.cli.common import (
+    STDIO,
     CheckFailed,
     KinmodelsCLIError,
     chain_of,
     guard,
     registry_of,
 )
+from kinmodels.cli.options import renamed_option
 from kinmodels.errors import ExtractionError
 
 
@@ -32,7 +34,7 @@ def _source(ctx, from_model, params_file, structure, chain_file, urdf, tip, robo
     given = [x is not None for x in (params_file, chain_file, urdf, robot)]
     if sum(given) != 1:
         raise KinmodelsCLIError("give exactly one source: --from MODEL --params FILE, "
-                                "--chain FILE, --from-urdf FILE --tip FRAME or --robot NAME")
+                                "--chain FILE, --urdf FILE --tip FRAME or --robot NAME")
     if (from_model is None) != (params_file is None):
         raise KinmodelsCLIError("--from MODEL and --params FILE go together")
     if structure is not None and params_file is None:
@@ -50,12 +52,12 @@ def _source(ctx, from_model, params_file, structure, chain_file, urdf, tip, robo
         return Table(model, values, struct), f"{from_model} table {params_file}"
     if urdf is not None:
         if not tip:
-            raise KinmodelsCLIError("--from-urdf needs --tip FRAME")
+            raise KinmodelsCLIError("--urdf needs --tip FRAME")
         from kinmodels.io.pinocchio_bridge import chain_from_urdf
 
         return chain_from_urdf(urdf, tip), f"URDF {urdf} (tip {tip})"
     if tip is not None:
-        raise KinmodelsCLIError("--tip goes with --from-urdf")
+        raise KinmodelsCLIError("--tip goes with --urdf")
     chain = chain_of(ctx, robot, chain_file)
     return chain, (f"chain file {chain_file}" if chain_file else f"robot {robot}")
 
@@ -69,14 +71,14 @@ def _source(ctx, from_model, params_file, structure, chain_file, urdf, tip, robo
                                   "options as RRRRRR:2=beta). Default: the table's own.")
 @click.option("--chain", "chain_file", type=click.Path(dir_okay=False),
               help="Source: a chain file.")
-@click.option("--from-urdf", "urdf", type=click.Path(dir_okay=False),
-              help="Source: a URDF, with --tip.")
+@renamed_option("--urdf", "urdf", old="--from-urdf", type=click.Path(dir_okay=False),
+                help="Source: a URDF, with --tip.")
 @click.option("--tip", help="The URDF frame ending the chain.")
 @click.option("--robot", help="Source: a catalogue robot (see `kinmodels robots`).")
 @click.option("--to", "target", required=True, metavar="MODEL|chain|urdf",
               help="Target: a registered convention, a chain file or a URDF.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
-              help="Write the result here (atomically); default: standard output.")
+              help="Write the result here (atomically); default (or '-'): standard output.")
 @click.option("--format", "fmt", type=click.Choice(["json", "csv"]),
               help="Table format of a convention target (default: by the -o suffix, JSON).")
 @click.option("--samples", type=click.IntRange(1), default=None,
@@ -89,7 +91,7 @@ def convert_cmd(ctx, from_model, params_file, structure, chain_file, urdf, tip, 
     """Convert a robot to another convention (--to MODEL), a chain file (--to chain) or a URDF
     (--to urdf), and check it: the forward kinematics of the result against the source's at
     random readings, within 1e-9 L (L the chain's characteristic length)."""
-    from kinmodels.cli.inputs import checked_outputs
+    from kinmodels.cli.files import checked_outputs
     from kinmodels.io.chain_io import write_atomic
     from kinmodels.model.convert import (
         CHECK_SAMPLES,
@@ -100,7 +102,8 @@ def convert_cmd(ctx, from_model, params_file, structure, chain_file, urdf, tip, 
         structure_text,
     )
 
-    checked_outputs({"--params": params_file, "--chain": chain_file, "--from-urdf": urdf},
+    output = None if output == STDIO else output  # `-o -`: standard output, as without -o
+    checked_outputs({"--params": params_file, "--chain": chain_file, "--urdf": urdf},
                     {"-o": output})
     source, described = _source(ctx, from_model, params_file, structure, chain_file, urdf, tip,
                                 robot)
@@ -112,11 +115,9 @@ def convert_cmd(ctx, from_model, params_file, structure, chain_file, urdf, tip, 
     if output and not Path(output).resolve().parent.is_dir():
         raise KinmodelsCLIError(f"-o {output}: no such folder {Path(output).parent}")
     name = Path(output).stem if output else "robot"
-    limits = None
-    if target == "urdf" and (robot is not None or urdf is not None):
-        from kinmodels.cli.inputs import stated_joint_limits
-
-        limits = stated_joint_limits(ctx, robot, source_chain(source), urdf)[0]
+    limits, note = None, ""
+    if target == "urdf":
+        limits, note = _urdf_limits(ctx, robot, source_chain(source), urdf)
     try:
         result = convert(source, model or target, fmt=fmt, urdf_name=name,
                          samples=samples or CHECK_SAMPLES, seed=seed, limits=limits)
@@ -134,9 +135,43 @@ def convert_cmd(ctx, from_model, params_file, structure, chain_file, urdf, tip, 
             why = (f" ({from_model!r} is not a lower-pair convention: joint corrections that "
                    "are not zero move the robot off any lower-pair chain)")
         raise CheckFailed(report + f"; beyond the tolerance{why}: nothing written")
+    text = result.text
+    into, into_tip = (urdf, tip) if urdf is not None else (None, None)
+    if target == "urdf" and robot is not None:  # a catalogue robot read from its URDF
+        entry = registry_of(ctx).robot(robot)
+        if getattr(entry, "urdf", None) is not None:
+            into, into_tip = str(entry.urdf_path()), entry.tip
+    if target == "urdf" and into is not None:  # back into the source URDF, all else kept
+        from kinmodels.io.urdf_into import calibrated_urdf
+
+        text = calibrated_urdf(Path(into).read_text(encoding="utf-8"), result.chain, into_tip,
+                               source=into).text
+        report += f"; the URDF is {into} with only the chain's joint origins rewritten"
+    report += note
     if output:
-        write_atomic(output, result.text)
+        write_atomic(output, text)
         click.echo(report + f"; wrote {output}")
     else:
         click.echo(report, err=True)
-        click.echo(result.text, nl=False)
+        click.echo(text, nl=False)
+
+
+def _urdf_limits(ctx, robot, chain, urdf):
+    """Joint limits ``(n, 2)`` for a URDF of ``chain``: those its source states (a catalogue
+    robot's, the URDF's, the chain's joints' own); a revolute joint without any gets
+    [-pi, pi] and a prismatic one [-L/2, L/2]
+    (:func:`kinmodels.calibration.simulate.default_limits`), so that every joint is one
+    configuration entry (a continuous joint is two in Pinocchio); and a note naming those."""
+    import numpy as np
+
+    from kinmodels.calibration.simulate import default_limits
+    from kinmodels.cli.inputs import stated_joint_limits
+
+    stated = stated_joint_limits(ctx, robot, chain, urdf)[0]
+    missing = np.isnan(stated).any(axis=1)
+    if not missing.any():
+        return stated, ""
+    limits = np.where(missing[:, None], default_limits(chain), stated)
+    names = ", ".join(np.array(chain.names)[missing])
+    return limits, (f"; no limits stated for {names}: written revolute in [-pi, pi] "
+                    "(prismatic in [-L/2, L/2])")

@@ -1,48 +1,116 @@
 """What the ``simulate``, ``calibrate``, ``compare`` and ``plan`` commands read from their
 options: numbers with units, markers, payloads, the nominal robot (its options' combination:
-the robot itself is :func:`kinmodels.robots.resolve_nominal`'s), and the check that no output
-would overwrite an input or another output.
+the robot itself is :func:`kinmodels.robots.resolve_nominal`'s). Files in and out are
+:mod:`kinmodels.cli.files`'.
 
 Every reader raises :class:`~kinmodels.cli.common.KinmodelsCLIError` (exit 2) naming the option.
-``structure_from_names`` is :func:`kinmodels.calibration.nominal.structure_from_names`.
+``structure_from_names`` is :func:`kinmodels.calibration.nominal.structure_from_names`, and
+a table whose base and tool entries are omitted, or whose names fit no structure (then named).
 """
 
 from __future__ import annotations
 
-import os
 import re
-from pathlib import Path
 
 import click
 import numpy as np
 
-from kinmodels.calibration.nominal import structure_from_names
+from kinmodels.calibration.nominal import structure_from_names as _exact_structure
 from kinmodels.cli.common import KinmodelsCLIError, registry_of
+from kinmodels.io.measurement_table import PHYSICAL_LIMIT
 from kinmodels.io.measurements import ANGLE_UNITS, LENGTH_UNITS
 from kinmodels.numbers import ascii_float
 
 __all__ = ["parse_quantity", "length_of", "angle_of", "finite_option", "has_units", "POSE_HELP",
-           "parse_pose", "parse_markers", "parse_payload", "per_joint", "nominal_of",
-           "stated_joint_limits", "structure_from_names", "read_configurations",
-           "checked_outputs", "write_all"]
+           "parse_pose", "parse_markers", "parse_priors", "parse_payload", "per_joint", "nominal_of",
+           "stated_joint_limits", "structure_from_names"]
 
-_QUANTITY = re.compile(r"^\s*([-+0-9.eE]+)\s*([a-z]*)\s*$")
+_QUANTITY = re.compile(r"^\s*([-+0-9.eE]+)\s*([a-zµ]*)\s*$")
+#: Largest magnitude of a length (m) or an angle (rad) an option takes: the bound of
+#: measurement files (10 km of travel, 1600 turns is no robot's); beyond it a value is a unit
+#: mistake, and near 1e308 its squares and products overflow to inf inside the fit.
+MAX_QUANTITY = PHYSICAL_LIMIT
+#: Smallest standard deviation of a prior (m or rad): below double round-off (2.2e-16) of a
+#: metre-scale parameter by four decades; a prior that narrow is a held value (--fix), and
+#: 1e-300 made the weighted residuals overflow.
+MIN_PRIOR_STD = 1e-12
 
 
-def parse_quantity(text: str, units: dict, what: str) -> float:
-    """``"0.05mm"``, ``"0.1deg"`` or a bare number (metres, radians) as SI."""
+def _kind_words(units: dict) -> str:
+    return {id(LENGTH_UNITS): "a length", id(ANGLE_UNITS): "an angle"}.get(
+        id(units), "a length or an angle")
+
+
+def structure_from_names(model, table, what: str = "--params") -> str:
+    """The structure of ``model`` whose parameter names the table file ``table`` holds
+    (:func:`kinmodels.calibration.nominal.structure_from_names`), else the all-revolute one
+    whose names it holds with base and tool entries omitted. A table no structure fits is an
+    error naming its unknown and missing names against the closest all-revolute structure."""
+    from kinmodels.errors import KinmodelsError
+    from kinmodels.io.param_tables import mismatch, names_fit, table_names
+    from kinmodels.kinematics.structure import MAX_JOINTS
+    from kinmodels.model.convert import structure_text
+
+    found = _exact_structure(model, table)
+    if found is not None:
+        return found
+    names = table_names(table)
+    closest = None
+    for n in range(1, MAX_JOINTS + 1):
+        try:
+            struct = model.make_structure("R" * n)
+        except KinmodelsError:
+            continue
+        own = model.parameter_names(struct)
+        if names_fit(names, own):
+            return structure_text(struct)
+        wrong = len(set(names) - set(own)) + len(set(own) - set(names) - {
+            o for o in own if o.startswith(("base_", "tool_"))})
+        if closest is None or wrong < closest[0]:
+            closest = (wrong, struct, mismatch(names, own))
+    if closest is None:
+        raise KinmodelsCLIError(f"{what} {table}: give --structure (joint kinds such as RRRRRR)")
+    _, struct, why = closest
+    raise KinmodelsCLIError(f"{what} {table}: the names are not {model.name}'s: {why} (against "
+                            f"{structure_text(struct)}); for another structure give --structure")
+
+
+def parse_quantity(text: str, units: dict, what: str, *, bounded: bool = True) -> float:
+    """``"0.05mm"``, ``"0.1deg"``, ``"2 mrad"`` or a bare number (metres, radians) as SI; a
+    unit not in ``units`` is an error naming ``what`` and the units it takes, and so is a
+    length or angle beyond :data:`MAX_QUANTITY` (unless not ``bounded``)."""
     m = _QUANTITY.match(str(text))
     unit = m.group(2) if m else None
-    if m is None or (unit and unit not in units):
+    if m is not None and unit and unit not in units:
+        raise KinmodelsCLIError(f"{what}: unknown unit {unit!r} in {str(text)!r}: "
+                                f"{_kind_words(units)} takes {', '.join(units)}")
+    if m is None:
         unit_text = f" with an optional unit ({', '.join(units)})" if units else ""
         raise KinmodelsCLIError(f"{what}: expected a finite number{unit_text}, got {text!r}")
     try:
-        value = float(m.group(1))
+        value = float(ascii_float(m.group(1)))
     except ValueError:
         raise KinmodelsCLIError(f"{what}: expected a number, got {text!r}") from None
     if not np.isfinite(value):
         raise KinmodelsCLIError(f"{what}: must be finite, got {text!r}")
-    return value * (units[unit] if unit else 1.0)
+    si = value * (units[unit] if unit else 1.0)
+    return _bounded(si, units, what) if bounded else si
+
+
+def _bounded(si: float, units: dict, what: str) -> float:
+    si_unit = _si_unit(units)
+    if si_unit and not abs(si) <= MAX_QUANTITY:
+        raise KinmodelsCLIError(f"{what}: {si:g} is beyond {MAX_QUANTITY:g} {si_unit} (10 km, "
+                                "or 1600 turns, is no robot's): a unit mistake?")
+    return si
+
+
+def _si_unit(units: dict) -> str:
+    """The SI unit of a table of length or angle units; ``""`` for one of neither (a number
+    without units, such as an expansion coefficient, has no physical bound here)."""
+    kinds = [si for group, si in ((LENGTH_UNITS, "m"), (ANGLE_UNITS, "rad"))
+             if any(u in units for u in group)]
+    return " or ".join(kinds)
 
 
 def length_of(text, what):
@@ -64,26 +132,33 @@ def finite_option(ctx, param, value):
 def _values_with_units(text: str, units: list[dict], what: str) -> list[float]:
     """Comma-separated quantities, the i-th in ``units[i]``, a bare number in SI (metres,
     radians). Within a group of one kind (the lengths, the angles) either every nonzero value
-    carries its unit or none does: ``1.5,-0.8,400mm`` could mean metres or millimetres for
-    the bare ones, so it is refused, naming both readings."""
+    carries its unit, or none does, or only the group's last value does and its unit holds
+    for the whole group (``50,0,100mm`` as a drawing's "50 x 0 x 100 mm"). Any other mix
+    (``400mm,1.5,-0.8``) could mean metres or millimetres for the bare ones: it is refused,
+    naming both readings."""
     parts = [v.strip() for v in str(text).split(",")]
     if len(parts) != len(units):
         raise KinmodelsCLIError(f"{what}: expected {len(units)} comma-separated values, got "
                                 f"{text!r}")
-    out = [parse_quantity(v, u, what) for v, u in zip(parts, units)]
+    out = [parse_quantity(v, u, what, bounded=False) for v, u in zip(parts, units)]
     for group, kind, si in ((LENGTH_UNITS, "length", "metres"), (ANGLE_UNITS, "angle",
                                                                    "radians")):
         idx = [i for i, u in enumerate(units) if u is group]
-        with_unit = [parts[i] for i in idx if _QUANTITY.match(parts[i]).group(2)]
-        bare = [parts[i] for i in idx if not _QUANTITY.match(parts[i]).group(2)
-                and out[i] != 0.0]
-        if with_unit and bare:
-            unit = _QUANTITY.match(with_unit[0]).group(2)
+        unit_of = {i: _QUANTITY.match(parts[i]).group(2) for i in idx}
+        with_unit = [i for i in idx if unit_of[i]]
+        bare = [i for i in idx if not unit_of[i] and out[i] != 0.0]
+        if len(idx) > 1 and with_unit == [idx[-1]]:  # one unit after the group
+            factor = group[unit_of[idx[-1]]]
+            for i in idx[:-1]:
+                out[i] *= factor
+        elif with_unit and bare:
+            unit = unit_of[with_unit[0]]
             raise KinmodelsCLIError(
-                f"{what}: the {kind}s {', '.join(bare)} have no unit while "
-                f"{', '.join(with_unit)} has one: in {si} or in {unit}? Give every nonzero "
-                f"{kind} its unit, or none ({si})")
-    return out
+                f"{what}: the {kind}s {', '.join(parts[i] for i in bare)} have no unit while "
+                f"{', '.join(parts[i] for i in with_unit)} has one: in {si} or in {unit}? "
+                f"Give every nonzero {kind} its unit, one unit after the last ({unit} for "
+                f"all), or none ({si})")
+    return [_bounded(v, u, what) for v, u in zip(out, units)]  # after a group's unit
 
 
 def has_units(text: str) -> bool:
@@ -92,8 +167,8 @@ def has_units(text: str) -> bool:
 
 
 POSE_HELP = ("x,y,z,rx,ry,rz: a translation and a rotation vector (axis times angle); bare "
-             "numbers in metres and radians, or a unit on every nonzero length or angle "
-             "(1200mm,0,400mm,0,0,90deg)")
+             "numbers in metres and radians, a unit on every nonzero length or angle "
+             "(1200mm,0,400mm,0,0,90deg), or one after a group (1200,0,400mm,0,0,90deg)")
 
 
 def parse_pose(text, what: str):
@@ -123,8 +198,8 @@ def parse_markers(entries) -> dict:
         unit = m.group(3) if m else None
         if m is None or count not in (3, 6) or (unit and unit not in LENGTH_UNITS):
             raise KinmodelsCLIError(f"--marker: expected ID=x,y,z or ID=x,y,z,rx,ry,rz (metres "
-                                    f"and radians, or a unit per value: 50mm, 90deg; or "
-                                    f"ID=x,y,z[mm]), got {entry!r}")
+                                    f"and radians, a unit per value: 50mm, 90deg, or one "
+                                    f"after a group: 50,0,100mm), got {entry!r}")
         if unit and has_units(",".join(m.group(2).split(",")[:3])):
             raise KinmodelsCLIError(f"--marker {entry!r}: [{unit}] and units on the values: "
                                     f"give one or the other")
@@ -133,6 +208,41 @@ def parse_markers(entries) -> dict:
         if unit:
             values[:3] *= LENGTH_UNITS[unit]
         out[m.group(1).strip()] = values
+    return out
+
+
+_PRIOR = re.compile(r"^([^=]+)=([^,]+),(.+)$")
+
+
+def parse_priors(entries, what: str = "--prior") -> dict:
+    """``NAME=MEAN,STD`` entries as ``{name: (mean, std)}`` in SI: both values a length or
+    both an angle, each with its unit (``d1=400mm,0.5mm``), one unit after the pair
+    (``d1=400,0.5mm``), or bare (SI); ``STD > 0``."""
+    out = {}
+    both = LENGTH_UNITS | ANGLE_UNITS
+    for entry in entries:
+        m = _PRIOR.match(str(entry).strip())
+        if m is None:
+            raise KinmodelsCLIError(f"{what}: expected NAME=MEAN,STD (lengths or angles with "
+                                    f"units, 400mm,0.5mm; bare numbers in SI), got {entry!r}")
+        parts = (m.group(2).strip(), m.group(3).strip())
+        for v in parts:  # a malformed value or an unknown unit, named
+            parse_quantity(v, both, f"{what} {entry!r}", bounded=False)
+        units = {_QUANTITY.match(v).group(2) for v in parts} - {""}
+        group = next((g for g in (LENGTH_UNITS, ANGLE_UNITS) if units and units <= set(g)),
+                     None)
+        if units and group is None:
+            raise KinmodelsCLIError(f"{what} {entry!r}: MEAN and STD are one kind: both "
+                                    "lengths or both angles")
+        mean, std = _values_with_units(",".join(parts), [group or both] * 2,
+                                       f"{what} {entry!r}")
+        if not std > 0:
+            raise KinmodelsCLIError(f"{what} {entry!r}: STD must be > 0")
+        if std < MIN_PRIOR_STD:
+            raise KinmodelsCLIError(f"{what} {entry!r}: STD {std:g} is below {MIN_PRIOR_STD:g} "
+                                    "(m or rad), beneath double round-off: to hold the unknown "
+                                    "at its value, use --fix")
+        out[m.group(1).strip()] = (mean, std)
     return out
 
 
@@ -200,95 +310,3 @@ def stated_joint_limits(ctx, robot, chain, urdf_file=None) -> tuple[np.ndarray, 
 
     entry = registry_of(ctx).robot(robot) if robot is not None and urdf_file is None else None
     return stated_limits(chain, entry, urdf_file)
-
-
-def read_configurations(path, n: int) -> np.ndarray:
-    """Joint readings ``(k, n)`` from a CSV whose header names ``q1 ... qn`` (what ``kinmodels
-    plan`` writes; radians or metres; other columns ignored, so a measurement file serves too).
-    Raises :class:`~kinmodels.errors.MeasurementFileError` naming the file, line and column."""
-    import csv
-    import io
-
-    from kinmodels.errors import MeasurementFileError
-
-    try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MeasurementFileError(f"cannot read: {getattr(exc, 'strerror', None) or exc}",
-                                   file=str(path)) from None
-    rows = [(ln, cells) for ln, cells in enumerate(csv.reader(io.StringIO(text)), start=1)
-            if any(c.strip() for c in cells) and not cells[0].lstrip().startswith("#")]
-    if not rows:
-        raise MeasurementFileError("empty file: expected a header q1 ... qn", file=str(path))
-    (header_line, header), rows = rows[0], rows[1:]
-    names = [c.strip() for c in header]
-    wanted = [f"q{i}" for i in range(1, n + 1)]
-    missing = [w for w in wanted if w not in names]
-    if missing:
-        raise MeasurementFileError(f"the robot has {n} joints: no column {', '.join(missing)} "
-                                   f"(header {names})", file=str(path), line=header_line)
-    if not rows:
-        raise MeasurementFileError("no configurations after the header", file=str(path),
-                                   line=header_line)
-    cols = [names.index(w) for w in wanted]
-    out = np.empty((len(rows), n))
-    for r, (line, cells) in enumerate(rows):
-        if len(cells) != len(names):
-            raise MeasurementFileError(f"{len(cells)} cells, the header has {len(names)}",
-                                       file=str(path), line=line)
-        for j, c in enumerate(cols):
-            try:
-                out[r, j] = ascii_float(cells[c])
-            except ValueError:
-                out[r, j] = np.nan
-            if not np.isfinite(out[r, j]):
-                raise MeasurementFileError(f"expected a finite number, got {cells[c]!r}",
-                                           file=str(path), line=line, column=c + 1,
-                                           column_name=names[c])
-    return out
-
-
-def _same_file(a: str, b: str) -> bool:
-    try:
-        if os.path.exists(a) and os.path.exists(b):
-            return os.path.samefile(a, b)
-    except OSError:
-        pass
-    return Path(a).resolve() == Path(b).resolve()
-
-
-def checked_outputs(inputs: dict, outputs: dict) -> None:
-    """Refuse, before anything runs, an output path (``{option: path}``; None skipped) that
-    cannot be written, is one of the ``inputs`` (``{option: path}``) or another output
-    (writing it would lose the input, or one result would replace another), and a
-    ``--validate`` file that is the ``--measurements`` file."""
-    from kinmodels.io.chain_io import unwritable_reason
-
-    ins = [(k, str(v)) for k, v in inputs.items() if v is not None]
-    outs = [(k, str(v)) for k, v in outputs.items() if v is not None]
-    for name, path in outs:  # before the run: nothing written, nothing lost after it
-        reason = unwritable_reason(path)
-        if reason:
-            raise KinmodelsCLIError(f"{name} {path!r}: {reason}")
-    if "--validate" in inputs and inputs["--validate"] is not None and \
-            inputs.get("--measurements") is not None and \
-            _same_file(str(inputs["--validate"]), str(inputs["--measurements"])):
-        raise KinmodelsCLIError("--validate is the --measurements file: its readings would be "
-                                "held out and fitted at once; give readings not used in the fit")
-    for i, (name, path) in enumerate(outs):
-        for other, ipath in ins:
-            if _same_file(path, ipath):
-                raise KinmodelsCLIError(f"{name} {path!r} is also the input {other}: it would "
-                                        "be overwritten; choose another output path")
-        for other, opath in outs[:i]:
-            if _same_file(path, opath):
-                raise KinmodelsCLIError(f"{name} and {other} are the same file {path!r}; "
-                                        "give each output its own path")
-
-
-def write_all(outputs: list[tuple[str, str]]) -> None:
-    """Write each ``(path, text)`` atomically."""
-    from kinmodels.io.chain_io import write_atomic
-
-    for path, text in outputs:
-        write_atomic(path, text)

@@ -15,9 +15,12 @@ from kinmodels.cli.common import (
     KinmodelsCLIError,
     chain_of,
     guard,
+    info,
     make_console,
     registry_of,
 )
+from kinmodels.cli.files import checked_outputs, write_all
+from kinmodels.cli.options import STDIO, json_option
 from kinmodels.errors import quoted
 from kinmodels.kinematics.chain import SAME_ROBOT_TOLERANCE
 from kinmodels.numbers import ascii_float
@@ -39,14 +42,24 @@ _DECIMAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
 _NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
 
 
-def _parse_q(text: str | None, n: int) -> np.ndarray:
-    """``--q`` as ``(n,)`` readings: decimal numbers separated by commas or spaces, each at
-    most :data:`MAX_JOINT_READING` in magnitude; zeros when not given."""
+_UNIT = re.compile(r"([a-zµ]+)$")
+
+
+def _parse_q(text: str | None, n: int, kinds: str | None = None) -> np.ndarray:
+    """``--q`` as ``(n,)`` readings in SI: decimal numbers separated by commas or spaces, each
+    with an optional unit (an angle unit on a revolute joint of ``kinds``, a length unit on a
+    prismatic one: ``90deg``, ``200mm``) and at most :data:`MAX_JOINT_READING` in magnitude;
+    zeros when not given."""
+    from kinmodels.io.measurements import ANGLE_UNITS, LENGTH_UNITS
+
     if text is None:
         return np.zeros(n)
     shown = quoted(text)
     tokens = text.replace(",", " ").split()
-    bad = next((t for t in tokens if not _DECIMAL.fullmatch(t)), None)
+    units = [m.group(1) if (m := _UNIT.search(t)) and not _NON_FINITE.fullmatch(t) else None
+             for t in tokens]
+    numbers = [t[:-len(u)] if u else t for t, u in zip(tokens, units)]
+    bad = next((t for t in numbers if not _DECIMAL.fullmatch(t)), None)
     if bad is not None and _NON_FINITE.fullmatch(bad):
         raise KinmodelsCLIError(f"--q: joint readings must be finite, got {shown}")
     if bad is not None:
@@ -54,7 +67,17 @@ def _parse_q(text: str | None, n: int) -> np.ndarray:
                                 f"{quoted(bad, 20)} in {shown}")
     if len(tokens) != n:
         raise KinmodelsCLIError(f"--q: the chain has {n} joints, got {len(tokens)} values")
-    values = np.array([ascii_float(t) for t in tokens])
+    factors = []
+    for j, unit in enumerate(units):
+        kind = kinds[j] if kinds else None
+        table = ANGLE_UNITS if kind == "R" else LENGTH_UNITS if kind == "P" else \
+            ANGLE_UNITS | LENGTH_UNITS
+        if unit is not None and unit not in table:
+            what = {"R": "revolute: an angle", "P": "prismatic: a length"}.get(kind, "")
+            raise KinmodelsCLIError(f"--q: unknown unit {unit!r} on joint {j + 1} ({what} "
+                                    f"takes {', '.join(table)})")
+        factors.append(table[unit] if unit else 1.0)
+    values = np.array([ascii_float(t) * f for t, f in zip(numbers, factors)])
     if not np.all(np.abs(values) <= MAX_JOINT_READING):
         raise KinmodelsCLIError(f"--q: joint readings must be at most {MAX_JOINT_READING:g} "
                                 f"(rad or m) in magnitude, got {shown}")
@@ -66,11 +89,13 @@ def _parse_q(text: str | None, n: int) -> np.ndarray:
 @click.option("--robot", help="A catalogue robot (see `kinmodels robots`).")
 @click.option("--chain", "chain_file", type=click.Path(dir_okay=False),
               help="A chain file (JSON) instead of a catalogue robot.")
-@click.option("--q", "q_text", help="Joint readings, comma separated (rad or m); default zero.")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
+@click.option("--q", "q_text", help="Joint readings, comma separated, each with an optional "
+                                    "unit (90deg, 200mm; bare in rad or m); default zero.")
+@json_option("Write the pose and its difference from the reference as JSON instead of a "
+             "table.")
 @click.pass_context
 @guard
-def fk_cmd(ctx, model_name, robot, chain_file, q_text, as_json) -> None:
+def fk_cmd(ctx, model_name, robot, chain_file, q_text, json_path) -> None:
     """Forward kinematics of MODEL for a robot, and its difference from a reference (the
     robot's own source, else Pinocchio on the chain). Exit 1 if the difference is beyond
     1e-9 of the chain's length scale (1e-9 rad in rotation)."""
@@ -79,7 +104,7 @@ def fk_cmd(ctx, model_name, robot, chain_file, q_text, as_json) -> None:
 
     model = registry_of(ctx).model(model_name)
     chain = chain_of(ctx, robot, chain_file)
-    q = _parse_q(q_text, chain.n)
+    q = _parse_q(q_text, chain.n, "".join(j.kind for j in chain.joints))
     structure = model.structure_for(chain)
     params = model.from_screw(chain)
     pose = model.forward(params, q, structure)
@@ -95,13 +120,17 @@ def fk_cmd(ctx, model_name, robot, chain_file, q_text, as_json) -> None:
                           f"(position {dp} m, rotation {dr} rad)")
     position_tol = FK_TOLERANCE * chain.characteristic_length()
     within = dp <= position_tol and dr <= FK_TOLERANCE
-    if as_json:
-        click.echo(json.dumps({"model": model_name, "structure": str(structure),
+    if json_path is not None:
+        checked_outputs({"--chain": chain_file}, {"--json": json_path})
+        write_all([(json_path, json.dumps({"model": model_name, "structure": str(structure),
                                "q": q.tolist(), "pose": pose.tolist(), "reference": against,
                                "reference_pose": ref.tolist(), "position_error_m": dp,
                                "rotation_error_rad": dr, "position_tolerance_m": position_tol,
                                "rotation_tolerance_rad": FK_TOLERANCE,
-                               "within_tolerance": within}, indent=2, allow_nan=False))
+                               "within_tolerance": within}, indent=2, allow_nan=False)
+                    + "\n")])
+        if json_path != STDIO:
+            info(f"wrote {json_path}")
     else:
         table = Table(title=f"{model_name}: tool pose at q = {np.array2string(q, precision=4)}")
         for c in range(4):
@@ -118,28 +147,34 @@ def fk_cmd(ctx, model_name, robot, chain_file, q_text, as_json) -> None:
                           f"({position_tol:.3e} m, {FK_TOLERANCE:.0e} rad)")
 
 
-#: How much of an existing ``-o`` file is searched for the chain schema field (bytes): a chain
-#: file written by kinmodels has it on its second line, a hand-written one near the top.
-_SCHEMA_SEARCH_BYTES = 1 << 20
-_CHAIN_SCHEMA = re.compile(r'"schema"\s*:\s*"kinmodels\.chain"')
+#: An existing ``-o`` larger than this is no chain file (a 100-joint chain is ~30 kB).
+_CHAIN_FILE_BYTES = 16 << 20
 
 
 def _refuse_to_replace_other_files(output: str) -> None:
-    """Raise unless ``output`` is absent or a chain file: a mistyped ``-o`` (a plugin, a
-    script, a measurement file) must not be replaced by a chain."""
+    """Raise unless ``output`` is absent or a chain file, one whose top-level ``"schema"`` is
+    ``kinmodels.chain``: a mistyped ``-o`` (a plugin, a script, a measurement file, a
+    conformance report whose counterexamples embed chains) must not be replaced by a chain."""
+    import json
     from pathlib import Path
+
+    from kinmodels.io.chain_io import SCHEMA
 
     path = Path(output)
     if not path.exists():
         return
     if not path.is_file():  # a device or a FIFO: a rename would replace it by a chain file
         raise KinmodelsCLIError(f"{output}: exists and is not a regular file; not replacing it")
-    with path.open("rb") as f:  # the schema field is near the top; never read a huge file
-        head = f.read(_SCHEMA_SEARCH_BYTES).decode("utf-8", errors="replace")
-    head = head.lstrip("\ufeff \t\r\n")
-    if not (head.startswith("{") and _CHAIN_SCHEMA.search(head)):
-        raise KinmodelsCLIError(f"{output}: exists and is not a kinmodels chain file; not "
-                                f"replacing it (remove it first, or name another file)")
+    refuse = KinmodelsCLIError(f"{output}: exists and is not a kinmodels chain file; not "
+                               f"replacing it (remove it first, or name another file)")
+    if path.stat().st_size > _CHAIN_FILE_BYTES:
+        raise refuse
+    try:
+        data = json.loads(path.read_bytes().decode("utf-8-sig"))
+    except (UnicodeDecodeError, ValueError, RecursionError):
+        raise refuse from None
+    if not (isinstance(data, dict) and data.get("schema") == SCHEMA):
+        raise refuse
 
 
 @click.command("export")
@@ -159,4 +194,4 @@ def export_cmd(ctx, robot: str, output: str) -> None:
         save_chain(chain, output)
     except OSError as exc:
         raise KinmodelsCLIError(f"{output}: cannot write: {exc.strerror or exc}") from None
-    click.echo(f"wrote {output}")
+    info(f"wrote {output}")

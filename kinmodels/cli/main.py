@@ -58,11 +58,20 @@ class _KinmodelsGroup(click.Group):
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE|FILE.py",
               help="Load a plugin from a module or a .py file (repeatable). Loading a plugin "
                    "runs its code.")
-@click.version_option(__version__, prog_name="kinmodels")
+@click.option("-q", "--quiet", is_flag=True,
+              help="Leave out the terminal tables and 'wrote' lines; errors and warnings stay.")
+@click.option("-v", "--verbose", is_flag=True, help="Add progress and details on standard error.")
+@click.version_option(__version__, "-V", "--version", prog_name="kinmodels")
 @click.pass_context
-def main(ctx: click.Context, plugins: tuple[str, ...]) -> None:
-    """Kinematic conventions for robot calibration, as plugins, judged by a harness."""
-    ctx.obj = {"plugins": plugins, "registry": None}
+def main(ctx: click.Context, plugins: tuple[str, ...], quiet: bool, verbose: bool) -> None:
+    """Kinematic conventions for robot calibration, as plugins, judged by a harness.
+
+    Shell completion: eval "$(_KINMODELS_COMPLETE=bash_source kinmodels)" (zsh_source,
+    fish_source for those shells); see docs/cli.md."""
+    if quiet and verbose:
+        raise click.UsageError("give --quiet or --verbose, not both")
+    ctx.obj = {"plugins": plugins, "registry": None,
+               "verbosity": -1 if quiet else 1 if verbose else 0}
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -6,25 +6,95 @@ Format (schema ``kinmodels.chain``, version 1)::
      "joints": [{"name": "j1", "kind": "R", "axis": [0, 0, 1], "point": [0, 0, 0]}, ...],
      "tool": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}
 
-``point`` may be omitted for a prismatic joint. Errors name the file, and the line and column
-for syntax errors or the field (``joints[2].axis``) for content errors.
+``point`` may be omitted for a prismatic joint. A joint may also state its limits, as a URDF
+``<limit>`` does: ``lower`` and ``upper`` (rad or m, both or neither), ``effort`` (N m or N) and
+``velocity`` (rad/s or m/s); a file that states any is written as version 2, which reads as
+version 1 does otherwise (so a file without limits is the same version-1 file as before). The
+joints of a chain read from such a file are :class:`LimitedJoint`. Errors name the file, and
+the line and column for syntax errors or the field (``joints[2].axis``) for content errors.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import re
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from kinmodels.errors import ChainError, ChainFileError, OutputFileError
+from kinmodels.io.input_files import SMALL_INPUT_BYTES, read_input_as
 from kinmodels.kinematics.chain import Chain, Joint
+from kinmodels.strict_json import DuplicateKey, object_without_duplicates
 
 SCHEMA = "kinmodels.chain"
-SCHEMA_VERSION = 1
+#: The version written when a joint states limits; version 1 files are read as before.
+SCHEMA_VERSION = 2
+READ_VERSIONS = (1, 2)
+#: The optional limit fields of a joint, in the URDF's words (``<limit lower= upper= effort=
+#: velocity=>``).
+LIMIT_FIELDS = ("lower", "upper", "effort", "velocity")
+
+
+@dataclass(frozen=True, eq=False)
+class LimitedJoint(Joint):
+    """A :class:`Joint` with the limits its source states (``None`` where it states none):
+    ``lower``/``upper`` (rad or m), ``effort`` (N m or N), ``velocity`` (rad/s or m/s)."""
+
+    lower: float | None = None
+    upper: float | None = None
+    effort: float | None = None
+    velocity: float | None = None
+
+    def __post_init__(self):
+        super().__post_init__()
+        if (self.lower is None) != (self.upper is None):
+            raise ChainError(f"joint {self.name!r}: give both lower and upper limits or "
+                             "neither")
+        if self.lower is not None and not self.lower <= self.upper:
+            raise ChainError(f"joint {self.name!r}: lower limit {self.lower} is above the "
+                             f"upper {self.upper}")
+        for key in ("effort", "velocity"):
+            value = getattr(self, key)
+            if value is not None and not value >= 0:
+                raise ChainError(f"joint {self.name!r}: {key} {value} is negative")
+
+
+def joint_limits_of(joint: Joint) -> dict:
+    """The limit fields a joint states, ``{field: float}`` (empty for a plain :class:`Joint`)."""
+    out = {}
+    for key in LIMIT_FIELDS:
+        value = getattr(joint, key, None)
+        if value is not None and np.isfinite(value):
+            out[key] = float(value)
+    return out
+
+
+def with_names_and_limits(chain: Chain, names=None, limits=None, ratings=None) -> Chain:
+    """``chain`` with its joints renamed ``names`` ``(n,)``, given ``limits`` ``(n, 2)``
+    (rows of NaN: none) and ``ratings``, per joint a mapping that may hold ``effort`` and
+    ``velocity`` (:func:`joint_limits_of` of the nominal joints, a URDF's ``<limit>``).
+    Raises :class:`~kinmodels.errors.ChainError` for a count that is not the chain's."""
+    n = chain.n
+    names = list(chain.names if names is None else names)
+    rows = np.full((n, 2), np.nan) if limits is None else np.asarray(limits, dtype=float)
+    ratings = list(ratings) if ratings is not None else [{}] * n
+    if len(names) != n or rows.shape != (n, 2) or len(ratings) != n:
+        raise ChainError(f"names, limits and ratings for a chain of {n} joints: got "
+                         f"{len(names)}, {rows.shape} and {len(ratings)}")
+    joints = []
+    for j, name, row, rating in zip(chain.joints, names, rows, ratings):
+        extra = {k: float(v) for k, v in (rating or {}).items()
+                 if k in ("effort", "velocity") and v is not None}
+        if not np.any(np.isnan(row)):
+            extra |= {"lower": float(row[0]), "upper": float(row[1])}
+        joints.append(LimitedJoint(j.kind, j.axis, j.point, name, **extra) if extra
+                      else Joint(j.kind, j.axis, j.point, name))
+    return Chain(tuple(joints), chain.tool)
 
 
 def chain_to_dict(chain: Chain) -> dict:
@@ -34,10 +104,11 @@ def chain_to_dict(chain: Chain) -> dict:
         d = {"name": j.name, "kind": j.kind, "axis": j.axis.tolist()}
         if j.kind == "R":
             d["point"] = j.point.tolist()
-        joints.append(d)
+        joints.append(d | joint_limits_of(j))
+    limited = any(set(d) & set(LIMIT_FIELDS) for d in joints)
     return {
         "schema": SCHEMA,
-        "schema_version": SCHEMA_VERSION,
+        "schema_version": SCHEMA_VERSION if limited else 1,
         "length_unit": "m",
         "joints": joints,
         "tool": chain.tool.tolist(),
@@ -83,6 +154,9 @@ def _number(value, where: str, fail) -> float:
     # bool is a subclass of int in Python, but true/false are not numbers in a chain file
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         fail(where, f"expected a number, got {_describe(value)}")
+    if isinstance(value, int) and abs(value) > MAX_COORDINATE:  # float() of it may overflow
+        fail(where, f"an integer of {len(str(abs(value)))} digits is beyond the largest "
+                    f"coordinate a chain file takes ({MAX_COORDINATE:g} m)")
     number = float(value)
     if not np.isfinite(number):
         fail(where, f"expected a finite number, got {value!r}")
@@ -131,8 +205,9 @@ def chain_from_dict(data, source: str = "<chain>") -> Chain:
     if data.get("schema") != SCHEMA:
         fail("schema", f"expected {SCHEMA!r}, got {data.get('schema')!r}")
     version = data.get("schema_version")
-    if type(version) is not int or version != SCHEMA_VERSION:
-        fail("schema_version", f"this kinmodels reads version {SCHEMA_VERSION}, got {version!r}")
+    if type(version) is not int or version not in READ_VERSIONS:
+        fail("schema_version", f"this kinmodels reads versions {list(READ_VERSIONS)}, got "
+                               f"{version!r}")
     unknown = set(data) - {"schema", "schema_version", "length_unit", "joints", "tool"}
     if unknown:
         fail("document", f"unknown field(s) {sorted(unknown)}")
@@ -149,7 +224,9 @@ def chain_from_dict(data, source: str = "<chain>") -> Chain:
         where = f"joints[{i}]"
         if not isinstance(jd, dict):
             fail(where, "expected an object with name, kind, axis (and point)")
-        unknown = set(jd) - {"name", "kind", "axis", "point"}
+        allowed = {"name", "kind", "axis", "point"} | (set(LIMIT_FIELDS) if version == 2
+                                                        else set())
+        unknown = set(jd) - allowed
         if unknown:
             fail(where, f"unknown field(s) {sorted(unknown)}")
         for key in ("kind", "axis"):
@@ -169,8 +246,11 @@ def chain_from_dict(data, source: str = "<chain>") -> Chain:
         axis = _numbers(jd["axis"], f"{where}.axis", (3,), fail)
         point = (np.zeros(3) if jd.get("point") is None
                  else _numbers(jd["point"], f"{where}.point", (3,), fail))
+        limits = {key: _number(jd[key], f"{where}.{key}", fail)
+                  for key in LIMIT_FIELDS if key in jd}
         try:
-            joints.append(Joint(kind, axis, point, name))
+            joints.append(LimitedJoint(kind, axis, point, name, **limits) if limits
+                          else Joint(kind, axis, point, name))
         except ChainError as exc:
             fail(where, str(exc))
     tool = _numbers(data["tool"], "tool", (4, 4), fail)
@@ -199,21 +279,6 @@ def _nesting_error(text: str, source: str) -> ChainFileError:
     return ChainFileError(f"{source}: document: nested too deep to parse")
 
 
-class _DuplicateKey(Exception):
-    pass
-
-
-def _object_without_duplicates(pairs: list) -> dict:
-    """A JSON object as a dict; a key given twice is refused (``json`` would keep the last
-    silently, so a file could say two things of one joint)."""
-    out = {}
-    for key, value in pairs:
-        if key in out:
-            raise _DuplicateKey(key)
-        out[key] = value
-    return out
-
-
 def chain_from_json(text: str, source: str = "<string>") -> Chain:
     """Parse a chain document; a syntax error names the line and column of ``source``. A
     leading byte-order mark is skipped (editors on Windows write one); a key repeated within
@@ -221,33 +286,27 @@ def chain_from_json(text: str, source: str = "<string>") -> Chain:
     text = text.removeprefix("\ufeff")
     try:
         data = json.loads(text, parse_int=_parse_int, parse_constant=_Rejected,
-                          object_pairs_hook=_object_without_duplicates)
+                          object_pairs_hook=object_without_duplicates)
     except json.JSONDecodeError as exc:
         raise ChainFileError(
             f"{source}: line {exc.lineno}, column {exc.colno}: invalid JSON: {exc.msg}"
         ) from None
     except RecursionError:
         raise _nesting_error(text, source) from None
-    except _DuplicateKey as exc:
+    except DuplicateKey as exc:
         raise ChainFileError(f"{source}: key {exc.args[0]!r} appears twice in one object") from None
     return chain_from_dict(data, source)
 
 
 def load_chain(path: str | os.PathLike) -> Chain:
-    """Read a chain file (UTF-8 JSON). Every problem is a :class:`ChainFileError` naming the
-    file and the line or field."""
-    path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ChainFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw.count(b"\n", 0, exc.start) + 1
-        column = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
-        raise ChainFileError(f"{path}: line {line}, column {column} (byte {exc.start}): not "
-                             f"UTF-8 text (byte 0x{raw[exc.start]:02x})") from None
+    """Read a chain file (UTF-8 JSON, a regular file of at most
+    :data:`~kinmodels.io.input_files.SMALL_INPUT_BYTES`). Every problem is a
+    :class:`ChainFileError` naming the file and the line or field."""
+    def error(reason, line, column):
+        where = f"line {line}, column {column}: " if line is not None else ""
+        return ChainFileError(f"{path}: {where}{reason}")
+
+    text = read_input_as(path, "chain file", SMALL_INPUT_BYTES, error)
     return chain_from_json(text, str(path))
 
 
@@ -262,6 +321,12 @@ def unwritable_reason(path: str | os.PathLike) -> str | None:
     """Why :func:`write_atomic` could not write ``path`` (it exists and is no regular file,
     its folder is missing or not writable, the file is read-only), or ``None``: checked
     before a long run, so that nothing is lost after it."""
+    try:
+        os.stat(path)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:  # realpath and Path.exists hide it; resolve raises
+            return "is a symbolic link that loops (it, or a folder on its way, leads back to " \
+                   "itself)"
     target = Path(os.path.realpath(path))
     if target.exists() and not target.is_file():
         return "exists and is not a regular file"
@@ -283,6 +348,20 @@ def write_atomic(path: str | os.PathLike, text: str | bytes) -> None:
     A symlink is written through (its target is replaced, the link stays); an existing file
     keeps its permission bits, a new one gets those of the umask (``0o666 & ~umask``), as
     ``open(path, "w")`` would give it. ``bytes`` are written as they are, ``str`` as UTF-8."""
+    tmp, path = staged_write(path, text)
+    try:
+        os.replace(tmp, path)
+    except BaseException as exc:
+        tmp.unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise _output_error(path, exc) from None
+        raise
+
+
+def staged_write(path: str | os.PathLike, text: str | bytes) -> tuple[Path, Path]:
+    """``(temporary, target)``: ``text`` written and fsynced to a temporary file beside the
+    target of ``path`` (symlinks resolved), with the mode :func:`write_atomic` gives, not yet
+    renamed; :class:`~kinmodels.errors.OutputFileError` (the temporary removed) if it fails."""
     path = Path(os.path.realpath(path))
     try:
         mode = path.stat().st_mode & 0o7777
@@ -299,12 +378,12 @@ def write_atomic(path: str | os.PathLike, text: str | bytes) -> None:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
     except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
         if isinstance(exc, OSError):
             raise _output_error(path, exc) from None
         raise
+    return Path(tmp), path
 
 
 def _output_error(path: Path, exc: OSError) -> OutputFileError:
@@ -318,3 +397,4 @@ def _output_error(path: Path, exc: OSError) -> OutputFileError:
 def save_chain(chain: Chain, path: str | os.PathLike) -> None:
     """Write a chain file atomically."""
     write_atomic(path, chain_to_json(chain) + "\n")
+

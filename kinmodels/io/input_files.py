@@ -17,7 +17,11 @@ import sys
 from kinmodels.errors import InputFileError
 
 __all__ = ["MIB", "SMALL_INPUT_BYTES", "LARGE_INPUT_BYTES", "read_input_bytes",
-           "read_input_text", "STDIN"]
+           "read_input_text", "read_input_as", "STDIN"]
+
+# Each InputFileError raised here also carries ``reason`` (its message without the file and
+# line) and ``column`` (1-based, or None), so that a reader of one kind of file can raise its
+# own error type (ChainFileError, MeasurementFileError, ...) with the same words.
 
 MIB = 1 << 20
 #: Chain files, parameter tables, configuration lists, plugin files: a 100-joint chain file is
@@ -35,6 +39,14 @@ _KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character de
           (stat.S_ISDIR, "a folder"))
 
 
+def _error(message: str, name: str, line: int | None = None,
+           column: int | None = None) -> InputFileError:
+    err = InputFileError(message if column is None else f"column {column}: {message}",
+                         file=name, line=line)
+    err.reason, err.column = message, column
+    return err
+
+
 def _what_it_is(mode: int) -> str:
     return next((words for test, words in _KINDS if test(mode)), "not a regular file")
 
@@ -48,22 +60,26 @@ def read_input_bytes(path, what: str, limit: int = SMALL_INPUT_BYTES) -> bytes:
     """
     name = str(path)
     if name == STDIN:
-        data = sys.stdin.buffer.read(limit + 1)
+        stream = getattr(sys.stdin, "buffer", None)  # a text stream put in place of stdin
+        try:
+            data = (stream.read(limit + 1) if stream is not None
+                    else sys.stdin.read(limit + 1).encode("utf-8", "surrogatepass"))
+        except OSError as exc:
+            raise _error(f"cannot read the {what}: {exc.strerror or exc}", name) from None
         return _within(data, name, what, limit)
     try:
         fd = os.open(name, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
-        raise InputFileError(f"no such {what}", file=name) from None
+        raise _error(f"no such {what}", name) from None
     except OSError as exc:
-        raise InputFileError(f"cannot read the {what}: {exc.strerror or exc}",
-                             file=name) from None
+        raise _error(f"cannot read the {what}: {exc.strerror or exc}", name) from None
     try:
         info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):
-            raise InputFileError(f"the {what} is {_what_it_is(info.st_mode)}, not a regular "
-                                 "file", file=name)
+            raise _error(f"the {what} is {_what_it_is(info.st_mode)}, not a regular file",
+                         name)
         if info.st_size > limit:
-            raise InputFileError(_too_large(what, info.st_size, limit), file=name)
+            raise _error(_too_large(what, info.st_size, limit), name)
         os.set_blocking(fd, True)
         chunks, left = [], limit + 1
         while left > 0:
@@ -75,8 +91,7 @@ def read_input_bytes(path, what: str, limit: int = SMALL_INPUT_BYTES) -> bytes:
     except InputFileError:
         raise
     except OSError as exc:
-        raise InputFileError(f"cannot read the {what}: {exc.strerror or exc}",
-                             file=name) from None
+        raise _error(f"cannot read the {what}: {exc.strerror or exc}", name) from None
     finally:
         os.close(fd)
     return _within(b"".join(chunks), name, what, limit)
@@ -89,8 +104,8 @@ def _too_large(what: str, size: int, limit: int) -> str:
 
 def _within(data: bytes, name: str, what: str, limit: int) -> bytes:
     if len(data) > limit:  # a file grown since fstat, or standard input
-        raise InputFileError(f"the {what} holds more than the {limit / MIB:.0f} MiB a {what} "
-                             "may hold", file=name)
+        raise _error(f"the {what} holds more than the {limit / MIB:.0f} MiB a {what} may "
+                     "hold", name)
     return data
 
 
@@ -104,5 +119,18 @@ def read_input_text(path, what: str, limit: int = SMALL_INPUT_BYTES) -> str:
         start = exc.start
         line = data.count(b"\n", 0, start) + 1
         column = start - (data.rfind(b"\n", 0, start) + 1) + 1
-        raise InputFileError(f"column {column}: byte 0x{data[start]:02x} is not UTF-8 text "
-                             f"(save the {what} as UTF-8)", file=str(path), line=line) from None
+        raise _error(f"byte 0x{data[start]:02x} is not UTF-8 text (save the {what} as UTF-8)",
+                     str(path), line, column) from None
+
+
+def read_input_as(path, what: str, limit: int, error) -> str:
+    """:func:`read_input_text`, its :class:`~kinmodels.errors.InputFileError` raised instead as
+    ``error(reason, line, column)`` (a callable returning the reader's own error type: a
+    chain file's :class:`~kinmodels.errors.ChainFileError`, a measurement file's
+    :class:`~kinmodels.errors.MeasurementFileError`), whose message begins "cannot read"."""
+    try:
+        return read_input_text(path, what, limit)
+    except InputFileError as exc:
+        reason = exc.reason if exc.reason.startswith("cannot read") else \
+            f"cannot read: {exc.reason}"
+        raise error(reason, exc.line, exc.column) from None

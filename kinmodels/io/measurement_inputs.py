@@ -26,7 +26,7 @@ import numpy as np
 from kinmodels.errors import MeasurementFileError
 from kinmodels.numbers import number_or_none
 
-LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "in": 0.0254}
+LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "in": 0.0254}
 TORQUE_UNITS = {"N*m": 1.0, "Nm": 1.0, "N": 1.0, "kN*m": 1e3}
 MASS_UNITS = {"kg": 1.0, "g": 1e-3}
 TEMPERATURE_UNITS = ("degC", "C", "K")
@@ -86,6 +86,8 @@ def metadata_columns(comments: list[tuple[int, str]]) -> list[tuple[int, str, st
 def with_metadata(names: list, rows: list, metadata: list, source: str):
     """The table with a column of one value per metadata entry ``(line, name, value)``
     (``sequence: true``: the rows' order)."""
+    if not metadata:  # the table as it is (a copy of a million rows costs a second)
+        return list(names), rows
     names, rows = list(names), [(line, list(cells)) for line, cells in rows]
     for line, name, value in metadata:
         key = name.split("[")[0]

@@ -29,6 +29,7 @@ import numpy as np
 
 from kinmodels.errors import MeasurementFileError
 from kinmodels.io import measurement_inputs as _inputs
+from kinmodels.io.table_columns import fast_cells
 from kinmodels.kinematics.quaternions import rotation_from_quaternion
 from kinmodels.numbers import ascii_float
 
@@ -154,7 +155,11 @@ def parse_header(names: list, source: str, line: int, kind_columns: dict | None 
     return keys, factors, units
 
 
-def _number(cell, source, line, col, key) -> float:
+def _number(cell, source, line, col, key, json_cells: bool = False) -> float:
+    if json_cells and isinstance(cell, str):  # JSON has numbers: text is no number there
+        shown = cell if len(cell) <= 20 else cell[:20] + "..."
+        raise MeasurementFileError(f"expected a JSON number, got the string {shown!r}",
+                                   file=source, line=line, column=col, column_name=key)
     if isinstance(cell, bool) or not isinstance(cell, (int, float, str)):
         raise MeasurementFileError(f"expected a number, got {cell!r}", file=source, line=line,
                                    column=col, column_name=key)
@@ -168,6 +173,11 @@ def _number(cell, source, line, col, key) -> float:
         raise MeasurementFileError(f"value {cell!r} is not finite", file=source, line=line,
                                    column=col, column_name=key)
     return value
+
+
+def _json_kind(value) -> str:
+    return {bool: "a boolean", float: "a number", list: "a list", dict: "an object"}.get(
+        type(value), type(value).__name__)
 
 
 def _empty(cell) -> bool:
@@ -228,11 +238,13 @@ def _orientation(form, values, order, source, line_of, col):
 
 def measurements_from_table(names: list, rows: list[tuple[int, list]], *, source: str,
                             header_line: int = 1, euler_order: str | None = None,
-                            kind_columns: dict | None = None):
+                            kind_columns: dict | None = None, json_cells: bool = False):
     """Validate a table (header ``names``; ``rows`` as ``(line, cells)``) into
     :class:`~kinmodels.io.measurements.Measurements`. ``euler_order``: the order of ``euler1..3``
     columns; ``kind_columns``: ``{column: (type, kind)}`` of a third-party reading kind
-    (``type`` ``"length"``, ``"angle"``, ``"number"`` or ``"label"``). Raises
+    (``type`` ``"length"``, ``"angle"``, ``"number"`` or ``"label"``); ``json_cells``: the
+    cells are JSON values, so a number must be a JSON number (not a string) and a label a
+    string or an integer. Raises
     :class:`MeasurementFileError` on the first bad cell."""
     from kinmodels.io.readings import Measurements
     from kinmodels.kinematics.quaternions import quaternion_from_rotation
@@ -260,34 +272,18 @@ def measurements_from_table(names: list, rows: list[tuple[int, list]], *, source
     table = np.full((len(rows), len(numeric)), np.nan)
     labels: dict[str, list] = {k: [] for k in LABEL_COLUMNS + tuple(kind_columns)
                                if k in col_of and k not in numeric}
-    lines = []
-    for r, (line, cells) in enumerate(rows):
-        if len(cells) != len(keys):
-            raise MeasurementFileError(f"row has {len(cells)} values, the header {len(keys)}",
-                                       file=source, line=line,
-                                       column=min(len(cells), len(keys)) + 1)
-        for c, key in enumerate(numeric):
-            i = col_of[key]
-            if key in optional and _empty(cells[i]):
-                continue  # a coordinate or orientation not measured in this row
-            table[r, c] = _number(cells[i], source, line, i + 1, key) * factors[i]
-            if key in joints or key in POSITION_COLUMNS:
-                _physical(table[r, c] / factors[i], factors[i], units[i], key, source, line,
-                          i + 1)
-            elif form in ("rpy", "euler") and key in ORIENTATION_FORMS[form]:
-                _angle_in_a_turn(table[r, c], units[i], key, source, line, i + 1)
-        for key, out in labels.items():
-            i = col_of[key]
-            text = str(cells[i]).strip() if cells[i] is not None else ""
-            if key in ("marker", "plane") and not text:
-                raise MeasurementFileError(f"empty {key} id", file=source, line=line,
-                                           column=i + 1, column_name=key)
-            out.append(text.lower() if key == "set" else text)
-        if "set" in labels and labels["set"][-1] not in SETS:
-            raise MeasurementFileError(f"set must be 'train' or 'test', got "
-                                       f"{labels['set'][-1]!r}", file=source, line=line,
-                                       column=col_of["set"] + 1, column_name="set")
-        lines.append(line)
+    checks = [("physical" if key in joints or key in POSITION_COLUMNS else
+               "turn" if form in ("rpy", "euler") and key in ORIENTATION_FORMS[form]
+               and not units[col_of[key]] else "") + ("?" if key in optional else "")
+              for key in numeric]
+    fast = fast_cells(rows, len(keys),
+                      [(col_of[k], factors[col_of[k]], ch) for k, ch in zip(numeric, checks)],
+                      [(k, col_of[k]) for k in labels], json_cells, SETS, PHYSICAL_LIMIT)
+    if fast is not None:  # every cell passed the rules, judged a column at a time
+        table, labels, lines = fast
+    else:
+        lines = _cell_by_cell(rows, keys, numeric, col_of, optional, factors, units, joints,
+                              form, table, labels, source, json_cells)
     count = len(rows)
     line_of = lines.__getitem__
     pos_cols = [c for c in POSITION_COLUMNS if c in col_of]
@@ -349,3 +345,42 @@ def measurements_from_table(names: list, rows: list[tuple[int, list]], *, source
         orientation_mask=None if orientation_mask is None or orientation_mask.all()
         else orientation_mask, extra=extra,
         column_units={k: u for k, u in zip(keys, units)})
+
+
+def _cell_by_cell(rows, keys, numeric, col_of, optional, factors, units, joints, form, table,
+                  labels, source, json_cells) -> list:
+    """The rules a cell at a time, filling ``table`` and ``labels``: the line of each row;
+    raises :class:`MeasurementFileError` naming the first bad cell."""
+    lines = []
+    for r, (line, cells) in enumerate(rows):
+        if len(cells) != len(keys):
+            raise MeasurementFileError(f"row has {len(cells)} values, the header {len(keys)}",
+                                       file=source, line=line,
+                                       column=min(len(cells), len(keys)) + 1)
+        for c, key in enumerate(numeric):
+            i = col_of[key]
+            if key in optional and _empty(cells[i]):
+                continue  # a coordinate or orientation not measured in this row
+            table[r, c] = _number(cells[i], source, line, i + 1, key, json_cells) * factors[i]
+            if key in joints or key in POSITION_COLUMNS:
+                _physical(table[r, c] / factors[i], factors[i], units[i], key, source, line,
+                          i + 1)
+            elif form in ("rpy", "euler") and key in ORIENTATION_FORMS[form]:
+                _angle_in_a_turn(table[r, c], units[i], key, source, line, i + 1)
+        for key, out in labels.items():
+            i = col_of[key]
+            if json_cells and not (cells[i] is None or type(cells[i]) in (str, int)):
+                raise MeasurementFileError(f"expected a {key} id (a string or an integer), "
+                                           f"got {_json_kind(cells[i])}", file=source,
+                                           line=line, column=i + 1, column_name=key)
+            text = str(cells[i]).strip() if cells[i] is not None else ""
+            if key in ("marker", "plane") and not text:
+                raise MeasurementFileError(f"empty {key} id", file=source, line=line,
+                                           column=i + 1, column_name=key)
+            out.append(text.lower() if key == "set" else text)
+        if "set" in labels and labels["set"][-1] not in SETS:
+            raise MeasurementFileError(f"set must be 'train' or 'test', got "
+                                       f"{labels['set'][-1]!r}", file=source, line=line,
+                                       column=col_of["set"] + 1, column_name="set")
+        lines.append(line)
+    return lines

@@ -44,6 +44,7 @@ import numpy as np
 
 from kinmodels.errors import MeasurementFileError
 from kinmodels.io import measurement_inputs as _inputs
+from kinmodels.io.input_files import LARGE_INPUT_BYTES, read_input_as
 from kinmodels.io.measurement_table import (  # noqa: F401 - the file format's
     ANGLE_UNITS,
     LENGTH_UNITS,
@@ -55,6 +56,7 @@ from kinmodels.io.measurement_table import (  # noqa: F401 - the file format's
 )
 from kinmodels.io.readings import Measurements  # noqa: F401 - the readings of a file
 from kinmodels.kinematics.quaternions import quaternion_from_rotation, rotation_from_quaternion  # noqa: F401
+from kinmodels.strict_json import strict_loads
 
 SCHEMA = "kinmodels.measurements"
 SCHEMA_VERSION = 1
@@ -80,19 +82,26 @@ def measurements_from_csv(text: str, source: str = "<csv>", *,
                           kind_columns: dict | None = None) -> Measurements:
     """Parse CSV text (see the module docstring; ``kind_columns`` as
     :func:`~kinmodels.io.measurement_table.measurements_from_table` takes them)."""
-    entries, comments = [], []
+    kept, comments = [], []
     for number, raw in enumerate(io.StringIO(text), start=1):
         stripped = raw.strip()
         if stripped and not stripped.startswith("#"):
-            entries.append((number, next(csv.reader([stripped]))))
-        elif stripped and not entries:
+            kept.append((number, stripped))
+        elif stripped and not kept:
             comments.append((number, stripped))
-    if not entries:
+    if not kept:
         raise MeasurementFileError("empty file: expected a header line", file=source)
+    # one reader over every line (a reader per line costs seconds a million rows); without a
+    # quote, a line's cells are what str.split gives, and the csv module's rules for quotes
+    # are not needed
+    split = ((line.split(",") for _, line in kept) if '"' not in text
+             else csv.reader([line for _, line in kept]))
+    entries = [(number, cells) for (number, _), cells in zip(kept, split)]
     (header_line, names), rows = entries[0], entries[1:]
-    names, rows = _inputs.with_metadata([c.strip() for c in names],
-                                 [(ln, [c.strip() for c in cells]) for ln, cells in rows],
-                                 _inputs.metadata_columns(comments), source)
+    if " " in text or "\t" in text:  # cells padded with spaces: stripped, as a reader wants
+        rows = [(ln, [c.strip() for c in cells]) for ln, cells in rows]
+    names, rows = _inputs.with_metadata([c.strip() for c in names], rows,
+                                        _inputs.metadata_columns(comments), source)
     return measurements_from_table(names, rows, source=source, header_line=header_line,
                                    euler_order=_euler_order(comments, source),
                                    kind_columns=kind_columns)
@@ -118,22 +127,37 @@ def _row_lines(text: str, count: int) -> list[int]:
     return out
 
 
+def _numbers_not_text(names: list, table: list, source: str) -> None:
+    """Refuse a string in a per-reading input column of a JSON table (``tau1``,
+    ``temperature``, ...): JSON has numbers, and a CSV reader's leniency (every cell is text)
+    would read ``"0.5"`` as one. The pose columns are checked by ``measurements_from_table``."""
+    for i, name in enumerate(names):
+        key = str(name).split("[")[0].strip().lower()
+        if not _inputs.is_input_column(key):
+            continue
+        for line, row in table:
+            if i < len(row) and isinstance(row[i], str):
+                raise MeasurementFileError(f"expected a JSON number, got the string "
+                                           f"{row[i][:20]!r}", file=source, line=line,
+                                           column=i + 1, column_name=key)
+
+
 def measurements_from_json(text: str, source: str = "<json>", *,
                            kind_columns: dict | None = None) -> Measurements:
     """Parse a JSON measurement document (see the module docstring)."""
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise MeasurementFileError(f"invalid JSON: {exc.msg}", file=source, line=exc.lineno,
-                                   column=exc.colno) from None
-    except (ValueError, RecursionError) as exc:
-        raise MeasurementFileError(f"invalid JSON: {exc}", file=source) from None
+    def error(message, line, column):
+        return MeasurementFileError(message, file=source, line=line, column=column)
+
+    data = strict_loads(text, error)
     if not isinstance(data, dict) or data.get("schema") != SCHEMA:
         raise MeasurementFileError(f"expected a JSON object with \"schema\": {SCHEMA!r}",
                                    file=source, line=1)
-    if data.get("schema_version") != SCHEMA_VERSION:
-        raise MeasurementFileError(f"this kinmodels reads schema_version {SCHEMA_VERSION}, "
-                                   f"got {data.get('schema_version')!r}", file=source)
+    version = data.get("schema_version")
+    if type(version) is not int or version != SCHEMA_VERSION:  # true == 1 in Python
+        got = json.dumps(version) if isinstance(version, (bool, type(None))) else repr(version)
+        raise MeasurementFileError(f"schema_version is the integer {SCHEMA_VERSION}, got "
+                                   f"{got} (this kinmodels reads schema_version "
+                                   f"{SCHEMA_VERSION})", file=source)
     names, rows = data.get("columns"), data.get("rows")
     if not isinstance(names, list) or not isinstance(rows, list):
         raise MeasurementFileError("expected \"columns\" (a list of names) and \"rows\" (a "
@@ -146,6 +170,7 @@ def measurements_from_json(text: str, source: str = "<json>", *,
             raise MeasurementFileError(f"a row must be a list, got {type(row).__name__}",
                                        file=source, line=line)
         table.append((line, row))
+    _numbers_not_text(names, table, source)
     metadata = data.get("metadata", {})
     if not isinstance(metadata, dict):
         raise MeasurementFileError("\"metadata\" is an object {name: value}", file=source)
@@ -153,20 +178,31 @@ def measurements_from_json(text: str, source: str = "<json>", *,
     names, table = _inputs.with_metadata(names, table, _inputs.metadata_columns(entries), source)
     return measurements_from_table(names, table, source=source, header_line=header_line,
                                    euler_order=_euler_order(entries, source),
-                                   kind_columns=kind_columns)
+                                   kind_columns=kind_columns, json_cells=True)
+
+
+#: The path that names standard input: CSV, or JSON when its first non-blank character is
+#: ``{``.
+STDIN = "-"
 
 
 def load_measurements(path: str | os.PathLike, *,
                       kind_columns: dict | None = None) -> Measurements:
     """Read a ``.csv`` or ``.json`` measurement file (UTF-8, a byte-order mark allowed, as
-    spreadsheet programs write one). ``kind_columns``: the columns of third-party reading kinds
-    (:meth:`kinmodels.model.registry.Registry.kind_columns`)."""
+    spreadsheet programs write one); ``path`` ``"-"`` reads standard input (CSV, or JSON when
+    it starts with ``{``), named ``<stdin>`` in messages. ``kind_columns``: the columns of
+    third-party reading kinds (:meth:`kinmodels.model.registry.Registry.kind_columns`)."""
+    source = "<stdin>" if str(path) == STDIN else str(path)
+
+    def error(reason, line, column):
+        return MeasurementFileError(reason, file=source, line=line, column=column)
+
+    text = read_input_as(path, "measurement file", LARGE_INPUT_BYTES, error)
+    if str(path) == STDIN:
+        reader = measurements_from_json if text.lstrip().startswith("{") else \
+            measurements_from_csv
+        return reader(text, source, kind_columns=kind_columns)
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MeasurementFileError(f"cannot read: {getattr(exc, 'strerror', None) or exc}",
-                                   file=str(path)) from None
     if path.suffix.lower() == ".json":
         return measurements_from_json(text, str(path), kind_columns=kind_columns)
     return measurements_from_csv(text, str(path), kind_columns=kind_columns)
@@ -191,17 +227,24 @@ def measurement_table(meas: Measurements) -> tuple[list[str], list[list]]:
                "payload_mass" not in meas.inputs}  # torques of a payload: the payload is written
     extra, columns = _inputs.input_table(written, n, meas.count)
     names += extra + ["marker", "weight", "set"]
-    rows = []
-    for i in range(meas.count):
-        values = meas.q[i].tolist() + [float(meas.positions[i, a]) if pos_mask[i, a] else None
-                                       for a in axes]
-        if meas.kind == "pose":
-            values += meas.quaternions[i].tolist() if rot_mask[i] else [None] * 4
-        values += [float(meas.extra[k][i]) for k in numbers]
-        values += [str(meas.extra[k][i]) for k in labels]
-        values += [int(v) if name.startswith(("dir", "sequence")) else float(v)
-                   for name, v in zip(extra, columns[i])]
-        rows.append(values + [str(meas.markers[i]), float(meas.weights[i]), str(meas.sets[i])])
+
+    def masked(values: np.ndarray, mask: np.ndarray) -> list:
+        out = values.tolist()  # Python floats, all at once (a loop per cell is 30x slower)
+        return out if mask.all() else [v if m else None for v, m in zip(out, mask.tolist())]
+
+    cols = [meas.q[:, j].tolist() for j in range(n)]
+    cols += [masked(meas.positions[:, a], pos_mask[:, a]) for a in axes]
+    if meas.kind == "pose":
+        cols += [masked(meas.quaternions[:, c], rot_mask) for c in range(4)]
+    cols += [np.asarray(meas.extra[k], dtype=float).tolist() for k in numbers]
+    cols += [[str(v) for v in meas.extra[k]] for k in labels]
+    for j, name in enumerate(extra):
+        values = np.asarray(columns[:, j])
+        cols.append(values.astype(int).tolist() if name.startswith(("dir", "sequence"))
+                    else values.astype(float).tolist())
+    cols += [[str(m) for m in meas.markers], np.asarray(meas.weights, dtype=float).tolist(),
+             [str(v) for v in meas.sets]]
+    rows = [list(r) for r in zip(*cols)]
     return names, rows
 
 
@@ -210,8 +253,8 @@ def measurements_to_csv(meas: Measurements) -> str:
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(names)
-    writer.writerows([["" if v is None else repr(v) if isinstance(v, float) else v for v in row]
-                      for row in rows])
+    # the csv module writes a float as repr does (shortest round-trip) and None as empty
+    writer.writerows(rows)
     return out.getvalue()
 
 

@@ -9,8 +9,15 @@ first non-blank character is ``{``, else CSV):
 * CSV: one ``name,value`` row per parameter; blank lines and lines starting with ``#`` are
   skipped, and a first row ``name,value`` is a header.
 
+A name may carry a unit in brackets, ``d1[mm]`` or ``alpha2[deg]`` (lengths ``m, cm, mm, um,
+µm, in``; angles ``rad, mrad, urad, µrad, deg``); the value is converted to SI (metres,
+radians); without one it is SI. The path ``-`` reads standard input (read once, so the names
+and the values come from the same text).
+
 Every value must be a finite number (JSON ``true``/``false`` are not numbers), every name one of
-the model's, each exactly once, and none missing. A violation raises
+the model's, each exactly once. Omitted ``base_*`` and ``tool_*`` entries are zero (the base and
+tool frames at identity), with a note; any other name missing is an error naming it. A
+violation raises
 :class:`ParameterTableError` naming the file, the 1-based line and column where it can, and
 the parameter. Pure Python and numpy; the names come from the caller (``model.parameter_names``).
 """
@@ -30,9 +37,68 @@ import numpy as np
 
 from kinmodels.errors import ParameterError, ParameterTableError, ShapeError
 from kinmodels.io.chain_io import write_atomic
+from kinmodels.io.input_files import SMALL_INPUT_BYTES, read_input_as
+from kinmodels.io.measurement_table import ANGLE_UNITS, LENGTH_UNITS
 from kinmodels.numbers import ascii_float
+from kinmodels.strict_json import strict_loads
 
 FORMATS = ("json", "csv")
+#: The path of standard input.
+STDIN = "-"
+#: The prefixes of the base and tool frames' parameters, zero when a table omits them.
+FRAME_PREFIXES = ("base_", "tool_")
+_UNIT = re.compile(r"^(.*?)\s*\[([^\]]*)\]$")
+#: Standard input as read once: ``[stream, text]`` (the stream held, so a new stream is
+#: never taken for it).
+_STDIN_TEXT: list = [None, ""]
+
+
+def _text_of(path) -> str:
+    """The text of the table file ``path`` (standard input for ``-``, read once per stream)."""
+    def error(reason, line, column):
+        return ParameterTableError(reason, file=_source(path), line=line, column=column)
+
+    if str(path) == STDIN:
+        import sys
+
+        if _STDIN_TEXT[0] is not sys.stdin:
+            text = read_input_as(STDIN, "parameter table", SMALL_INPUT_BYTES, error)
+            _STDIN_TEXT[:] = [sys.stdin, text]
+        return _STDIN_TEXT[1]
+    return read_input_as(path, "parameter table", SMALL_INPUT_BYTES, error)
+
+
+def _source(path) -> str:
+    return "<stdin>" if str(path) == STDIN else str(path)
+
+
+def split_unit(name: str) -> tuple[str, str | None]:
+    """``"d1[mm]"`` as ``("d1", "mm")``; a name without brackets as ``(name, None)``."""
+    m = _UNIT.match(name)
+    return (m.group(1).strip(), m.group(2).strip()) if m else (name, None)
+
+
+def names_fit(table: set | tuple, names) -> bool:
+    """Whether a table holding the parameter names ``table`` (units stripped) is one of
+    ``names``: none unknown, and none missing but ``base_*`` and ``tool_*`` ones."""
+    table, names = set(table), set(names)
+    return table <= names and all(n.startswith(FRAME_PREFIXES) for n in names - table)
+
+
+def mismatch(table, names) -> str | None:
+    """In words, the names of a table (``table``) that are not ``names`` and the ``names``
+    missing from it (``base_*`` and ``tool_*`` may be); ``None`` if they fit."""
+    table, names = list(table), tuple(names)
+    unknown = [n for n in table if n not in names]
+    missing = [n for n in names if n not in table and not n.startswith(FRAME_PREFIXES)]
+    parts = []
+    if unknown:
+        parts.append("unknown " + ", ".join(
+            n + (f" (did you mean {close[0]!r}?)" if (close := difflib.get_close_matches(
+                n, names, n=1)) else "") for n in unknown))
+    if missing:
+        parts.append("missing " + ", ".join(missing))
+    return "; ".join(parts) or None
 
 
 def table_format(path: str | os.PathLike, text: str | None = None) -> str:
@@ -43,47 +109,48 @@ def table_format(path: str | os.PathLike, text: str | None = None) -> str:
     return "json" if text is not None and text.lstrip().startswith("{") else "csv"
 
 
-def read_parameter_table(path: str | os.PathLike, names) -> np.ndarray:
+def read_parameter_table(path: str | os.PathLike, names, *, units=None,
+                         notes: list | None = None) -> np.ndarray:
     """The values ``(k,)`` of a table file in the order of ``names`` (the model's parameter
-    names for its structure). Raises :class:`ParameterTableError`."""
-    try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterTableError(f"cannot read the table: {exc}", file=str(path)) from None
-    return parse_parameter_table(text, names, source=str(path),
-                                 fmt=table_format(path, text))
+    names for its structure), in SI. ``units`` (the model's ``parameter_units``, ``"m"`` or
+    ``"rad"`` per name), if given, checks that a name's unit is of its kind. ``notes``, if
+    given, receives what was assumed (omitted base and tool entries). Raises
+    :class:`ParameterTableError`."""
+    text = _text_of(path)
+    return parse_parameter_table(text, names, source=_source(path),
+                                 fmt=table_format(path, text), units=units, notes=notes)
 
 
 def table_names(path: str | os.PathLike) -> tuple[str, ...]:
-    """The parameter names a table file holds, in file order. Raises
+    """The parameter names a table file holds, in file order, without their units. Raises
     :class:`ParameterTableError` for an unreadable or malformed table."""
-    try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterTableError(f"cannot read the table: {exc}", file=str(path)) from None
+    text = _text_of(path)
     fmt = table_format(path, text)
-    entries = _json_entries(text, str(path)) if fmt == "json" else _csv_entries(text, str(path))
-    return tuple(str(e[0]) for e in entries)
+    entries = (_json_entries(text, _source(path)) if fmt == "json"
+               else _csv_entries(text, _source(path)))
+    return tuple(split_unit(str(e[0]))[0] for e in entries)
 
 
 def parse_parameter_table(text: str, names, *, source: str = "<table>",
-                          fmt: str = "json") -> np.ndarray:
+                          fmt: str = "json", units=None, notes: list | None = None) -> np.ndarray:
     """:func:`read_parameter_table` of a string in format ``fmt`` (``"json"`` or ``"csv"``)."""
     if fmt not in FORMATS:
         raise ParameterError(f"unknown table format {fmt!r}; expected one of {FORMATS}",
                              parameter="fmt")
     entries = _json_entries(text, source) if fmt == "json" else _csv_entries(text, source)
-    return _values_in_order(entries, tuple(names), source)
+    return _values_in_order(entries, tuple(names), source,
+                            None if units is None else tuple(units), notes)
 
 
 def table_structure(path: str | os.PathLike) -> str | None:
     """The ``"structure"`` string a wrapped JSON table carries, else ``None``."""
     try:
-        text = Path(path).read_text(encoding="utf-8-sig")
+        text = _text_of(path)
         if table_format(path, text) != "json":
             return None
-        data = json.loads(text)
-    except (OSError, UnicodeDecodeError, ValueError):
+        data = strict_loads(text, lambda message, line, column: ParameterTableError(
+            message, file=_source(path), line=line, column=column))
+    except ParameterTableError:
         return None
     s = data.get("structure") if isinstance(data, dict) else None
     return s if isinstance(s, str) else None
@@ -96,11 +163,11 @@ def _json_entries(text: str, source: str) -> list[tuple]:
     def pairs(items):
         return ("__pairs__", items)
 
-    try:
-        data = json.loads(text, object_pairs_hook=pairs)
-    except json.JSONDecodeError as exc:
-        raise ParameterTableError(f"not valid JSON: {exc.msg}", file=source, line=exc.lineno,
-                                  column=exc.colno) from None
+    def error(message, line, column):
+        return ParameterTableError(message.replace("invalid JSON", "not valid JSON"),
+                                   file=source, line=line, column=column)
+
+    data = strict_loads(text, error, object_pairs_hook=pairs)
     if not (isinstance(data, tuple) and data[0] == "__pairs__"):
         raise ParameterTableError("expected a JSON object {\"name\": value, ...}",
                                   file=source, line=1, column=1)
@@ -178,11 +245,25 @@ def _number(value, text: bool, name: str, source: str, line, column) -> float:
     return x
 
 
-def _values_in_order(entries, names: tuple[str, ...], source: str) -> np.ndarray:
+def _unit_factor(unit: str, kind: str | None, name: str, source, line, column) -> float:
+    """The SI factor of ``unit`` on parameter ``name`` of unit ``kind`` (``"m"``, ``"rad"``, or
+    ``None``: any length or angle unit)."""
+    allowed = {"m": LENGTH_UNITS, "rad": ANGLE_UNITS}.get(kind, LENGTH_UNITS | ANGLE_UNITS)
+    if unit not in allowed:
+        what = {"m": "a length", "rad": "an angle"}.get(kind, "a length or an angle")
+        raise ParameterTableError(f"unknown unit [{unit}]: {name} is {what}, in "
+                                  f"{', '.join(allowed)}", file=source, line=line,
+                                  column=column, parameter=name)
+    return allowed[unit]
+
+
+def _values_in_order(entries, names: tuple[str, ...], source: str, units=None,
+                     notes: list | None = None) -> np.ndarray:
     index = {n: i for i, n in enumerate(names)}
     values: list[float | None] = [None] * len(names)
     where: dict[str, int | None] = {}
-    for name, value, line, name_col, col, text in entries:
+    for given, value, line, name_col, col, text in entries:
+        name, unit = split_unit(given)
         if name not in index:
             close = difflib.get_close_matches(name, names, n=3)
             hint = f"; did you mean {', '.join(map(repr, close))}?" if close else ""
@@ -195,11 +276,22 @@ def _values_in_order(entries, names: tuple[str, ...], source: str) -> np.ndarray
                 "given twice" + (f" (first on line {first})" if first is not None else ""),
                 file=source, line=line, column=name_col, parameter=name)
         where[name] = line
-        values[index[name]] = _number(value, text, name, source, line, col)
+        factor = 1.0 if unit is None else _unit_factor(
+            unit, None if units is None else units[index[name]], name, source, line, name_col)
+        values[index[name]] = _number(value, text, given, source, line, col) * factor
     missing = [n for n, v in zip(names, values) if v is None]
+    frames = [n for n in missing if n.startswith(FRAME_PREFIXES)]
+    missing = [n for n in missing if n not in frames]
     if missing:
         raise ParameterTableError(f"missing {len(missing)} parameter(s): {', '.join(missing)}",
                                   file=source)
+    if frames:
+        for n in frames:
+            values[index[n]] = 0.0
+        if notes is not None:
+            notes.append(f"{source}: {', '.join(frames)} not given: zero (the "
+                         f"{' and '.join(sorted({n.split('_')[0] for n in frames}))} frame at "
+                         "identity)")
     return np.array(values, dtype=float)
 
 

@@ -37,8 +37,9 @@ from kinmodels.kinematics.chain import Chain
 #: under 1e-12 m on a 1 m tool, four orders inside the 1e-9 m round-trip requirement.
 GIMBAL_COSINE = 1e-3
 
-#: Effort (N or N m) and velocity (rad/s or m/s) written in each ``<limit>`` when none are
-#: given: URDF requires the attributes; kinematics ignores them.
+#: Effort (N or N m) and velocity (rad/s or m/s) written in each ``<limit>`` when the joint
+#: states none (a :class:`~kinmodels.io.chain_io.LimitedJoint` may): URDF requires the
+#: attributes; kinematics ignores them.
 DEFAULT_EFFORT = 0.0
 DEFAULT_VELOCITY = 0.0
 
@@ -188,8 +189,10 @@ def urdf_from_chain(chain: Chain, *, name: str, joint_names=None, limits=None,
         ET.SubElement(el, "child", link=links[i + 1])
         ET.SubElement(el, "axis", xyz="0 0 1")
         if lim is not None:
+            effort, velocity = getattr(joint, "effort", None), getattr(joint, "velocity", None)
             ET.SubElement(el, "limit", lower=_num(lim[0]), upper=_num(lim[1]),
-                          effort=_num(DEFAULT_EFFORT), velocity=_num(DEFAULT_VELOCITY))
+                          effort=_num(DEFAULT_EFFORT if effort is None else effort),
+                          velocity=_num(DEFAULT_VELOCITY if velocity is None else velocity))
         prev = frames[i]
 
     tool = _relative(prev, np.asarray(chain.tool))

@@ -14,11 +14,31 @@ names a joint and is not part of the tree.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from xml.parsers import expat
 from pathlib import Path
 
 from kinmodels.errors import URDFError
 
 __all__ = ["scan_urdf_xml", "check_urdf_tree"]
+
+
+def _refuse_declared_entities(path: Path) -> None:
+    """An entity declared in the DOCTYPE (``<!ENTITY nm "two">``, a name ``j&nm;``) is
+    expanded by Python's XML parser and kept as written by urdfdom: the same joint would have
+    two names, one here and one in Pinocchio's model."""
+    declared = []
+    parser = expat.ParserCreate()
+    parser.EntityDeclHandler = lambda name, *rest: declared.append(name)
+    try:
+        with open(path, "rb") as f:
+            parser.ParseFile(f)
+    except (expat.ExpatError, OSError):
+        return  # ET.parse reports it, with its line and column
+    if declared:
+        raise URDFError(f"{path}: declares the entity {declared[0]!r} in its DOCTYPE: the URDF "
+                        f"parser under Pinocchio (urdfdom) does not expand declared entities, "
+                        f"so a name holding &{declared[0]}; would read differently there and "
+                        "here; write its text in place of the entity")
 
 
 def scan_urdf_xml(path: Path) -> dict[str, dict]:
@@ -28,6 +48,7 @@ def scan_urdf_xml(path: Path) -> dict[str, dict]:
     (with its line and column), not a ``<robot>``, or links that are not a tree
     (:func:`check_urdf_tree`).
     """
+    _refuse_declared_entities(path)
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:

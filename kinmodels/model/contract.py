@@ -46,6 +46,7 @@ from kinmodels.kinematics.structure import (
     check_structure,
     kinds_of,
 )
+from kinmodels.model.contract_faults import count_disagreement
 from kinmodels.model.inputs import check_inputs
 
 UNITS = ("m", "rad", "1")
@@ -54,6 +55,12 @@ UNITS = ("m", "rad", "1")
 #: chains; near-singular geometries amplify it (DH's offset d ~ L/misalignment: 1e-4 rad costs
 #: ~4 digits), so 1e-9 allows 1e6 of it, the harness's own tolerance for "expresses".
 EXTRACTION_TOL = 1e-9
+#: An extraction that misses by more than this many times ``eps * P`` (``P`` the largest
+#: parameter, lengths over L, at least 1) is biased, not ill-conditioned: round-off in
+#: parameters of size P moves the pose by about ``eps * P``. DH and MDH on a UR10 whose axis 3
+#: is tilted by 1e-3 ... 1e-12 rad (P from 1e3 to 5e11) miss by 0.12 ... 0.9 times it; 1e3
+#: leaves room for longer chains' accumulated round-off.
+ROUNDOFF_ALLOWANCE = 1e3
 
 
 def extraction_check_readings(kinds: str, length: float) -> np.ndarray:
@@ -326,8 +333,7 @@ class Model(abc.ABC):
         params = np.asarray(self._from_screw(chain, structure))
         k = self.parameter_count(structure)
         if params.shape != (k,):
-            raise ModelContractError(f"returned shape {params.shape}, expected ({k},)",
-                                     model=self.name, method="from_screw")
+            raise count_disagreement(self, params, structure)
         if not np.all(np.isfinite(params)):
             names = self.parameter_names(structure)
             bad = int(np.flatnonzero(~np.isfinite(params))[0])
@@ -350,11 +356,21 @@ class Model(abc.ABC):
             units = self.parameter_units(structure)
             scale = np.array([1 / length if u == "m" else 1.0 for u in units])
             big = int(np.argmax(np.abs(params) * scale))
+            size = max(1.0, float(np.abs(params[big]) * scale[big]))
+            roundoff = float(np.finfo(float).eps) * size
+            largest = f"largest parameter {names[big]!r} = {params[big]:.3g}, L = {length:.3g}"
+            if misfit > ROUNDOFF_ALLOWANCE * roundoff:
+                why = (f"{misfit / roundoff:.3g} times the round-off of parameters this size "
+                       f"({largest}): the extraction is biased, its formulas miss the chain "
+                       "(a defect of the convention's from_screw, not this geometry's "
+                       "conditioning)")
+            else:
+                why = (f"the extraction is ill-conditioned here ({largest}: round-off of "
+                       f"parameters this size moves the pose by ~{roundoff:.1g} L)")
             raise ExtractionError(
                 f"model {self.name!r}: cannot express this geometry exactly: the extracted "
                 f"parameters reproduce the chain only to {misfit:.3g} L (tolerance "
-                f"{EXTRACTION_TOL:g} L); the extraction is ill-conditioned here (largest "
-                f"parameter {names[big]!r} = {params[big]:.3g}, L = {length:.3g})")
+                f"{EXTRACTION_TOL:g} L); {why}")
 
     def _parameters(self, structure: StructureLike) -> tuple[Parameter, ...]:
         return self._parameter_table(structure)[0]

@@ -22,7 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-from kinmodels.errors import ArgumentTypeError, ExtractionError, ParameterError, StructureError
+from kinmodels.errors import (
+    ArgumentTypeError,
+    ExtractionError,
+    ParameterError,
+    StructureError,
+)
 from kinmodels.io.chain_io import chain_from_json, chain_to_json
 from kinmodels.io.param_tables import table_text
 from kinmodels.kinematics.chain import SAME_ROBOT_TOLERANCE, Chain, forward_kinematics

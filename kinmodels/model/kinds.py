@@ -130,7 +130,7 @@ class PlaneContacts(ReadingKind):
 
     Each plane's unit normal is ``n = exp(hat(a u + b v)) n0`` about a reference ``n0`` (the
     plane the nominal robot's points of that plane fit best; ``u, v`` perpendicular to it), so
-    its unknowns ``plane{id}_a``, ``plane{id}_b`` (rad) and ``plane{id}_d`` (m) are zero and the
+    its unknowns ``plane_{id}_a``, ``plane_{id}_b`` (rad) and ``plane_{id}_d`` (m) are zero and the
     nominal offset at the start, and a small change of the plane is a small change of them."""
 
     name = "plane"
@@ -157,7 +157,7 @@ class PlaneContacts(ReadingKind):
                     "touches (more, spread over it, to locate it)", file=meas.source,
                     line=int(lines[0]) if len(lines) else None)
             centre = pts.mean(axis=0)
-            _, s, vt = np.linalg.svd(pts - centre)
+            _, s, vt = np.linalg.svd(pts - centre, full_matrices=False)  # no (N, N) U
             if s[1] <= self.COLLINEAR * max(s[0], 1e-300):
                 raise MeasurementFileError(f"the touches of plane {pid!r} lie on a line: they "
                                            "cannot orient the plane", file=meas.source)
@@ -170,7 +170,7 @@ class PlaneContacts(ReadingKind):
         return list(self.references)
 
     def unknowns(self):
-        return tuple((f"plane{pid}_{c}", "m" if c == "d" else "rad")
+        return tuple((f"plane_{pid}_{c}", "m" if c == "d" else "rad")
                      for pid in self._ids() for c in ("a", "b", "d"))
 
     def start(self) -> np.ndarray:

@@ -347,7 +347,8 @@ def test_changes_of_angles_wrap_and_an_overstated_noise_is_named(registry, puma)
     sim = _job(puma, count=40, test_count=0)
     result = _calibrated(registry.model("cpc"), puma, sim.measurements, sigma_position=0.05,
                          sigma_orientation=0.05, markers=MARKER)  # 50 mm for 0.05 mm drawn
-    assert any("larger than the real one" in d for d in result.diagnoses), result.diagnoses
+    assert any("the stated noise is" in d and "times what the readings show" in d
+               for d in result.diagnoses), result.diagnoses
 
 
 def test_a_marker_the_readings_do_not_have_is_refused(registry, puma):

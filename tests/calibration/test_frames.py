@@ -34,7 +34,7 @@ def test_a_camera_turned_on_the_flange_calibrates_without_moved_far_notes(camera
     # the instrument frame and the camera's pose are found, not folded into the robot
     dp, dr = pose_error(result.frame, sim.frame)
     assert dp < FRAME_TOLERANCE_M and dr < FRAME_TOLERANCE_RAD
-    turn = np.array([result.estimate(f"markercam_r{c}").value for c in "xyz"])
+    turn = np.array([result.estimate(f"marker_cam_r{c}").value for c in "xyz"])
     assert np.linalg.norm(turn - [0, 0, np.pi / 2]) < FRAME_TOLERANCE_RAD
     held = [e for e in result.estimates if e.kind == "frame" and e.status == "held"]
     assert held and all("frames-only fit's value" in e.note for e in held)
@@ -47,22 +47,22 @@ def test_stated_frames_and_markers_are_read_with_units_and_held_on_request(camer
     rep = tmp_path / "r.json"
     frame = "1500mm,-800mm,400mm,0.3,-0.2,2.1"
     res = CliRunner().invoke(main, ["calibrate", "cpc", "--robot", "ur10", "--measurements",
-                                    str(meas), "--sigma-position", "2mm",
-                                    "--sigma-orientation", "2mrad", "--frame", frame,
+                                    str(meas), "--position-noise", "2mm",
+                                    "--orientation-noise", "2mrad", "--frame", frame,
                                     "--marker", "cam=0,60mm,50mm,0,0,90deg",
-                                    "--fix", "markercam", "--json", str(rep)])
+                                    "--fix", "marker_cam", "--json", str(rep)])
     assert res.exit_code == 0, res.output
     data = json.loads(rep.read_text())
     est = {e["name"]: e for e in data["estimates"]}
-    assert est["markercam_y"]["status"] == "fixed" and est["markercam_y"]["value"] == 0.06
-    assert est["markercam_rz"]["value"] == pytest.approx(np.pi / 2)
+    assert est["marker_cam_y"]["status"] == "fixed" and est["marker_cam_y"]["value"] == 0.06
+    assert est["marker_cam_rz"]["value"] == pytest.approx(np.pi / 2)
     assert est["frame_x"]["nominal"] == pytest.approx(1.5)
     np.testing.assert_allclose(vector_from_pose(np.array(data["frame"])),
                                vector_from_pose(sim.frame), atol=FRAME_TOLERANCE_M)
     for bad, words in ((["--frame", "1,2,3"], "expected 6 comma-separated values"),
                        (["--frame", "0,0,0,0,0,90"], "more than two turns"),
                        (["--marker", "cam=1,2"], "expected ID=x,y,z"),
-                       (["--sigma-orientation", "4mrad", "--fix", "nothing"],
+                       (["--orientation-noise", "4mrad", "--fix", "nothing"],
                         "cannot fix 'nothing'")):
         res = CliRunner().invoke(main, ["calibrate", "cpc", "--robot", "ur10",
                                         "--measurements", str(meas), *bad])
@@ -85,7 +85,7 @@ def test_a_chain_from_a_head_camera_to_the_hand_calibrates(tmp_path):
     assert res.exit_code == 0, res.output
     rep = tmp_path / "r.json"
     res = runner.invoke(main, ["calibrate", "cpc", *common, "--measurements", str(meas),
-                               "--sigma-position", "0.5mm", "--sigma-orientation", "0.5mrad",
+                               "--position-noise", "0.5mm", "--orientation-noise", "0.5mrad",
                                "--json", str(rep)])
     assert res.exit_code == 0, res.output
     data = json.loads(rep.read_text())

@@ -82,7 +82,7 @@ def test_plane_contacts_calibrate_at_their_noise_with_the_scale_held(registry, f
     assert result.levels[0].held_out.position_rms > 10 * result.validation_after.position_rms
     assert any("do not fix the robot's scale" in d for d in result.diagnoses)
     # the planes are located; what contacts cannot see of the base is named
-    assert all(result.estimate(f"plane{k}_d").status == "identified" for k in "1234")
+    assert all(result.estimate(f"plane_{k}_d").status == "identified" for k in "1234")
     assert "frame_x" in result.held
     # the scale, with the marker never stated: distances between tip positions at other
     # readings, fitted against true. The size row holds the nominal robot's size, itself off
@@ -135,7 +135,7 @@ def test_a_third_party_reading_kind_is_a_plugin(registry, fixtures_dir, tmp_path
     plugin = str(fixtures_dir / "range_kind.py")
     res = CliRunner().invoke(main, ["--plugin", plugin, "calibrate", "cpc", "--robot",
                                     "puma560", "--measurements", str(path),
-                                    "--sigma-position", "0.05mm", "--marker",
+                                    "--position-noise", "0.05mm", "--marker",
                                     "1=50mm,0,100mm"])
     assert res.exit_code == 0, res.output
     assert "confirm the fit" in res.output

@@ -50,7 +50,7 @@ def test_exclude_outliers_on_the_command_line(registry, tmp_path):
     path = tmp_path / "job.csv"
     path.write_text(measurements_to_csv(meas))
     res = CliRunner().invoke(main, ["calibrate", "mdh", "--robot", "puma560", "--measurements",
-                                    str(path), "--sigma-position", "0.05mm", "--marker",
+                                    str(path), "--position-noise", "0.05mm", "--marker",
                                     "1=50mm,0,100mm", "--exclude-outliers", "5"])
     assert res.exit_code == 0, res.output
     assert "3 reading(s) beyond 5 sigma were left out" in res.output

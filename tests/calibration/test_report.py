@@ -99,3 +99,79 @@ def test_bad_requests_are_typed_errors(job, tmp_path):
     with pytest.raises(ReportError, match="training readings, the result has 60"):
         write_report(result, tmp_path / "r.md", model=model, measurements=other)
     assert not (tmp_path / "r.md").exists()
+
+
+def _parameter_rows(result, **kwargs):
+    from kinmodels.calibration.report import report_blocks
+
+    (table,) = [b for b in report_blocks(result, **kwargs) if b[0] == "table"
+                and b[1][0] == "unknown"]
+    return {row[0]: row for row in table[2]}
+
+
+def test_nominal_zeros_blurred_by_round_off_print_as_zero(job):
+    _, _, result = job
+    rows = _parameter_rows(result)
+    nominal = {e.name: e.nominal for e in result.estimates}
+    # the DH nominal of the PUMA 560 has tool angles of -1.9e-16 rad and -0.0 rad
+    assert 0 < abs(nominal["tool_rx"]) < 1e-15 and rows["tool_rx"][2] == "0"
+    assert rows["tool_ry"][2] == "0"
+    for name, row in rows.items():
+        assert not row[2].startswith("-0"), (name, row[2])
+        # a nonzero nominal prints in at most 5 digits with no exponent of round-off size
+        assert not re.search(r"e-(1\d|[2-9]\d)$", row[2]), (name, row[2])
+    # a real nominal value is left as it is: the PUMA's a2 is 431.8 mm
+    assert rows["a2"][2] == f"{nominal['a2'] * 1e3:.5g}" and nominal["a2"] > 0.4
+
+
+def test_reports_state_their_provenance(job, tmp_path):
+    from kinmodels.io.provenance import provenance_record
+
+    model, meas, result = job
+    readings = tmp_path / "readings.csv"
+    readings.write_text("q1,q2\n0,1\n")
+    argv = ["kinmodels", "calibrate", "dh", "--measurements", str(readings), "--robot",
+            "puma560", "--report", "r.md"]
+    prov = provenance_record(argv, {"--measurements": readings, "--validate": None},
+                             robot="puma560", model="dh", date="2026-12-21T03:30:00Z")
+    import hashlib
+
+    digest = hashlib.sha256(readings.read_bytes()).hexdigest()
+    md = tmp_path / "r.md"
+    write_report(result, md, provenance=prov)
+    text = md.read_text()
+    assert "## Provenance" in text
+    assert f"| command | {prov.command} |" in text
+    assert f"| input --measurements | {readings} (sha256 {digest}, 10 bytes) |" in text
+    for line in ("| robot | puma560 |", "| model | dh |", "| date (UTC) | 2026-12-21T03:30:00Z |",
+                 f"| kinmodels | {prov.version} |"):
+        assert line in text
+    html_path = tmp_path / "r.html"
+    write_report(result, html_path, provenance=prov.to_dict())  # the record as JSON data too
+    page = html_path.read_text()
+    assert f"<td>input --measurements</td><td>{readings} (sha256 {digest}, 10 bytes)</td>" in page
+    assert "<td>date (UTC)</td><td>2026-12-21T03:30:00Z</td>" in page
+
+
+#: A position error of 1e306 m is a finite float that no figure can plot: in mm it overflows.
+OVERFLOWING_ERROR = 1e306
+
+
+@pytest.mark.parametrize("suffix", [".html", ".md"])
+def test_a_report_with_an_infinite_residual_is_written_naming_it(job, tmp_path, suffix):
+    import dataclasses
+
+    model, measurements, result = job
+    before, after = (np.array(e, float) for e in result.reading_errors["identification"])
+    before[2], after[4], after[6] = np.inf, np.inf, OVERFLOWING_ERROR
+    broken = dataclasses.replace(result, reading_errors={**result.reading_errors,
+                                                         "identification": (before, after)})
+    path = tmp_path / f"report{suffix}"
+    written = write_report(broken, path, model=model, measurements=measurements)
+    assert path in written
+    text = path.read_text()
+    assert "identification, before: 1 reading(s) with a non-finite position error " \
+           "(readings 3)" in text
+    assert "identification, after: 2 reading(s) with a non-finite position error " \
+           "(readings 5, 7)" in text
+    assert text.count("non-finite position error") == 2  # the held-out set is finite

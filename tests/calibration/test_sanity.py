@@ -114,7 +114,7 @@ def test_the_command_line_exits_2_naming_the_unit_and_writes_nothing(camera_job,
     path.write_text(measurements_to_csv(_scaled(sim.measurements, x=1e3, y=1e3, z=1e3)))
     out, rep = tmp_path / "cal.json", tmp_path / "result.json"
     res = CliRunner().invoke(main, ["calibrate", "cpc", "--robot", "ur10", "--measurements",
-                                    str(path), "--sigma-position", "2mm", "-o", str(out),
+                                    str(path), "--position-noise", "2mm", "-o", str(out),
                                     "--json", str(rep)])
     assert res.exit_code == 2 and "millimetres? write x[mm]" in res.output, res.output
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mm.csv"]

@@ -72,7 +72,7 @@ def test_compare_and_select_on_the_command_line(camera_job, tmp_path):
     out = tmp_path / "sel.json"
     runner = CliRunner()
     res = runner.invoke(main, ["compare", "mdh", "cpc", "--robot", "ur10", "--measurements",
-                               str(meas), "--sigma-position", "2mm", "--sigma-orientation",
+                               str(meas), "--position-noise", "2mm", "--orientation-noise",
                                "2mrad", "--json", str(out)])
     assert res.exit_code == 0, res.output
     data = json.loads(out.read_text())
@@ -80,7 +80,7 @@ def test_compare_and_select_on_the_command_line(camera_job, tmp_path):
                                                         "cpc"]
     assert data["chosen"] in ("mdh", "cpc") and "one standard error" in data["rule"]
     res = runner.invoke(main, ["calibrate", "cpc", "--robot", "ur10", "--measurements",
-                               str(meas), "--sigma-position", "2mm", "--sigma-orientation",
+                               str(meas), "--position-noise", "2mm", "--orientation-noise",
                                "2mrad", "--select"])
     assert res.exit_code == 0, res.output
     assert "5-fold cross-validated" in res.output and "chosen: cpc" in res.output
@@ -100,7 +100,7 @@ def test_compare_computes_the_torques_a_model_of_compliance_needs(registry, tmp_
     meas = tmp_path / "ur5.csv"
     meas.write_text(measurements_to_csv(sim.measurements))
     res = CliRunner().invoke(main, ["compare", "mdh", "mdh+compliance", "--robot", "ur5",
-                                    "--measurements", str(meas), "--sigma-position", "0.1mm",
-                                    "--sigma-orientation", "0.1mrad", "--kfold", "3"])
+                                    "--measurements", str(meas), "--position-noise", "0.1mm",
+                                    "--orientation-noise", "0.1mrad", "--kfold", "3"])
     assert res.exit_code == 0, res.output
     assert "mdh+com" in res.output and "chosen: " in res.output

@@ -133,3 +133,13 @@ def test_options_that_cannot_apply_are_refused_not_dropped(registry, tmp_path):
         res = runner.invoke(main, base + extra)
         assert res.exit_code == 2 and words in res.output, (extra, res.output)
     assert not list(tmp_path.iterdir())
+
+
+def test_a_simulation_larger_than_the_machine_is_refused_before_drawing(registry):
+    """Called from Python (the command line checks the same before it calls), a billion
+    readings were a 2.7 TiB allocation and a MemoryError."""
+    from kinmodels.calibration.simulate import simulate
+    from kinmodels.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="readings would need about .* of memory"):
+        simulate(registry.robot("puma560").chain(), count=10**9)

@@ -149,7 +149,7 @@ def test_the_solver_budget_from_the_command_line_to_the_result(puma_job, tmp_pat
     path = tmp_path / "job.csv"
     path.write_text(measurements_to_csv(meas))
     base = ["calibrate", "dh", "--robot", "puma560", "--measurements", str(path),
-            "--sigma-position", "0.05mm", "--marker", "t=50mm,0,100mm"]
+            "--position-noise", "0.05mm", "--marker", "t=50mm,0,100mm"]
     runner = CliRunner()
     for option in ("--max-nfev", "--max-evaluations"):  # the former name still works
         out = tmp_path / f"{option}.json"

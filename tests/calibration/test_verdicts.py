@@ -80,8 +80,8 @@ def test_baselines_reach_the_terminal_the_json_and_the_report(camera_job, tmp_pa
     meas.write_text(measurements_to_csv(sim.measurements))
     rep, report = tmp_path / "r.json", tmp_path / "r.md"
     res = CliRunner().invoke(main, ["calibrate", "mdh", "--robot", "ur10", "--measurements",
-                                    str(meas), "--sigma-position", "2mm",
-                                    "--sigma-orientation", "2mrad", "--json", str(rep),
+                                    str(meas), "--position-noise", "2mm",
+                                    "--orientation-noise", "2mrad", "--json", str(rep),
                                     "--report", str(report)])
     assert res.exit_code == 0, res.output
     assert "frames only" in res.output and "joint offsets" in res.output
@@ -101,7 +101,7 @@ def test_gates_exit_1_and_keep_the_evidence_not_the_robot(camera_job, tmp_path):
     meas.write_text(measurements_to_csv(sim.measurements))
     out, rep = tmp_path / "cal.json", tmp_path / "r.json"
     base = ["calibrate", "mdh", "--robot", "ur10", "--measurements", str(meas),
-            "--sigma-position", "2mm", "--sigma-orientation", "2mrad", "-o", str(out),
+            "--position-noise", "2mm", "--orientation-noise", "2mrad", "-o", str(out),
             "--json", str(rep)]
     runner = CliRunner()
     report = tmp_path / "r.md"
@@ -135,8 +135,8 @@ def test_a_gate_without_held_out_readings_cross_validates(camera_job, tmp_path):
     meas.write_text(measurements_to_csv(sim.measurements))
     rep = tmp_path / "r.json"
     res = CliRunner().invoke(main, ["calibrate", "mdh", "--robot", "ur10", "--measurements",
-                                    str(meas), "--sigma-position", "2mm",
-                                    "--sigma-orientation", "2mrad", "--fail-above", "2",
+                                    str(meas), "--position-noise", "2mm",
+                                    "--orientation-noise", "2mrad", "--fail-above", "2",
                                     "--json", str(rep)])
     assert res.exit_code == 0, res.output
     data = _strict(rep.read_text())

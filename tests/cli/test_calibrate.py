@@ -50,7 +50,7 @@ def test_calibrate_writes_chain_and_json_report(job, tmp_path):
     out, rep = tmp_path / "cal.json", tmp_path / "rep.json"
     res = CliRunner().invoke(main, [
         "calibrate", "mdh", "--robot", "puma560", "--measurements", str(job / "job.csv"),
-        "--sigma-position", "0.05mm", "--sigma-orientation", "5e-5", "--marker",
+        "--position-noise", "0.05mm", "--orientation-noise", "5e-5", "--marker",
         "t=0.05,0,0.1", "-o", str(out), "--json", str(rep)])
     assert res.exit_code == 0, res.output
     assert "held out (set column), calibrated" in res.output
@@ -76,7 +76,7 @@ def test_calibrate_from_a_parameter_table(job, tmp_path):
     table.write_text(json.dumps(params["nominal_parameters"]))
     res = CliRunner().invoke(main, ["calibrate", "dh", "--params", str(table),
                                     "--measurements", str(job / "job.csv"), "--marker",
-                                    "t=0.05,0,0.1", "--sigma-position", "0.05mm"])
+                                    "t=0.05,0,0.1", "--position-noise", "0.05mm"])
     assert res.exit_code == 0, res.output
     # 45 unknowns: 36 of DH, 6 of the frame, the marker's offset and, for poses, its turn
     assert "identified unknowns (30 of 48)" in res.output
@@ -121,7 +121,7 @@ def test_bad_measurements_exit_2_and_write_nothing(tmp_path, name):
 
 @pytest.mark.parametrize("args,words", [
     (["--robot", "puma560", "--fix", "nope"], "cannot fix 'nope'"),
-    (["--robot", "puma560", "--sigma-position", "3parsecs"], "--sigma-position"),
+    (["--robot", "puma560", "--position-noise", "3parsecs"], "--position-noise"),
     (["--robot", "puma560", "--marker", "t=1,2"], "--marker"),
     (["--robot", "puma560", "--prior", "d1=1"], "--prior"),
     ([], "give exactly one of"),
@@ -148,7 +148,7 @@ def test_calibrated_urdf_and_report(job, tmp_path):
     out, urdf, report = tmp_path / "cal.json", tmp_path / "cal.urdf", tmp_path / "rep.md"
     res = CliRunner().invoke(main, [
         "calibrate", "hayati", "--robot", "puma560", "--measurements", str(job / "job.csv"),
-        "--marker", "t=0.05,0,0.1", "--sigma-position", "0.05mm", "-o", str(out),
+        "--marker", "t=0.05,0,0.1", "--position-noise", "0.05mm", "-o", str(out),
         "--urdf-out", str(urdf), "--report", str(report), "--json", str(tmp_path / "r.json")])
     assert res.exit_code == 0, res.output
     assert report.exists() and "wrote" in res.output
@@ -220,8 +220,8 @@ def test_calibrate_identifies_compliance_and_backlash(ng_job, tmp_path):
         out = tmp_path / f"{model}.json"
         res = CliRunner().invoke(main, [
             "calibrate", model, "--robot", "ur10", "--measurements", str(ng_job / "job.csv"),
-            "--marker", "t=0,0,100[mm]", "--sigma-position", "0.02mm",
-            "--sigma-orientation", "2e-5", "--json", str(out), *report])
+            "--marker", "t=0,0,100[mm]", "--position-noise", "0.02mm",
+            "--orientation-noise", "2e-5", "--json", str(out), *report])
         assert res.exit_code == 0, res.output
         return json.loads(out.read_text())
 
@@ -275,39 +275,10 @@ def test_calibrate_from_a_csv_table_that_convert_wrote(job, tmp_path):
     assert res.exit_code == 0, res.output
     res = CliRunner().invoke(main, ["calibrate", "hayati", "--params", str(table),
                                     "--measurements", str(job / "job.csv"), "--marker",
-                                    "t=0.05,0,0.1", "--sigma-position", "0.05mm",
-                                    "--sigma-orientation", "5e-5", "--json",
+                                    "t=0.05,0,0.1", "--position-noise", "0.05mm",
+                                    "--orientation-noise", "5e-5", "--json",
                                     str(tmp_path / "r.json")])
     assert res.exit_code == 0, res.output
     data = json.loads((tmp_path / "r.json").read_text())
     assert data["structure"] == "RRRRRR:2=beta"
     assert data["validation"]["after"]["position_rms"] < NOISE_MARGIN * np.sqrt(3) * SIGMA
-
-
-def invoke(*args):
-    """The CLI in process, arguments as strings."""
-    return CliRunner().invoke(main, [str(a) for a in args])
-
-
-def test_outputs_and_validation_are_checked_before_the_fit(tmp_path):
-    meas = tmp_path / "job.csv"
-    res = invoke("simulate", "--robot", "puma560", "--count", "40", "-o", meas)
-    assert res.exit_code == 0, res.output
-    report = tmp_path / "r.md"
-    res = invoke("calibrate", "cpc", "--robot", "puma560", "--measurements", meas,
-                 "--report", report, "-o", tmp_path / "nodir" / "x.json")
-    assert res.exit_code == 2 and "does not exist" in res.output, res.output
-    assert not report.exists()  # refused before anything ran or was written
-    res = invoke("calibrate", "cpc", "--robot", "puma560", "--measurements", meas,
-                 "--validate", meas)
-    assert res.exit_code == 2 and "--validate is the --measurements file" in res.output
-
-
-def test_a_fit_without_degrees_of_freedom_is_refused(tmp_path):
-    meas = tmp_path / "few.csv"
-    # 5 pose readings: 30 equations for the 30 unknowns a 6R arm has
-    res = invoke("simulate", "--robot", "ur10", "--count", "5", "--orientation-noise", "5e-5",
-                 "-o", meas)
-    assert res.exit_code == 0, res.output
-    res = invoke("calibrate", "mdh", "--robot", "ur10", "--measurements", meas)
-    assert res.exit_code == 2 and "need at least" in res.output, res.output

@@ -42,7 +42,7 @@ def test_dh_table_to_cpc_to_urdf_and_back(tmp_path, registry):
     res = invoke("convert", "--from", "cpc", "--params", tmp_path / "cpc.csv", "--structure",
                  "RRRRRR", "--to", "urdf", "-o", tmp_path / "ur10.urdf")
     assert res.exit_code == 0, res.output
-    res = invoke("convert", "--from-urdf", tmp_path / "ur10.urdf", "--tip", "tool", "--to",
+    res = invoke("convert", "--urdf", tmp_path / "ur10.urdf", "--tip", "tool", "--to",
                  "chain", "-o", tmp_path / "ur10.json")
     assert res.exit_code == 0, res.output
     back = load_chain(tmp_path / "ur10.json")
@@ -138,8 +138,8 @@ def test_bad_tables_exit_2_and_write_nothing(tmp_path, table, args, message):
     (["--robot", "ur10", "--structure", "RRRRRR", "--to", "cpc"], "--structure describes"),
     (["--robot", "ur10", "--to", "nosuch"], "unknown model 'nosuch'"),
     (["--robot", "ur10", "--to", "chain", "--format", "csv"], "--format csv"),
-    (["--from-urdf", "absent.urdf", "--tip", "tool", "--to", "dh"], "no such URDF"),
-    (["--from-urdf", "absent.urdf", "--to", "dh"], "--tip"),
+    (["--urdf", "absent.urdf", "--tip", "tool", "--to", "dh"], "no such URDF"),
+    (["--urdf", "absent.urdf", "--to", "dh"], "--tip"),
     (["--robot", "ur10", "--tip", "tool", "--to", "dh"], "--tip goes with"),
     (["--chain", "absent.json", "--to", "dh"], "absent.json"),
 ])
@@ -192,3 +192,33 @@ def test_urdf_of_a_catalogue_robot_carries_its_joint_limits(tmp_path):
     names = [f"j{i}" for i in range(1, 8)] if 'name="j1"' in out.read_text() else \
         list(BY_NAME["panda"].chain().names)
     np.testing.assert_allclose(urdf_joint_limits(out, names), BY_NAME["panda"].joint_limits())
+
+
+def test_a_table_converts_to_a_urdf_of_one_dof_revolute_joints(tmp_path):
+    import pinocchio as pin
+
+    table, urdf = tmp_path / "p.json", tmp_path / "p.urdf"
+    assert invoke("convert", "--robot", "puma560", "--to", "dh", "-o", table).exit_code == 0
+    res = invoke("convert", "--from", "dh", "--params", table, "--to", "urdf", "-o", urdf)
+    assert res.exit_code == 0, res.output
+    assert "no limits stated" in res.output and "continuous" not in urdf.read_text()
+    model = pin.buildModelFromUrdf(str(urdf))
+    assert (model.nq, model.nv) == (6, 6)  # not 12: no continuous (cos, sin) joints
+
+
+@pytest.mark.parametrize("source", [("--robot", "ur5"), ("--urdf", None)])
+def test_a_urdf_source_is_written_back_into_its_own_urdf(tmp_path, source):
+    import xml.etree.ElementTree as ET
+
+    from kinmodels.robots import BY_NAME
+
+    nominal = BY_NAME["ur5"].urdf_path()
+    args = source if source[1] else ("--urdf", nominal, "--tip", "tool0")
+    out = tmp_path / "u.urdf"
+    res = invoke("convert", *args, "--to", "urdf", "-o", out)
+    assert res.exit_code == 0, res.output
+    before, after = ET.parse(nominal).getroot(), ET.parse(out).getroot()
+    assert [(e.tag, e.get("name")) for e in after] == [(e.tag, e.get("name")) for e in before]
+    assert len(list(after.iter("visual"))) == len(list(before.iter("visual"))) > 0
+    for a, b in zip(before.iter("limit"), after.iter("limit")):
+        assert a.attrib == b.attrib

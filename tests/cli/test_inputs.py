@@ -5,13 +5,14 @@ configurations feed `simulate --configurations`."""
 from __future__ import annotations
 
 import json
+import math
 import re
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from kinmodels.cli.inputs import read_configurations
+from kinmodels.cli.files import read_configurations
 from kinmodels.cli.main import main
 from kinmodels.errors import MeasurementFileError
 from kinmodels.io.chain_io import load_chain
@@ -54,7 +55,7 @@ def test_non_finite_and_negative_numbers_exit_2_and_write_nothing(tmp_path, args
     (["--prior", "d1=nan,1"], "--prior"),
     (["--prior", "d1=0.6,inf"], "--prior"),
     (["--payload", "inf,0,0,0"], "--payload"),
-    (["--sigma-orientation", "nan"], "--sigma-orientation"),
+    (["--orientation-noise", "nan"], "--orientation-noise"),
     (["--max-evaluations", "0"], "--max-evaluations"),
 ])
 def test_calibrate_refuses_non_finite_options(job, tmp_path, args, words):
@@ -164,9 +165,11 @@ def test_pose_angles_are_radians_or_each_united():
 
 
 @pytest.mark.parametrize("text, words", [
-    ("1.5,-0.8,400mm,0,0,0", "the lengths 1.5, -0.8 have no unit while 400mm has one: in "
+    ("400mm,1.5,-0.8,0,0,0", "the lengths 1.5, -0.8 have no unit while 400mm has one: in "
                              "metres or in mm?"),
-    ("0,0,0,0.3,-0.2,90deg", "the angles 0.3, -0.2 have no unit while 90deg has one: in "
+    ("1.5,400mm,-0.8,0,0,0", "the lengths 1.5, -0.8 have no unit while 400mm has one: in "
+                             "metres or in mm?"),
+    ("0,0,0,90deg,0.3,-0.2", "the angles 0.3, -0.2 have no unit while 90deg has one: in "
                              "radians or in deg?"),
 ])
 def test_a_group_mixing_bare_and_united_values_is_refused(text, words):
@@ -185,4 +188,46 @@ def test_marker_group_unit_and_per_value_units_do_not_mix():
     with pytest.raises(KinmodelsCLIError, match=r"\[mm\] and units on the values"):
         parse_markers(["t=50mm,0,100[mm]"])
     with pytest.raises(KinmodelsCLIError, match="have no unit while"):
-        parse_markers(["cam=0,60,50mm,0,0,90deg"])
+        parse_markers(["cam=0,60mm,50,0,0,90deg"])
+
+
+# ----------------------------------------------------------------------------- parameter tables
+def test_a_table_without_base_and_tool_with_units_converts(cli, tmp_path):
+    full = tmp_path / "dh.json"
+    assert cli("convert", "--robot", "puma560", "--to", "dh", "-o", full).exit_code == 0
+    table = json.loads(full.read_text())
+    lengths = {k for k in table if k[0] in "ad" and not k.startswith("alpha")}
+    short = {(f"{k}[mm]" if k in lengths else f"{k}[deg]" if k.startswith("alpha") else k):
+             (v * 1e3 if k in lengths else math.degrees(v) if k.startswith("alpha") else v)
+             for k, v in table.items() if not k.startswith(("base_", "tool_"))}
+    (tmp_path / "short.json").write_text(json.dumps(short))
+    out = cli("convert", "--from", "dh", "--params", tmp_path / "short.json", "--to", "mdh",
+              "-o", tmp_path / "mdh.json")
+    assert out.exit_code == 0, out.output
+    short["a_2[mm]"] = short.pop("a2[mm]")
+    (tmp_path / "bad.json").write_text(json.dumps(short))
+    out = cli("convert", "--from", "dh", "--params", tmp_path / "bad.json", "--to", "mdh",
+              "-o", tmp_path / "mdh2.json")
+    assert out.exit_code == 2
+    assert "unknown a_2 (did you mean 'a2'?); missing a2 (against RRRRRR)" in out.stderr
+    assert "give --structure (joint kinds" not in out.stderr
+
+
+@pytest.mark.parametrize("args", [
+    ["simulate", "--robot", "puma560", "--count", "5", "-o", "{loop}"],
+    ["simulate", "--robot", "puma560", "--count", "5", "-o", "{dir}/s.csv",
+     "--configurations", "{loop}"],
+    ["calibrate", "dh", "--robot", "puma560", "--measurements", "{job}/job.csv", "-o",
+     "{loop}"],
+    ["calibrate", "dh", "--robot", "puma560", "--measurements", "{job}/job.csv", "--json",
+     "{loop}"],
+    ["convert", "--robot", "puma560", "--to", "dh", "-o", "{loop}"],
+    ["plan", "dh", "--robot", "puma560", "-k", "6", "-o", "{loop}"],
+])
+def test_a_symlink_loop_as_a_path_is_named_not_a_traceback(cli, job, tmp_path, args):
+    loop = tmp_path / "loop"
+    loop.symlink_to("loop")  # Path.resolve raised RuntimeError("Symlink loop") before
+    res = cli(*[a.format(loop=loop, dir=tmp_path, job=job) for a in args])
+    assert res.exit_code == 2, res.output
+    assert f"{loop}" in res.output and "symbolic link" in res.output, res.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["loop"]

@@ -68,7 +68,10 @@ def test_export_replaces_a_chain_file_even_the_one_read(cli, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["robot.json"]
 
 
-@pytest.mark.parametrize("content", [b"import kinmodels\n", b"", b"\xff\xfe", b'{"a": 1}'])
+@pytest.mark.parametrize("content", [
+    b"import kinmodels\n", b"", b"\xff\xfe", b'{"a": 1}',
+    # a conformance report: its counterexamples embed chains, its own schema is another
+    b'{"schema": "kinmodels.conformance", "models": [{"chain": {"schema": "kinmodels.chain"}}]}'])
 def test_export_leaves_any_other_existing_file_alone(cli, tmp_path, content):
     path = tmp_path / "my_model.py"
     path.write_bytes(content)
@@ -127,9 +130,10 @@ def test_export_replaces_a_hand_written_chain_file_with_non_ascii_names(cli, tmp
     path = tmp_path / "robot.json"
     assert cli("export", "ur5", "-o", path).exit_code == 0
     doc = json.loads(path.read_text())
-    doc = {"joints": [dict(j, name="Gelenk-ä" * 300 + str(i)) for i, j in
+    # names of 249 characters, under a chain file's limit on a name (256)
+    doc = {"joints": [dict(j, name="Gelenk-ä" * 31 + str(i)) for i, j in
                       enumerate(doc["joints"])], **{k: v for k, v in doc.items() if k != "joints"}}
-    path.write_text(json.dumps(doc, ensure_ascii=False))  # "schema" after 4 kB of names
+    path.write_text(json.dumps(doc, ensure_ascii=False))  # "schema" after 1.7 kB of names
     assert load_chain(path).n == 6
     out = cli("export", "puma560", "-o", path)
     assert out.exit_code == 0, out.output

@@ -95,7 +95,7 @@ def test_simulate(run_cli, tmp_path):
 
 def test_calibrate(run_cli, puma_job, tmp_path):
     out = run_cli("calibrate", "dh", "--robot", "puma560", "--measurements", puma_job,
-                  "--sigma-position", "0.05mm", "--sigma-orientation", "0.05mrad",
+                  "--position-noise", "0.05mm", "--orientation-noise", "0.05mrad",
                   "-o", tmp_path / "cal.json", "--json", tmp_path / "r.json")
     assert out.returncode == 0, out.stderr
     assert load_chain(tmp_path / "cal.json").structure == "RRRRRR"
@@ -104,7 +104,7 @@ def test_calibrate(run_cli, puma_job, tmp_path):
 
 def test_compare(run_cli, puma_job):
     out = run_cli("compare", "dh", "mdh", "--robot", "puma560", "--measurements", puma_job,
-                  "--sigma-position", "0.05mm", "--sigma-orientation", "0.05mrad",
+                  "--position-noise", "0.05mm", "--orientation-noise", "0.05mrad",
                   "--kfold", "2")
     assert out.returncode == 0, out.stderr
     assert "chosen: " in out.stdout

@@ -4,6 +4,7 @@ tests/cli/test_smoke.py)."""
 
 import json
 import math
+import re
 import tomllib
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -61,7 +62,12 @@ def test_fail_under_and_requirements_exit_1_and_junit_agrees(cli, tmp_path):
     suite, cases = _junit_cases(tmp_path / "k.xml")
     assert int(suite.get("failures")) == 0
     case = next(c for c in cases.values() if "failing geometry" in c.find("system-out").text)
-    assert "replay: kinmodels conform dh --chain" in case.find("system-out").text
+    # no chain file was saved: the replay says how to get one, never a literal FILE
+    text = case.find("system-out").text
+    assert ("replay: add --save-counterexamples DIR to write this geometry to "
+            "DIR/dh--proportionality--special.json, then run kinmodels conform dh --chain "
+            "DIR/dh--proportionality--special.json --property proportionality") in text
+    assert " FILE" not in text
     req = cli("conform", "poe", *FAST, "--require", "completeness=1")
     assert req.exit_code == 0
 
@@ -219,6 +225,85 @@ def test_counterexamples_carry_their_geometry_and_replay(cli, tmp_path):
     assert again["family"] == "chain" and again["total"] >= 1 and again["passed"] == 0
 
 
+LOOSE_PLUGIN = """
+from kinmodels import hookimpl
+from kinmodels.plugins.dh import DH
+
+class LooseDH(DH):
+    name = "loose_dh"
+
+@hookimpl
+def register_models(register):
+    register(LooseDH())
+"""
+
+
+def test_a_printed_replay_runs_as_printed_for_a_loose_plugin_file(cli, tmp_path):
+    import shlex
+
+    plugin = tmp_path / "loose plugin.py"  # a space: the hint is quoted for a shell
+    plugin.write_text(LOOSE_PLUGIN)
+    run = ("conform", plugin, "--samples", "2", "--family", "special", "--property",
+           "proportionality")
+    out = cli(*run, "--json", tmp_path / "r.json")
+    assert out.exit_code == 0, out.output
+    (cell,) = json.loads((tmp_path / "r.json").read_text())["models"][0]["cells"]
+    hint = cell["geometry"]["replay_hint"]
+    assert cell["geometry"]["replay"] is None and "FILE" not in hint
+    assert hint.startswith("add --save-counterexamples DIR to write this geometry to "
+                           "DIR/loose_dh--proportionality--special.json, then run ")
+    assert f"--plugin {shlex.quote(str(plugin))} conform loose_dh" in hint
+    assert "replay: add --save-counterexamples DIR" in out.stdout
+    # as the hint says: the same run with --save-counterexamples, then its printed replay
+    folder = tmp_path / "cx"
+    saved = cli(*run, "--save-counterexamples", folder, "--json", tmp_path / "s.json")
+    assert saved.exit_code == 0, saved.output
+    (cell,) = json.loads((tmp_path / "s.json").read_text())["models"][0]["cells"]
+    chain = folder / "loose_dh--proportionality--special.json"
+    printed = cell["geometry"]["replay"]
+    assert printed == shlex.join(["kinmodels", "--plugin", str(plugin), "conform", "loose_dh",
+                                  "--chain", str(chain), "--property", "proportionality"])
+    assert f"replay: {printed}" in " ".join(saved.stdout.split())
+    argv = shlex.split(printed)
+    assert argv[0] == "kinmodels" and cell["geometry"]["replay_argv"] == argv
+    replay = cli(*argv[1:], "--json", tmp_path / "again.json")
+    assert replay.exit_code == 0, replay.output
+    (again,) = json.loads((tmp_path / "again.json").read_text())["models"][0]["cells"]
+    # the counterexample, replayed: the same model fails on that geometry again
+    assert (again["model"], again["family"]) == ("loose_dh", "chain")
+    assert again["total"] >= 1 and again["passed"] == 0
+
+
+def test_the_reports_state_their_provenance(cli, tmp_path):
+    import hashlib
+
+    chain = tmp_path / "puma.json"
+    assert cli("export", "puma560", "-o", chain).exit_code == 0
+    md = tmp_path / "c.md"
+    out = cli("conform", "poe", "--chain", chain, "--samples", "1", "--property",
+              "completeness", "--json", tmp_path / "r.json", "--junitxml", tmp_path / "j.xml",
+              "--markdown", md)
+    assert out.exit_code == 0, out.output
+    digest = hashlib.sha256(chain.read_bytes()).hexdigest()
+    prov = json.loads((tmp_path / "r.json").read_text())["provenance"]
+    assert prov["argv"] == ["kinmodels", "conform", "poe", "--chain", str(chain), "--samples",
+                            "1", "--property", "completeness", "--json", str(tmp_path / "r.json"),
+                            "--junitxml", str(tmp_path / "j.xml"), "--markdown", str(md)]
+    assert prov["inputs"] == [{"option": "--chain", "path": str(chain), "sha256": digest,
+                               "size": chain.stat().st_size}]
+    assert prov["model"] == ["poe"] and prov["kinmodels_version"]
+    assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", prov["date"])
+    suite, _ = _junit_cases(tmp_path / "j.xml")
+    props = {p.get("name"): p.get("value") for p in suite.find("properties")}
+    assert props["provenance.command"] == prov["command"]
+    assert props["provenance.input.0.sha256"] == digest
+    assert props["provenance.date"] == prov["date"]
+    text = md.read_text()
+    assert f"Measured by `{prov['command']}` (kinmodels {prov['kinmodels_version']}, " \
+           f"{prov['date']}; models: poe" in text
+    assert f"- `{chain}` (--chain, SHA-256 `{digest}`" in text
+
+
 def test_progress_knows_its_total_on_a_terminal():
     import io
 
@@ -269,3 +354,17 @@ def test_the_report_says_how_the_jacobian_was_differentiated(cli, tmp_path):
     assert "Jacobian: central in 2 check(s) (central differences:" in out.stdout
     (model,) = json.loads((tmp_path / "r.json").read_text())["models"]
     assert model["cells"][0]["extra"]["jacobian_methods"] == {"central": 2}
+
+
+def test_the_provenance_keeps_the_groups_plugin_option(cli, fixtures_dir, tmp_path):
+    import hashlib
+
+    plugin = fixtures_dir / "conformance_models.py"
+    out = cli("--plugin", plugin, "conform", "dh_no_offsets", "--samples", "1", "--family",
+              "generic", "--property", "equivalence", "--json", tmp_path / "r.json")
+    assert out.exit_code == 0, out.output
+    prov = json.loads((tmp_path / "r.json").read_text())["provenance"]
+    assert prov["argv"][:5] == ["kinmodels", "--plugin", str(plugin), "conform", "dh_no_offsets"]
+    assert prov["inputs"] == [{"option": "--plugin", "path": str(plugin),
+                               "sha256": hashlib.sha256(plugin.read_bytes()).hexdigest(),
+                               "size": plugin.stat().st_size}]

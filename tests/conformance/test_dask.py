@@ -13,7 +13,7 @@ distributed = pytest.importorskip("distributed")
 def _request(path, **settings):
     return ConformRequest(targets=["poe", "mdh"], samples=2, families=["special"],
                           properties=["completeness", "proportionality"], json_path=str(path),
-                          command="kinmodels conform poe mdh", **settings)
+                          argv=["kinmodels", "conform", "poe", "mdh"], **settings)
 
 
 def test_a_dask_sweep_gives_the_same_report(tmp_path):
@@ -25,6 +25,9 @@ def test_a_dask_sweep_gives_the_same_report(tmp_path):
                        quiet)
     assert code == 0
     local, remote = (json.loads((tmp_path / f"{k}.json").read_text()) for k in ("local", "dask"))
+    # the same report, but for the date the provenance states (the runs are seconds apart)
+    dates = [doc["provenance"].pop("date") for doc in (local, remote)]
+    assert all(d.endswith("Z") for d in dates)
     assert remote == local
     assert len(remote["models"][0]["cells"]) == 2
     assert any(c["counterexample"] for m in remote["models"] for c in m["cells"])

@@ -158,8 +158,11 @@ def test_the_pytest_door_gates(pytester):
             "proportionality")
     result, doc = run_suite(pytester, *args, "--kinmodels-fail-under", "0.99")
     assert result.ret == pytest.ExitCode.TESTS_FAILED
-    result.assert_outcomes(passed=2, deselected=4)  # the gate fails the session, not a test
-    result.stdout.fnmatch_lines(["*below requirement: dh: overall score*< 0.99*"])
+    # the gate fails the cell short of a full score, with the requirement it misses
+    result.assert_outcomes(passed=1, failed=1, deselected=4)
+    result.stdout.fnmatch_lines(["*AssertionError: below requirement: dh: overall score*< 0.99;"
+                                 " dh: proportionality holds on 0 of 2 special geometries*",
+                                 "*kinmodels: below requirement: dh: overall score*< 0.99*"])
     assert doc["gate_failures"]
     result, _ = run_suite(pytester, *args, "--kinmodels-fail-under", "0")
     assert result.ret == pytest.ExitCode.OK

@@ -14,7 +14,7 @@ from kinmodels.conformance.conform import ConformRequest, conform, workers_for
 SHORT_TIMEOUT = 1.0
 
 PLUGIN = textwrap.dedent('''
-    import os, signal, sys, time
+    import ctypes, os, signal, sys, time
     from kinmodels import hookimpl
     from kinmodels.plugins.poe import POE
 
@@ -23,6 +23,11 @@ PLUGIN = textwrap.dedent('''
 
     class FooBar(POE):  # named so that its crashes would have matched "foo" by test id
         name = "foo-bar"
+        def _forward(self, params, q, structure):
+            ctypes.CDLL(None)._exit(3)  # the C library's: past any guard in Python
+
+    class OsExits(POE):
+        name = "os-exits"
         def _forward(self, params, q, structure):
             os._exit(3)
 
@@ -49,7 +54,7 @@ PLUGIN = textwrap.dedent('''
 
     @hookimpl
     def register_models(register):
-        for cls in (Foo, FooBar, Exits, Interrupts, Hangs, HangsDeaf):
+        for cls in (Foo, FooBar, OsExits, Exits, Interrupts, Hangs, HangsDeaf):
             register(cls())
 ''')
 
@@ -85,7 +90,7 @@ def test_crashes_are_charged_to_their_own_model_exactly(plugin, tmp_path):
                                             "error": foo_bar["error"]}]
 
 
-@pytest.mark.parametrize("model,text", [("exits", "SystemExit"),
+@pytest.mark.parametrize("model,text", [("exits", "SystemExit"), ("os-exits", "os._exit(3)"),
                                         ("interrupts", "KeyboardInterrupt")])
 def test_exit_and_interrupt_in_a_check_fail_the_model_not_the_gate(plugin, tmp_path, model,
                                                                    text):
@@ -159,3 +164,29 @@ def test_cells_start_longest_first(registry):
     assert {(t.model, t.property) for t in tasks if t.cost == 0} == {
         ("mdh+poly2", "completeness"), ("mdh+poly2", "equivalence")}
     assert len(tasks) == 2 * 3 * len(options.families)
+
+
+def test_sigterm_ends_a_run_with_143_and_leaves_no_shared_folder(tmp_path):
+    """SIGTERM's default action ended the process at once: its kinmodels-partners-* folder
+    (3.6 MB for --all) stayed in the temporary directory. A real process: a signal cannot be
+    sent to a test run in process."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    proc = subprocess.Popen([sys.executable, "-m", "kinmodels", "conform", "dh", "mdh", "poe",
+                             "--samples", "20", "--workers", "1"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not list(tmp_path.glob("kinmodels-partners-*")) and time.monotonic() < deadline:
+        assert proc.poll() is None, proc.stderr.read()
+        time.sleep(0.05)
+    assert list(tmp_path.glob("kinmodels-partners-*")), "the run never started its pool"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert "interrupted; no report written" in err
+    assert not list(tmp_path.glob("kinmodels-partners-*"))

@@ -9,6 +9,8 @@ from hypothesis import strategies as st
 
 from kinmodels import chain_from_json, chain_to_json, load_chain, save_chain
 from kinmodels.errors import ChainFileError
+from kinmodels.io.chain_io import chain_from_dict
+from kinmodels.kinematics.chain import Chain
 from kinmodels.kinematics.sampling import random_chain
 
 
@@ -68,10 +70,10 @@ def _write(tmp_path, doc, name="robot.json"):
     return path
 
 
-def test_non_utf8_bytes_name_file_line_and_byte(tmp_path):
+def test_non_utf8_bytes_name_file_line_column_and_byte(tmp_path):
     path = tmp_path / "latin1.json"
     path.write_bytes(b'{"schema": "kinmodels.chain",\n "joints": [{"name": "Gr\xfcn"}]}')
-    with pytest.raises(ChainFileError, match=r"latin1\.json: line 2, column 25 .*not UTF-8"):
+    with pytest.raises(ChainFileError, match=r"latin1\.json: line 2, column 25: .*byte 0xfc is not UTF-8"):
         load_chain(path)
 
 
@@ -194,3 +196,34 @@ def test_negative_zero_and_denormals_are_numbers(value):
     doc["tool"][0][3] = value
     chain = chain_from_json(json.dumps(doc), "robot.json")
     assert chain.tool[0, 3] == value and np.isfinite(chain.characteristic_length())
+
+
+def test_joint_names_and_limits_travel_through_a_chain_file(tmp_path):
+    from kinmodels.io.chain_io import LimitedJoint, with_names_and_limits
+    from kinmodels.robots import BY_NAME
+
+    robot = BY_NAME["ur5"]
+    plain = Chain.from_arrays("RRRRRR", robot.chain().axes, robot.chain().points,
+                              robot.chain().tool)
+    named = with_names_and_limits(plain, robot.chain().names, robot.joint_limits())
+    path = tmp_path / "c.json"
+    save_chain(named, path)
+    back = load_chain(path)
+    assert back.names == robot.chain().names
+    assert all(isinstance(j, LimitedJoint) for j in back.joints)
+    np.testing.assert_array_equal([(j.lower, j.upper) for j in back.joints],
+                                  robot.joint_limits())
+    # a chain without limits is the version-1 file it always was
+    save_chain(plain, path)
+    assert json.loads(path.read_text())["schema_version"] == 1
+
+
+def test_bad_limits_in_a_chain_file_are_named(tmp_path):
+    data = {"schema": "kinmodels.chain", "schema_version": 2, "tool": np.eye(4).tolist(),
+            "joints": [{"name": "a", "kind": "R", "axis": [0, 0, 1], "point": [0, 0, 0],
+                        "lower": 1.0, "upper": -1.0}]}
+    with pytest.raises(ChainFileError, match=r"joints\[0\].*lower limit"):
+        chain_from_dict(data, "c.json")
+    data["schema_version"] = 1  # version 1 knows no limits
+    with pytest.raises(ChainFileError, match="unknown field"):
+        chain_from_dict(data, "c.json")

@@ -3,6 +3,7 @@ column for every kind of bad input."""
 
 from __future__ import annotations
 
+import json
 import re
 
 import numpy as np
@@ -227,3 +228,23 @@ def test_euler_orders_that_are_no_order_are_refused_by_line(head, words):
     text = head + "q1,x,y,z,euler1,euler2,euler3\n0,1,0,0,0.1,0.2,0.3\n"
     with pytest.raises(MeasurementFileError, match=re.escape(words)):
         measurements_from_csv(text, "job.csv")
+
+
+def test_readings_from_standard_input_csv_and_json(monkeypatch):
+    import io as _io
+
+    from kinmodels.io.measurements import load_measurements
+
+    csv_text = "q1,q2,x[mm],y,z\n0,0,1000,0,0\n0.1,0.2,900,0.1,0\n"
+    monkeypatch.setattr("sys.stdin", _io.StringIO("\ufeff" + csv_text))
+    meas = load_measurements("-")
+    assert meas.count == 2 and meas.source == "<stdin>"
+    assert meas.positions[0].tolist() == [1.0, 0.0, 0.0]
+    monkeypatch.setattr("sys.stdin", _io.StringIO(json.dumps(
+        {"schema": "kinmodels.measurements", "schema_version": 1,
+         "columns": ["q1", "q2", "x", "y", "z"], "rows": [[0, 0, 1, 0, 0]]})))
+    assert load_measurements("-").count == 1
+    monkeypatch.setattr("sys.stdin", _io.StringIO("q1,q2,x\n0,zero,1\n"))
+    with pytest.raises(MeasurementFileError) as info:
+        load_measurements("-")
+    assert info.value.file == "<stdin>" and info.value.line == 2

@@ -126,3 +126,68 @@ def test_write_is_atomic_and_by_suffix(tmp_path):
         table_text(NAMES, [1, 2, 3, np.nan])
     with pytest.raises(ValueError, match="4 names"):
         table_text(NAMES, [1, 2, 3])
+
+
+# ------------------------------------------------------------------ units, frames, stdin
+DH_NAMES = ("base_x", "base_rz", "theta1", "d1", "a1", "alpha1", "tool_x", "tool_rz")
+DH_UNITS = ("m", "rad", "rad", "m", "m", "rad", "m", "rad")
+#: A unit conversion is one multiplication: a few ulps.
+UNIT_RTOL = 1e-15
+
+
+def test_units_in_names_convert_to_si(tmp_path):
+    (tmp_path / "t.csv").write_text("name,value\nd1[mm],400\nalpha1[deg],90\ntheta1,0.5\n"
+                                    "a1[um],20\nbase_x,0\nbase_rz[mrad],2\ntool_x[cm],3\n"
+                                    "tool_rz,0\n")
+    values = read_parameter_table(tmp_path / "t.csv", DH_NAMES, units=DH_UNITS)
+    np.testing.assert_allclose(values, [0, 2e-3, 0.5, 0.4, 2e-5, math.pi / 2, 0.03, 0],
+                               rtol=UNIT_RTOL)
+    (tmp_path / "t.json").write_text(json.dumps({"d1[mm]": 400, "alpha1 [deg]": 90,
+                                                 "theta1": 0.5, "a1": 2e-5}))
+    values = read_parameter_table(tmp_path / "t.json", DH_NAMES)
+    np.testing.assert_allclose(values[2:6], [0.5, 0.4, 2e-5, math.pi / 2], rtol=UNIT_RTOL)
+
+
+def test_a_unit_of_the_wrong_kind_or_unknown_is_named(tmp_path):
+    path = tmp_path / "t.csv"
+    path.write_text("theta1,0\nd1[deg],1\na1,0\nalpha1,0\n")
+    with pytest.raises(ParameterTableError, match=r"unknown unit \[deg\]: d1 is a length") \
+            as info:
+        read_parameter_table(path, DH_NAMES, units=DH_UNITS)
+    assert (info.value.line, info.value.parameter) == (2, "d1")
+    path.write_text("theta1,0\nd1[nm],1\na1,0\nalpha1,0\n")
+    with pytest.raises(ParameterTableError, match=r"unknown unit \[nm\]"):
+        read_parameter_table(path, DH_NAMES)
+
+
+def test_omitted_base_and_tool_are_zero_with_a_note(tmp_path):
+    path = tmp_path / "t.csv"
+    path.write_text("theta1,1\nd1,2\na1,3\nalpha1,4\n")
+    notes = []
+    values = read_parameter_table(path, DH_NAMES, notes=notes)
+    assert values.tolist() == [0, 0, 1, 2, 3, 4, 0, 0]
+    assert len(notes) == 1 and "base_x, base_rz, tool_x, tool_rz not given: zero" in notes[0]
+    path.write_text("theta1,1\nd1,2\nalpha1,4\n")
+    with pytest.raises(ParameterTableError, match="missing 1 parameter.*: a1"):
+        read_parameter_table(path, DH_NAMES)
+
+
+def test_names_fit_and_mismatch_name_what_is_wrong():
+    from kinmodels.io.param_tables import mismatch, names_fit
+
+    assert names_fit({"theta1", "d1", "a1", "alpha1"}, DH_NAMES)
+    assert not names_fit({"theta1", "d1", "a1"}, DH_NAMES)
+    assert mismatch({"theta1", "d1", "a1", "alpha1"}, DH_NAMES) is None
+    words = mismatch(["theta1", "d1", "a_1", "alpha1"], DH_NAMES)
+    assert words == "unknown a_1 (did you mean 'a1'?); missing a1"
+
+
+def test_a_table_on_standard_input_is_read_once(monkeypatch):
+    import io
+
+    from kinmodels.io.param_tables import table_names
+
+    monkeypatch.setattr("sys.stdin", io.StringIO('{"theta1": 1, "d1[mm]": 2, "a1": 3, '
+                                                 '"alpha1": 4}'))
+    assert table_names("-") == ("theta1", "d1", "a1", "alpha1")
+    assert read_parameter_table("-", DH_NAMES).tolist() == [0, 0, 1, 0.002, 3, 4, 0, 0]

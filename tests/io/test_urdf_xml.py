@@ -62,7 +62,7 @@ def test_a_loop_with_no_root_and_a_loop_beside_the_tree():
 
 
 @pytest.mark.parametrize("args", [
-    ["convert", "--from-urdf", "{u}", "--tip", "ee_link", "--to", "dh"],
+    ["convert", "--urdf", "{u}", "--tip", "ee_link", "--to", "dh"],
     ["simulate", "--urdf", "{u}", "--tip", "ee_link", "--count", "5", "-o", "{d}/m.csv"],
     ["plan", "dh", "--urdf", "{u}", "--tip", "ee_link", "-k", "3", "--candidates", "20",
      "-o", "{d}/plan.csv"],

@@ -80,12 +80,13 @@ def test_torques_are_the_gradient_of_the_potential_energy(ur10):
     than computeGeneralizedGravity)."""
     import pinocchio as pin
 
-    from kinmodels.io.pinocchio_bridge import _build_urdf_model, _scan_urdf_xml
+    from kinmodels.io.pinocchio_bridge import _build_urdf_model
+    from kinmodels.io.urdf_xml import scan_urdf_xml
     from kinmodels.robots import robots_directory
 
     robot, chain, torques = ur10
     path = robots_directory() / "ur_description/urdf/ur10_robot.urdf"
-    model = _build_urdf_model(path, _scan_urdf_xml(path))
+    model = _build_urdf_model(path, scan_urdf_xml(path))
     data = model.createData()
     mass, com = 5.0, np.array([0.05, -0.02, 0.1])
     q = np.array([0.3, -1.1, 1.4, -0.6, 0.9, 0.2])

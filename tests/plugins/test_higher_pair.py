@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from kinmodels.plugins._corrections import MAX_BREAKPOINTS, MAX_DEGREE, MAX_ORDER
-from kinmodels.calibration.dependence import dependent_corrections
 from kinmodels.plugins.higher_pair import CorrectedModel, JointCorrection
 from kinmodels.plugins.mdh import MDH
 
+from kinmodels.calibration.dependence import dependent_corrections
 from kinmodels.calibration.identification import identification_jacobian, numerical_rank
 from kinmodels.errors import CorrectionError, ParameterError
 from kinmodels.kinematics.sampling import random_chain

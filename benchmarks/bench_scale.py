@@ -1,0 +1,83 @@
+"""How kinmodels scales with the number of readings: simulate, parse (CSV and JSON) and
+calibrate 10^3 .. 10^6 point readings of the PUMA 560, each step a whole process, timed from
+its start to its end, with its peak resident memory.
+
+    python benchmarks/bench_scale.py              # 10^3 .. 10^6
+    python benchmarks/bench_scale.py --max 100000 # 10^3 .. 10^5
+
+Prints, per step and size, the wall time and peak memory, and the growth per tenfold (time at
+N over time at N/10: 10 is linear, 100 quadratic). The goals (issue 16, on a 2-core machine):
+calibrate 10^6 readings in <= 60 s and <= 2 GB, parse 10^6 CSV rows in <= 5 s, simulate 10^6
+in <= 10 s. Each step runs in its own process (`python -c` wrapper measuring its child), so
+one step's memory never counts in another's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+#: Runs argv in a child and prints its wall time (s) and peak RSS (KiB, Linux's ru_maxrss).
+_MEASURE = ("import resource, subprocess, sys, time\n"
+            "t = time.perf_counter()\n"
+            "rc = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL).returncode\n"
+            "dt = time.perf_counter() - t\n"
+            "print(dt, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, rc)\n")
+PARSE = ("import sys\nfrom kinmodels.io.measurements import load_measurements\n"
+         "m = load_measurements(sys.argv[1])\nassert len(m.q) > 0\n")
+KINMODELS = [sys.executable, "-m", "kinmodels"]
+
+
+def measured(argv: list[str]) -> tuple[float, float]:
+    """Wall time (s) and peak memory (MB) of ``argv`` run as a process; exits on a failure."""
+    out = subprocess.run([sys.executable, "-c", _MEASURE, *argv], capture_output=True,
+                         text=True, check=True).stdout.split()
+    seconds, kib, rc = float(out[0]), float(out[1]), int(out[2])
+    if rc != 0:
+        sys.exit(f"failed (exit {rc}): {' '.join(argv)}")
+    return seconds, kib / 1024
+
+
+def steps(n: int, folder: Path) -> dict[str, list[str]]:
+    csv, js = folder / f"sim{n}.csv", folder / f"sim{n}.json"
+    return {
+        "simulate": [*KINMODELS, "simulate", "--robot", "puma560", "--count", str(n), "--kind",
+                     "point", "--model", "mdh", "--seed", "1", "-o", str(csv)],
+        "simulate json": [*KINMODELS, "simulate", "--robot", "puma560", "--count", str(n),
+                          "--kind", "point", "--model", "mdh", "--seed", "1", "-o", str(js)],
+        "parse csv": [sys.executable, "-c", PARSE, str(csv)],
+        "parse json": [sys.executable, "-c", PARSE, str(js)],
+        "calibrate": [*KINMODELS, "calibrate", "mdh", "--robot", "puma560", "--measurements",
+                      str(csv), "--position-noise", "0.05mm", "--json",
+                      str(folder / f"cal{n}.json")],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--max", type=int, default=1_000_000, help="largest count (1e3..)")
+    args = parser.parse_args()
+    sizes = [n for n in (1_000, 10_000, 100_000, 1_000_000) if n <= args.max]
+    rows: dict[str, list[tuple[int, float, float]]] = {}
+    with tempfile.TemporaryDirectory(prefix="kinmodels-scale-") as tmp:
+        for n in sizes:
+            for step, argv in steps(n, Path(tmp)).items():
+                seconds, mb = measured(argv)
+                rows.setdefault(step, []).append((n, seconds, mb))
+                print(f"{step:14s} {n:>9,d} readings: {seconds:8.2f} s {mb:8.0f} MB",
+                      flush=True)
+            result = json.loads((Path(tmp) / f"cal{n}.json").read_text())
+            after = result.get("validation", {}).get("after", {})
+            print(f"{'':14s} calibrated: {after}", flush=True)
+    print("\ngrowth per tenfold (time at N / time at N/10; 10 = linear)")
+    for step, runs in rows.items():
+        ratios = [f"{b[1] / a[1]:.1f}x" for a, b in zip(runs, runs[1:])]
+        print(f"{step:14s} " + "  ".join(ratios))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,41 @@
+"""``kinmodels calibrate`` loads what a fit needs and no more: no scipy.stats (its quantiles
+come from scipy.special, which scipy.optimize loads anyway), no matplotlib without a report.
+benchmarks/bench_startup.py times the whole command against ``python -c pass``."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from kinmodels.calibration.simulate import simulate
+from kinmodels.io.measurements import measurements_to_csv
+
+#: Modules a fit without a report has no use for: scipy.stats alone cost ~0.7 s of a
+#: 1.1-2 s command whose fit takes 0.03 s.
+UNNEEDED = ("scipy.stats", "matplotlib")
+
+PROBE = """
+import sys
+from kinmodels.cli.main import main
+try:
+    main(sys.argv[1:], standalone_mode=False)
+finally:
+    print("LOADED", *sorted(m for m in {unneeded!r} if m in sys.modules))
+"""
+
+
+def test_calibrate_loads_no_statistics_or_plotting(registry, tmp_path):
+    robot = registry.robot("puma560")
+    sim = simulate(robot.chain(), count=20, test_count=0, position_noise=5e-5,
+                   orientation_noise=5e-5, seed=4, limits=robot.joint_limits())
+    job = tmp_path / "job.csv"
+    job.write_text(measurements_to_csv(sim.measurements))
+    done = subprocess.run(
+        [sys.executable, "-c", PROBE.format(unneeded=UNNEEDED), "calibrate", "dh", "--robot",
+         "puma560", "--measurements", str(job), "--position-noise", "0.05mm",
+         "--orientation-noise", "0.05mrad", "--kfold", "2", "--json", str(tmp_path / "r.json")],
+        capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "r.json").stat().st_size > 0  # the fit ran to its end
+    loaded = done.stdout.strip().splitlines()[-1].split()
+    assert loaded == ["LOADED"], loaded

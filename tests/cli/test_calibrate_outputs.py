@@ -1,0 +1,198 @@
+"""`kinmodels calibrate`'s outputs, in process: checked before the fit, the calibrated URDF
+written into the nominal one, and the outputs written as a set."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from kinmodels.cli.main import main
+from kinmodels.io.chain_io import load_chain
+from kinmodels.kinematics.chain import forward_kinematics
+
+
+def invoke(*args):
+    """The CLI in process, arguments as strings."""
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def test_outputs_and_validation_are_checked_before_the_fit(tmp_path):
+    meas = tmp_path / "job.csv"
+    res = invoke("simulate", "--robot", "puma560", "--count", "40", "-o", meas)
+    assert res.exit_code == 0, res.output
+    report = tmp_path / "r.md"
+    res = invoke("calibrate", "cpc", "--robot", "puma560", "--measurements", meas,
+                 "--report", report, "-o", tmp_path / "nodir" / "x.json")
+    assert res.exit_code == 2 and "does not exist" in res.output, res.output
+    assert not report.exists()  # refused before anything ran or was written
+    res = invoke("calibrate", "cpc", "--robot", "puma560", "--measurements", meas,
+                 "--validate", meas)
+    assert res.exit_code == 2 and "--validate is the --measurements file" in res.output
+
+
+def test_a_fit_without_degrees_of_freedom_is_refused(tmp_path):
+    meas = tmp_path / "few.csv"
+    # 5 pose readings: 30 equations for the 30 unknowns a 6R arm has
+    res = invoke("simulate", "--robot", "ur10", "--count", "5", "--orientation-noise", "5e-5",
+                 "-o", meas)
+    assert res.exit_code == 0, res.output
+    res = invoke("calibrate", "mdh", "--robot", "ur10", "--measurements", meas)
+    assert res.exit_code == 2 and "need at least" in res.output, res.output
+
+
+@pytest.fixture(scope="module")
+def ur5_job(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("ur5")
+    res = CliRunner().invoke(main, ["simulate", "--robot", "ur5", "-o", str(folder / "j.csv"),
+                                    "--count", "40", "--test-count", "10", "--frame",
+                                    "1,0,0.5,0,0,90deg", "--seed", "3"])
+    assert res.exit_code == 0, res.output
+    return folder
+
+
+def test_calibrated_urdf_replaces_the_nominal_one(ur5_job, tmp_path, reference):
+    """The issue's ur5 run: the calibration is written into ur5's own URDF, the instrument
+    frame as a fixed joint from the named world link."""
+    import xml.etree.ElementTree as ET
+
+    import pinocchio as pin
+
+    from kinmodels.robots import BY_NAME
+
+    nominal = BY_NAME["ur5"].urdf_path()
+    cal, rep, urdf = tmp_path / "c.json", tmp_path / "r.json", tmp_path / "cal.urdf"
+    res = CliRunner().invoke(main, [
+        "calibrate", "cpc", "--urdf", str(nominal), "--tip", "tool0", "--measurements",
+        str(ur5_job / "j.csv"), "-o", str(cal), "--json", str(rep), "--urdf-out", str(urdf),
+        "--world-link", "camera"])
+    assert res.exit_code == 0, res.output
+    before, after = ET.parse(nominal).getroot(), ET.parse(urdf).getroot()
+    # the nominal joints and links, in order, with their names, types and limits, then the two
+    # added elements
+    assert [(e.tag, e.get("name"), e.get("type")) for e in after][:len(before)] == \
+        [(e.tag, e.get("name"), e.get("type")) for e in before]
+    assert [(e.tag, e.get("name")) for e in after][len(before):] == [("link", "camera"),
+                                                                      ("joint", "camera_joint")]
+    for a, b in zip(before.iter("limit"), after.iter("limit")):
+        assert a.attrib == b.attrib
+    assert len(list(after.iter("visual"))) == len(list(before.iter("visual"))) > 0
+    chain = load_chain(cal)
+    assert chain.names == BY_NAME["ur5"].chain().names  # the URDF's names, not j1..
+    frame = np.array(json.loads(rep.read_text())["frame"])
+    model = pin.buildModelFromXML(urdf.read_text())
+    assert model.nq == 6 and list(model.names)[1:] == list(chain.names)
+    data, fid = model.createData(), model.getFrameId("tool0")
+    q = np.random.default_rng(1).uniform(-3, 3, (20, 6))
+    for cfg, expected in zip(reference.pinocchio_configurations(model, chain.names, q),
+                             frame @ forward_kinematics(chain, q)):
+        pin.framesForwardKinematics(model, data, cfg)
+        np.testing.assert_allclose(data.oMf[fid].homogeneous, expected, rtol=0, atol=1e-9)
+
+
+def test_poe_without_lower_pair_says_why_and_keeps_json(ur5_job, tmp_path):
+    out, rep = tmp_path / "c.json", tmp_path / "r.json"
+    res = CliRunner().invoke(main, ["calibrate", "poe", "--robot", "ur5", "--measurements",
+                                    str(ur5_job / "j.csv"), "-o", str(out), "--json", str(rep)])
+    assert res.exit_code == 1
+    assert "--lower-pair" in res.output and "unconstrained twists" in res.output
+    assert not out.exists()
+    data = json.loads(rep.read_text())
+    assert "--lower-pair" in data["not_written"][str(out)]
+    assert any("not written" in d for d in data["diagnoses"])
+
+
+def test_outputs_are_all_or_nothing(ur5_job, tmp_path, monkeypatch):
+    import os
+
+    stale = tmp_path / "c.urdf"
+    stale.write_text("stale")
+    real = os.fsync
+    calls = []
+
+    def full_disk(fd):  # the third output's write fails, as on a full disk
+        calls.append(fd)
+        if len(calls) == 3:
+            raise OSError(28, "No space left on device")
+        return real(fd)
+
+    monkeypatch.setattr(os, "fsync", full_disk)
+    res = CliRunner().invoke(main, [
+        "calibrate", "cpc", "--robot", "ur5", "--measurements", str(ur5_job / "j.csv"),
+        "-o", str(tmp_path / "c.json"), "--json", str(tmp_path / "r.json"), "--urdf-out",
+        str(stale)])
+    assert res.exit_code != 0 and "No space left" in res.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.urdf"]
+    assert stale.read_text() == "stale"
+
+
+def test_a_chain_files_names_and_limits_reach_the_outputs(ur5_job, tmp_path):
+    import xml.etree.ElementTree as ET
+
+    from kinmodels.io.chain_io import save_chain, with_names_and_limits
+    from kinmodels.robots import BY_NAME
+
+    robot = BY_NAME["ur5"]
+    names = [f"axis_{i}" for i in range(1, 7)]
+    ratings = [{"effort": 150.0, "velocity": 3.15}] * 6
+    nominal = tmp_path / "nominal.json"
+    save_chain(with_names_and_limits(robot.chain(), names, robot.joint_limits(), ratings),
+               nominal)
+    out, urdf = tmp_path / "c.json", tmp_path / "c.urdf"
+    res = CliRunner().invoke(main, ["calibrate", "cpc", "--chain", str(nominal),
+                                    "--measurements", str(ur5_job / "j.csv"), "-o", str(out),
+                                    "--urdf-out", str(urdf)])
+    assert res.exit_code == 0, res.output
+    chain = load_chain(out)
+    assert list(chain.names) == names
+    assert [(j.lower, j.upper, j.effort, j.velocity) for j in chain.joints] == [
+        (lo, hi, 150.0, 3.15) for lo, hi in robot.joint_limits()]
+    joints = [el for el in ET.parse(urdf).getroot().iter("joint") if el.get("type") != "fixed"]
+    assert [el.get("name") for el in joints] == names
+    assert {el.get("type") for el in joints} == {"revolute"}
+    assert {(el.find("limit").get("effort"), el.find("limit").get("velocity"))
+            for el in joints} == {("150.0", "3.15")}
+
+
+def test_the_report_says_why_an_output_is_missing(ur5_job, tmp_path):
+    report = tmp_path / "r.md"
+    res = CliRunner().invoke(main, ["calibrate", "poe", "--robot", "ur5", "--measurements",
+                                    str(ur5_job / "j.csv"), "--urdf-out",
+                                    str(tmp_path / "c.urdf"), "--report", str(report)])
+    assert res.exit_code == 1
+    text = report.read_text()
+    assert "not written: --urdf-out" in text and "--lower-pair" in text
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--world-link", "camera"], "give --urdf-out"),
+    (["--world-link", "world", "--urdf-out", "c.urdf"], "already has a link or joint 'world'"),
+])
+def test_world_link_mistakes_exit_2_before_the_fit(ur5_job, tmp_path, args, message):
+    from kinmodels.robots import BY_NAME
+
+    args = [str(tmp_path / a) if a.endswith(".urdf") else a for a in args]
+    res = CliRunner().invoke(main, ["calibrate", "cpc", "--urdf",
+                                    str(BY_NAME["ur5"].urdf_path()), "--tip", "tool0",
+                                    "--measurements", str(ur5_job / "j.csv"), *args])
+    assert res.exit_code == 2 and message in res.output
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_json_and_the_report_say_where_they_came_from(ur5_job, tmp_path):
+    import hashlib
+
+    meas = ur5_job / "j.csv"
+    res = invoke("calibrate", "mdh", "--robot", "ur5", "--measurements", meas,
+                 "--json", tmp_path / "r.json", "--report", tmp_path / "r.md")
+    assert res.exit_code == 0, res.output
+    prov = json.loads((tmp_path / "r.json").read_text())["provenance"]
+    assert prov["argv"][:3] == ["kinmodels", "calibrate", "mdh"]
+    assert prov["robot"] == ["ur5"] and prov["model"] == ["mdh"]
+    (entry,) = prov["inputs"]
+    assert entry["option"] == "--measurements"
+    assert entry["sha256"] == hashlib.sha256(meas.read_bytes()).hexdigest()
+    report = (tmp_path / "r.md").read_text()
+    assert "## Provenance" in report and entry["sha256"] in report
