@@ -71,8 +71,8 @@ def main() -> None:
                 print(f"{step:14s} {n:>9,d} readings: {seconds:8.2f} s {mb:8.0f} MB",
                       flush=True)
             result = json.loads((Path(tmp) / f"cal{n}.json").read_text())
-            after = result.get("validation", {}).get("after", {})
-            print(f"{'':14s} calibrated: {after}", flush=True)
+            print(f"{'':14s} calibrated: residual {result['residual_scale']:.4g} x the stated "
+                  f"noise, {result['nfev']} evaluations", flush=True)
     print("\ngrowth per tenfold (time at N / time at N/10; 10 = linear)")
     for step, runs in rows.items():
         ratios = [f"{b[1] / a[1]:.1f}x" for a, b in zip(runs, runs[1:])]

@@ -28,7 +28,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
-PAGES = ("non-geometric.md", "higher-pairs.md", "observability.md", "canonical-form.md")
+PAGES = ("non-geometric.md", "higher-pairs.md", "observability.md", "canonical-form.md",
+         "cli.md")
 
 #: A number as a command prints one, not part of a word (ur10, q1) nor a path; or ``…``.
 NUMBER = re.compile(r"…|(?<![\w.])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?(?!\w)(?!\.\d)")

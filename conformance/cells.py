@@ -184,8 +184,11 @@ def _guarded(check, model, timeout: float | None, armed: bool):
                 if armed:
                     signal.setitimer(signal.ITIMER_REAL, 0)
         except CheckTimedOut as exc:
-            raise CheckTimedOut(f"{running_code(model.name, exc.args[0] if exc.args else None)}"
-                                f" ran longer than {timeout:g} s on {case.description}") from None
+            partner = exc.args[0] if exc.args else None
+            out = CheckTimedOut(f"{running_code(model.name, partner)} ran longer than "
+                                f"{timeout:g} s on {case.description}")
+            out.partner = partner if partner != model.name else None
+            raise out from None
         except KinmodelsError as exc:
             return Measurement.from_error(exc, 0.0, case, model.name)
         except Exception as exc:  # noqa: BLE001 - not the plugin's: see the module docstring
@@ -262,6 +265,8 @@ def measure_cell(model, prop: str, family: str, options: Options, registry=None)
         with _alarm(options.check_timeout) as armed:
             return _measured(model, prop, family, options, strategy, armed)
     except CheckTimedOut as exc:
+        if getattr(exc, "partner", None):  # the partner's code hung: no verdict on this model
+            return CellResult.partner_failed(model.name, prop, family, f"timed out: {exc}")
         return CellResult.crashed(model.name, prop, family, f"timed out: {exc}")
     except _HarnessFault as fault:
         return CellResult.harness_error(model.name, prop, family, _harness_error_text(fault.exc))

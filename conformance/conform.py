@@ -373,6 +373,14 @@ def _report_and_gate(request, console, registry, names, scores, seconds, provena
                                   if not is_joint_error_model(registry.model(n))})
     for f in failures:
         console.print(f"[red]below requirement:[/red] {escape(f.text)}")
+    unmeasured = [e for s in scores.values() for e in s.errors
+                  if e["status"] == "partner-failed"]
+    if unmeasured:  # a plugin's fault, not the judged model's, and no verdict to gate on
+        names = sorted({e["model"] for e in unmeasured})
+        console.print(f"[yellow]{len(unmeasured)} cell(s) of {', '.join(names)} not measured: "
+                      "a partner model's code crashed or hung (see its error); no verdict on "
+                      f"them: exit code {EXIT_ERROR}[/yellow]")
+        return EXIT_ERROR
     harness = [e for s in scores.values() for e in s.errors if e["status"] == "harness-error"]
     if harness:
         console.print(f"[magenta]{len(harness)} cell(s) met a harness error (a bug in "

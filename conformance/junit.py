@@ -74,9 +74,11 @@ def junit_document(scores: dict[str, ModelScore], gate: dict, seconds: dict | No
                                 ("score", cell.fraction), ("counterexample", cell.counterexample),
                                 ("replay", replay_text(cell.geometry))):
                 ET.SubElement(props, "property", name=name, value=_text(value))
-            if cell.status == "harness-error":
+            if cell.status in ("harness-error", "partner-failed"):  # no verdict: an error
                 counts["errors"] += 1
-                ET.SubElement(case, "error", message=_text(cell.error), type="HarnessError")
+                ET.SubElement(case, "error", message=_text(cell.error),
+                              type="HarnessError" if cell.status == "harness-error"
+                              else "PartnerFailed")
             elif cell.key in gate:
                 counts["failures"] += 1
                 reason = "; ".join(gate[cell.key])

@@ -165,6 +165,7 @@ class _Child:
         self.started = time.monotonic()
         self.pid, self.fd, self.data = pid, read_fd, bytearray()
         self.killed_for = None
+        self.killed_partner = None  # the partner whose code ran when it was killed
 
     def check_started(self) -> float:
         return struct.unpack("d", self.clock[:8])[0]
@@ -187,14 +188,17 @@ class _Child:
         self.clock.close()
         t = self.task
         if self.killed_for:
+            if self.killed_partner:
+                return CellResult.partner_failed(t.model, t.property, t.family, self.killed_for)
             return CellResult.crashed(t.model, t.property, t.family, self.killed_for)
         try:
             return CellResult.from_dict(pickle.loads(bytes(self.data)))
         except Exception:  # noqa: BLE001 - nothing, or a partial record: the child died
             where = (f" in partner model {partner!r}'s code" if partner and partner != t.model
                      else "")
-            return CellResult.crashed(t.model, t.property, t.family,
-                                      f"crashed{where}: {_crash_reason(status)}")
+            record = CellResult.partner_failed if where else CellResult.crashed
+            return record(t.model, t.property, t.family,
+                          f"crashed{where}: {_crash_reason(status)}")
 
     def kill(self, reason: str | None = None) -> None:
         self.killed_for = reason
@@ -255,7 +259,9 @@ def run_local(tasks, registry, options: cells.Options, *, workers: int, on_done=
                 started = child.check_started()
                 if limit is not None and started and now - started > limit + KILL_GRACE \
                         and not child.killed_for:
-                    whose = cells.running_code(child.task.model, child.partner())
+                    partner = child.partner()
+                    whose = cells.running_code(child.task.model, partner)
+                    child.killed_partner = partner if partner != child.task.model else None
                     child.kill(f"timed out: {whose} ran longer than {limit:g} s and did not "
                                "stop; its worker was killed")
             if on_poll:

@@ -68,6 +68,8 @@ def model_table(score: ModelScore) -> Table:
                 row.append("[red]crashed[/red]")
             elif cell.status == "harness-error":
                 row.append("[magenta]harness error[/magenta]")
+            elif cell.status == "partner-failed":
+                row.append("[yellow]partner failed[/yellow]")
             elif not cell.applicable:
                 row.append("n/a")
             else:
@@ -115,7 +117,7 @@ def print_model(console: Console, score: ModelScore) -> None:
             if replay:
                 console.print(f"    replay: {escape(replay)}")
     for e in score.errors:
-        colour = "red" if e["status"] == "crashed" else "magenta"
+        colour = {"crashed": "red", "partner-failed": "yellow"}.get(e["status"], "magenta")
         console.print(f"  [{colour}]{e['property']}, {e['family']}: {e['status']}: "
                       f"{escape(e['error'])}[/{colour}]")
 
@@ -191,6 +193,6 @@ def markdown_table(scores: dict[str, ModelScore], provenance) -> str:
 def _cell_md(c) -> str:
     if c is None or not c.applicable:
         return "n/a"
-    if c.status in ("crashed", "harness-error"):
+    if c.status in ("crashed", "harness-error", "partner-failed"):
         return c.status
     return f"{c.passed}/{c.total}"

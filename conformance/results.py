@@ -47,7 +47,9 @@ class Measurement:
 #: model, crashed (the model's code raised ``SystemExit``/``KeyboardInterrupt``, exited, was
 #: killed, or the cell ran past its time; charged to the model, counts 0), or a harness error
 #: (an exception in kinmodels' own code: no verdict on the model, and the run exits 2).
-STATUSES = ("measured", "not-applicable", "crashed", "harness-error")
+#: "partner-failed": the check could not finish because a partner model (equivalence maps
+#: into and from every other model) crashed or hung: no verdict on the model judged.
+STATUSES = ("measured", "not-applicable", "crashed", "harness-error", "partner-failed")
 
 
 @dataclass
@@ -72,7 +74,7 @@ class CellResult:
 
     @property
     def fraction(self) -> float | None:
-        if not self.applicable or self.status == "harness-error":
+        if not self.applicable or self.status in ("harness-error", "partner-failed"):
             return None
         if self.status == "crashed":
             return 0.0
@@ -95,6 +97,10 @@ class CellResult:
     @classmethod
     def crashed(cls, model: str, prop: str, family: str, error: str) -> "CellResult":
         return cls(model, prop, family, 0, 0, status="crashed", error=error)
+
+    @classmethod
+    def partner_failed(cls, model: str, prop: str, family: str, error: str) -> "CellResult":
+        return cls(model, prop, family, 0, 0, status="partner-failed", error=error)
 
     @classmethod
     def harness_error(cls, model: str, prop: str, family: str, error: str) -> "CellResult":

@@ -31,7 +31,7 @@ class ModelScore:
         """The cells that crashed or met a harness error, as records."""
         return [{"model": c.model, "property": c.property, "family": c.family,
                  "status": c.status, "error": c.error}
-                for c in self.cells if c.status in ("crashed", "harness-error")]
+                for c in self.cells if c.status in ("crashed", "harness-error", "partner-failed")]
 
     def to_dict(self) -> dict:
         return {"model": self.model, "category": self.category, "properties": self.properties,

@@ -31,7 +31,7 @@ nongeometric = _load("nongeometric_figures")
 
 #: The pages with blocks fast enough for the suite; observability.md has only slow ones, and
 #: canonical-form.md's figures are the code's constants (test_the_pages_constants_are_the_codes).
-FAST_PAGES = ("non-geometric.md", "higher-pairs.md")
+FAST_PAGES = ("non-geometric.md", "higher-pairs.md", "cli.md")
 
 
 @pytest.mark.parametrize("page", FAST_PAGES)

@@ -308,6 +308,7 @@ def _build(given: Given, options: FitOptions) -> CalibrationProblem:
     p_nominal, r_nominal = bare.predict(x0)
     reading_kind = reading_kind.prepare(train, p_nominal, r_nominal)
     problem = Problem(model, structure, train, ids, sigma_p, sigma_r, reading_kind)
+    _refuse_beyond_memory(measurements.count * len(reading_kind.rows), problem.size)
     x0 = np.concatenate([x0, reading_kind.start()])
     names, units = problem.names(), problem.units()
     fixed = set(resolved_unknowns(names, options.fix, "fix"))
@@ -345,3 +346,22 @@ def _build(given: Given, options: FitOptions) -> CalibrationProblem:
         extra=ExtraRows(problem.size, prior_ix, twists, length, spread),
         frame_extra=ExtraRows(problem.size, prior_ix, [], length), twists=twists,
         priors=prior_ix, certify=certify, labels=labels)
+
+
+#: Bytes of peak memory per entry of the identification Jacobian (rows x unknowns): the fit
+#: holds the Jacobian, its scaled copy and the solver's factorisations, the levels and
+#: diagnostics theirs. Measured with /usr/bin/time: `calibrate mdh --robot puma560` on 10^5
+#: point readings (3e5 rows, 45 unknowns) peaked at 1.51 GB, 112 bytes an entry; 128 leaves
+#: a margin.
+CALIBRATION_BYTES_PER_ENTRY = 128
+
+
+def _refuse_beyond_memory(rows: int, unknowns: int) -> None:
+    """Refuse, before anything is allocated, a calibration whose Jacobian of ``rows`` x
+    ``unknowns`` would need more memory than the machine has available."""
+    from kinmodels.calibration.planning import memory_shortfall
+
+    short = memory_shortfall(CALIBRATION_BYTES_PER_ENTRY * rows * unknowns)
+    if short:
+        raise CalibrationError(f"{rows} residual rows and {unknowns} unknowns {short}: "
+                               "calibrate on a subset of the readings (every k-th, say)")

@@ -101,14 +101,19 @@ def _judge_dh(tmp_path, body, **settings):
                              check_timeout=PARTNER_TIMEOUT, json_path=str(tmp_path / "r.json"),
                              **settings)
     with open(tmp_path / "out.txt", "w") as out:
-        conform(request, Console(file=out, width=200))
-    (cell,) = json.loads((tmp_path / "r.json").read_text())["models"][0]["cells"]
+        code = conform(request, Console(file=out, width=200))
+    (model,) = json.loads((tmp_path / "r.json").read_text())["models"]
+    (cell,) = model["cells"]
+    # the partner's fault is no verdict on dh: not scored, and the run cannot pass a gate
+    assert cell["status"] == "partner-failed" and cell["fraction"] is None
+    assert model["overall"] is None and code == 2
+    assert "not measured: a partner model's code crashed or hung" in \
+        (tmp_path / "out.txt").read_text()
     return cell
 
 
 def test_a_partner_that_hangs_is_named_by_the_time_limit(tmp_path):
     cell = _judge_dh(tmp_path, "hangs")
-    assert cell["status"] == "crashed"
     assert "partner model 'foo-bar''s code, in a check of dh, ran longer than 3 s" \
         in cell["error"]
 
@@ -125,7 +130,6 @@ def test_a_partner_deaf_to_the_alarm_is_named_when_its_worker_is_killed(tmp_path
 
 def test_a_partner_that_exits_is_named_by_the_crash(tmp_path):
     cell = _judge_dh(tmp_path, "exits")
-    assert cell["status"] == "crashed"
     assert "crashed in partner model 'foo-bar''s code" in cell["error"]
     assert "exited with code 3" in cell["error"]
 
