@@ -248,6 +248,15 @@ def validate(request: ConformRequest) -> None:
         except ImportError:
             raise UsageError("--scheduler: needs Dask distributed; pip install "
                              "'kinmodels[dask]'") from None
+    dashes = [option for option, path in (("--junitxml", request.junitxml),
+                                          ("--markdown", request.markdown),
+                                          ("--plot", request.plot),
+                                          ("--save-counterexamples",
+                                           request.save_counterexamples))
+              if path is not None and str(path) == "-"]
+    if dashes:  # files only: standard output carries the tables (or --json -)
+        raise UsageError(f"{', '.join(dashes)} -: write to a file (standard output is the "
+                         "tables', or the JSON report's with --json -)")
     check_outputs(_outputs(request), _inputs(request))
 
 

@@ -48,7 +48,11 @@ def _source(ctx, from_model, params_file, structure, chain_file, urdf, tip, robo
                                     "such as RRRRRR, with per-joint options as "
                                     "RRRRRR:2=beta)")
         struct = parse_structure(model, text)
-        values = read_parameter_table(params_file, model.parameter_names(struct))
+        notes: list[str] = []
+        values = read_parameter_table(params_file, model.parameter_names(struct),
+                                      units=model.parameter_units(struct), notes=notes)
+        for note in notes:
+            click.echo(f"note: {note}", err=True)
         return Table(model, values, struct), f"{from_model} table {params_file}"
     if urdf is not None:
         if not tip:

@@ -12,6 +12,7 @@ import click
 import numpy as np
 
 from kinmodels.cli.common import STDIO, KinmodelsCLIError
+from kinmodels.io.measurement_table import PHYSICAL_LIMIT
 from kinmodels.numbers import ascii_float
 
 __all__ = ["read_configurations", "checked_outputs", "write_all"]
@@ -64,6 +65,10 @@ def read_configurations(path, n: int) -> np.ndarray:
                 raise MeasurementFileError(f"expected a finite number, got {cells[c]!r}",
                                            file=str(path), line=line, column=c + 1,
                                            column_name=names[c])
+            if abs(out[r, j]) > PHYSICAL_LIMIT:  # the bound of measurement files' readings
+                raise MeasurementFileError(f"{cells[c]!r} is beyond any joint reading (limit "
+                                           f"{PHYSICAL_LIMIT:g} rad or m)", file=str(path),
+                                           line=line, column=c + 1, column_name=names[c])
     return out
 
 

@@ -179,11 +179,17 @@ def parse_pose(text, what: str):
     from kinmodels.kinematics.screw import pose_from_vector
 
     values = _values_with_units(text, [LENGTH_UNITS] * 3 + [ANGLE_UNITS] * 3, what)
-    if np.linalg.norm(values[3:]) > 4 * np.pi:
-        raise KinmodelsCLIError(f"{what}: a rotation vector of {np.linalg.norm(values[3:]):.3g}"
-                                " rad is more than two turns: angles in degrees need a unit "
-                                "(90deg)")
+    _within_two_turns(values[3:], what)
     return pose_from_vector(np.array(values))
+
+
+def _within_two_turns(rotation, what: str) -> None:
+    """A rotation vector (rad) longer than two turns is no rotation anyone means: degrees
+    written without their unit (``90`` for ``90deg``)."""
+    size = float(np.linalg.norm(rotation)) if len(rotation) else 0.0
+    if size > 4 * np.pi:
+        raise KinmodelsCLIError(f"{what}: a rotation vector of {size:.3g} rad is more than two "
+                                "turns: angles in degrees need a unit (90deg)")
 
 
 def parse_markers(entries) -> dict:
@@ -207,6 +213,7 @@ def parse_markers(entries) -> dict:
         values = np.array(_values_with_units(m.group(2), units, f"--marker {entry!r}"))
         if unit:
             values[:3] *= LENGTH_UNITS[unit]
+        _within_two_turns(values[3:], f"--marker {entry!r}")
         out[m.group(1).strip()] = values
     return out
 

@@ -184,11 +184,15 @@ def _refuse_to_replace_other_files(output: str) -> None:
 @click.pass_context
 @guard
 def export_cmd(ctx, robot: str, output: str) -> None:
-    """Write a catalogue robot's canonical chain to a JSON file. An existing chain file is
-    replaced (atomically); any other existing file is left alone, exit 2."""
-    from kinmodels.io.chain_io import save_chain
+    """Write a catalogue robot's canonical chain to a JSON file ('-': standard output). An
+    existing chain file is replaced (atomically); any other existing file is left alone,
+    exit 2."""
+    from kinmodels.io.chain_io import chain_to_json, save_chain
 
     chain = registry_of(ctx).robot(robot).chain()
+    if output == STDIO:  # `-o -`: the chain on standard output
+        click.echo(chain_to_json(chain), nl=False)
+        return
     try:
         _refuse_to_replace_other_files(output)
         save_chain(chain, output)

@@ -125,6 +125,12 @@ def plan_cmd(ctx, model_name, robot, chain_file, urdf_file, tip, count, candidat
         chain = chain.with_tool(np.asarray(chain.tool) @ marker)
     if orientation_noise is None:  # as calibrate assumes: position-noise / L
         orientation_noise = position_noise / chain.characteristic_length()
+    if position_noise > chain.characteristic_length() or orientation_noise > np.pi:
+        raise KinmodelsCLIError(  # calibrate's bounds: no noise larger than the robot
+            f"--position-noise {position_noise:g} m and --orientation-noise "
+            f"{orientation_noise:g} rad: a noise beyond the robot's size "
+            f"({chain.characteristic_length():.3g} m) or half a turn is no measurement; "
+            "a unit mistake? (bare numbers are metres and radians)")
     detail(f"noise assumed: {position_noise:g} m per coordinate, {orientation_noise:g} rad per "
            f"component (L = {chain.characteristic_length():g} m)")
     structure = model.structure_for(chain)
