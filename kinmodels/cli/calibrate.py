@@ -50,6 +50,8 @@ from kinmodels.cli.inputs import (
     parse_markers,
     parse_payload,
     parse_pose,
+    check_link_name,
+    check_prior_units,
     parse_priors,
     parse_quantity,
 )
@@ -192,15 +194,8 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
                      "--params": opts["params_file"]},
                     {"-o": output, "--json": json_path, "--urdf-out": urdf_out,
                      "--report": report_path})
-    if world_link is not None:  # a link name every URDF reader takes (not empty, no control
-        from kinmodels.errors import ChainError  # characters), as a joint's name must be
-        from kinmodels.kinematics.chain import check_joint_name
-
-        try:
-            check_joint_name(world_link)
-        except ChainError as exc:
-            raise KinmodelsCLIError(f"--world-link {world_link!r}: "
-                                    f"{str(exc).replace('joint name', 'a link name')}") from None
+    if world_link is not None:
+        check_link_name(world_link, "--world-link")
     if world_link is not None and not urdf_out:
         raise KinmodelsCLIError("--world-link names a link of the calibrated URDF: give "
                                 "--urdf-out FILE")
@@ -239,6 +234,7 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
               "--params": opts["params_file"]}
     provenance = provenance_record(invocation_argv(ctx), inputs, robot=opts["robot"],
                                    model=model_name)
+    check_prior_units(problem, opts.get("priors") or ())
     target = _urdf_target(registry, opts, nominal) if urdf_out else {}
     if world_link is not None and target.get("urdf"):
         from kinmodels.io.urdf_frames import link_and_joint_names

@@ -22,8 +22,9 @@ from kinmodels.io.measurements import ANGLE_UNITS, LENGTH_UNITS
 from kinmodels.numbers import ascii_float
 
 __all__ = ["parse_quantity", "length_of", "angle_of", "finite_option", "has_units", "POSE_HELP",
-           "parse_pose", "parse_markers", "parse_priors", "parse_payload", "per_joint", "nominal_of",
-           "stated_joint_limits", "structure_from_names"]
+           "parse_pose", "parse_markers", "parse_priors", "prior_units", "check_prior_units",
+           "check_link_name", "parse_payload", "per_joint", "nominal_of", "stated_joint_limits",
+           "structure_from_names"]
 
 _QUANTITY = re.compile(r"^\s*([-+0-9.eE]+)\s*([a-zµ]*)\s*$")
 #: Largest magnitude of a length (m) or an angle (rad) an option takes: the bound of
@@ -214,6 +215,9 @@ def parse_markers(entries) -> dict:
         if unit:
             values[:3] *= LENGTH_UNITS[unit]
         _within_two_turns(values[3:], f"--marker {entry!r}")
+        if m.group(1).strip() in out:
+            raise KinmodelsCLIError(f"--marker {m.group(1).strip()} given twice: give each "
+                                    "marker one pose")
         out[m.group(1).strip()] = values
     return out
 
@@ -221,10 +225,25 @@ def parse_markers(entries) -> dict:
 _PRIOR = re.compile(r"^([^=]+)=([^,]+),(.+)$")
 
 
+def prior_units(entries) -> dict[str, str]:
+    """The SI unit (``"m"`` or ``"rad"``) each ``NAME=MEAN,STD`` entry states by its units;
+    entries of bare numbers are left out (they are in the unknown's own unit)."""
+    out = {}
+    for entry in entries:
+        m = _PRIOR.match(str(entry).strip())
+        units = {(_QUANTITY.match(v.strip()) or _QUANTITY.match("0")).group(2)
+                 for v in (m.group(2), m.group(3))} - {""} if m else set()
+        if units and units <= set(LENGTH_UNITS):
+            out[m.group(1).strip()] = "m"
+        elif units and units <= set(ANGLE_UNITS):
+            out[m.group(1).strip()] = "rad"
+    return out
+
+
 def parse_priors(entries, what: str = "--prior") -> dict:
     """``NAME=MEAN,STD`` entries as ``{name: (mean, std)}`` in SI: both values a length or
     both an angle, each with its unit (``d1=400mm,0.5mm``), one unit after the pair
-    (``d1=400,0.5mm``), or bare (SI); ``STD > 0``."""
+    (``d1=400,0.5mm``), or bare (SI); ``STD > 0``; one entry per name."""
     out = {}
     both = LENGTH_UNITS | ANGLE_UNITS
     for entry in entries:
@@ -249,7 +268,10 @@ def parse_priors(entries, what: str = "--prior") -> dict:
             raise KinmodelsCLIError(f"{what} {entry!r}: STD {std:g} is below {MIN_PRIOR_STD:g} "
                                     "(m or rad), beneath double round-off: to hold the unknown "
                                     "at its value, use --fix")
-        out[m.group(1).strip()] = (mean, std)
+        name = m.group(1).strip()
+        if name in out:  # keeping either would drop the other without a word
+            raise KinmodelsCLIError(f"{what} {name} given twice: give each unknown one prior")
+        out[name] = (mean, std)
     return out
 
 
@@ -317,3 +339,28 @@ def stated_joint_limits(ctx, robot, chain, urdf_file=None) -> tuple[np.ndarray, 
 
     entry = registry_of(ctx).robot(robot) if robot is not None and urdf_file is None else None
     return stated_limits(chain, entry, urdf_file)
+
+
+def check_prior_units(problem, entries) -> None:
+    """A prior stated in lengths on an angle (or the other way) is refused: its numbers were
+    read in the wrong unit (``theta2=500mm,1mm`` would be 500 rad)."""
+    names, units = problem.train_problem.names(), problem.train_problem.units()
+    words = {"m": "a length", "rad": "an angle"}
+    for name, unit in prior_units(entries).items():
+        if name in names and units[names.index(name)] in words and \
+                units[names.index(name)] != unit:
+            raise KinmodelsCLIError(f"--prior {name}: {name} is {words[units[names.index(name)]]}"
+                                    f", the prior is given as {words[unit]}")
+
+
+def check_link_name(name: str, what: str) -> None:
+    """A link name every URDF reader takes: as a joint's name must be (not empty, no control
+    characters, UTF-8; :func:`kinmodels.kinematics.chain.check_joint_name`)."""
+    from kinmodels.errors import ChainError
+    from kinmodels.kinematics.chain import check_joint_name
+
+    try:
+        check_joint_name(name)
+    except ChainError as exc:
+        raise KinmodelsCLIError(f"{what} {name!r}: "
+                                f"{str(exc).replace('joint name', 'a link name')}") from None

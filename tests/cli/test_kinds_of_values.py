@@ -56,3 +56,23 @@ def test_plan_refuses_a_noise_larger_than_the_robot(cli):
     res = cli("plan", "dh", "--robot", "puma560", "-k", "8", "--position-noise", "100m",
               "-o", "-")
     assert res.exit_code == 2 and "a noise beyond the robot's size" in res.output, res.output
+
+
+def test_a_prior_in_the_wrong_kind_or_given_twice_is_refused(cli, tmp_path):
+    """`--prior theta2=500mm,1mm` was read as 500 rad; a second prior of d2 replaced the
+    first without a word."""
+    job = tmp_path / "job.csv"
+    assert cli("simulate", "--robot", "puma560", "--count", "30", "-o", job).exit_code == 0
+    wrong = cli("calibrate", "mdh", "--robot", "puma560", "--measurements", job,
+                "--prior", "theta2=500mm,1mm")
+    assert wrong.exit_code == 2, wrong.output
+    assert "theta2 is an angle, the prior is given as a length" in wrong.output
+    twice = cli("calibrate", "mdh", "--robot", "puma560", "--measurements", job,
+                "--prior", "d2=0,1mm", "--prior", "d2=0,2mm")
+    assert twice.exit_code == 2 and "--prior d2 given twice" in twice.output
+
+
+def test_a_marker_given_twice_is_refused(cli):
+    res = cli("simulate", "--robot", "puma560", "--count", "3", "--marker", "1=0,0,0",
+              "--marker", "1=0,0,1", "-o", "-")
+    assert res.exit_code == 2 and "--marker 1 given twice" in res.output, res.output
