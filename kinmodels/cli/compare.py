@@ -79,6 +79,9 @@ def compare_cmd(ctx, model_names, robot, chain_file, urdf, tip, base, meas_file,
     problems = [CalibrationProblem.from_measurements(registry.model(name), nominal, meas,
                                                      options, kind=kind)
                 for name in model_names]
+    stated = problems[0].train_problem
+    detail(f"noise assumed: {stated.sigma_position:g} m per coordinate, "
+           f"{stated.sigma_orientation:g} rad per component")
     detail(f"{len(problems)} models on {meas.count} {meas.kind} readings of {meas.source}, "
            f"{kfold}-fold cross-validated")
     selection = select(problems, folds=kfold)

@@ -20,6 +20,7 @@ from kinmodels.cli.common import (
     KinmodelsCLIError,
     chain_of,
     guard,
+    info,
     registry_of,
 )
 from kinmodels.cli.options import renamed_option
@@ -154,7 +155,7 @@ def convert_cmd(ctx, from_model, params_file, structure, chain_file, urdf, tip, 
     report += note
     if output:
         write_atomic(output, text)
-        click.echo(report + f"; wrote {output}")
+        info(report + f"; wrote {output}")
     else:
         click.echo(report, err=True)
         click.echo(text, nl=False)

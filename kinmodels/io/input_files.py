@@ -47,7 +47,8 @@ def _error(message: str, name: str, line: int | None = None,
     return err
 
 
-def _what_it_is(mode: int) -> str:
+def what_it_is(mode: int) -> str:
+    """What a file of ``os.stat`` mode ``mode`` is, in words, when it is no regular file."""
     return next((words for test, words in _KINDS if test(mode)), "not a regular file")
 
 
@@ -76,7 +77,7 @@ def read_input_bytes(path, what: str, limit: int = SMALL_INPUT_BYTES) -> bytes:
     try:
         info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):
-            raise _error(f"the {what} is {_what_it_is(info.st_mode)}, not a regular file",
+            raise _error(f"the {what} is {what_it_is(info.st_mode)}, not a regular file",
                          name)
         if info.st_size > limit:
             raise _error(_too_large(what, info.st_size, limit), name)

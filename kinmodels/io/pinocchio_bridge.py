@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from kinmodels.errors import ArgumentTypeError, ParameterError, URDFError
-from kinmodels.io.urdf_xml import scan_urdf_xml
+from kinmodels.io.urdf_xml import check_urdf_file, scan_urdf_xml
 from kinmodels.kinematics.chain import Chain, Joint, check_joint_readings
 
 #: Name of the operational frame that :func:`model_from_chain` puts at the tool pose ``T0``.
@@ -255,8 +255,7 @@ def chain_from_urdf(path, tip_frame: str, *, base_frame: str | None = None) -> C
     between base and tip.
     """
     path = Path(path)
-    if not path.is_file():
-        raise URDFError(f"{path}: no such URDF file")
+    check_urdf_file(path)
     xml_joints = scan_urdf_xml(path)
     model = _build_urdf_model(path, xml_joints)
     tip_id = _find_frame(model, tip_frame, path, "tip frame")
@@ -340,8 +339,7 @@ def urdf_joint_torques(urdf_path, tip_frame: str, joint_names, q, payload_mass=N
     none) whose centre of mass is ``payload_com`` (m; ``(3,)`` or ``(N, 3)``) in
     ``tip_frame``. Joints of the URDF off the chain stay at their neutral value."""
     path = Path(urdf_path)
-    if not path.is_file():
-        raise URDFError(f"{path}: no such URDF file")
+    check_urdf_file(path)
     model = _build_urdf_model(path, scan_urdf_xml(path))
     frame = _find_frame(model, tip_frame, path, "tip frame")
     names = list(joint_names)

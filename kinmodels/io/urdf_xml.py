@@ -19,7 +19,7 @@ from pathlib import Path
 
 from kinmodels.errors import URDFError
 
-__all__ = ["scan_urdf_xml", "check_urdf_tree"]
+__all__ = ["scan_urdf_xml", "check_urdf_tree", "check_urdf_file"]
 
 
 def _refuse_declared_entities(path: Path) -> None:
@@ -127,3 +127,21 @@ def check_urdf_tree(links: list, joints: list[tuple], path) -> None:
     if reached != declared:
         raise URDFError(f"{path}: links {listing(declared - reached)} are not reached from the "
                         f"root {next(iter(roots))!r}: their joints close a loop")
+
+
+def check_urdf_file(path: Path) -> None:
+    """Raise :class:`~kinmodels.errors.URDFError` unless ``path`` is a regular file, saying
+    what it is instead (missing, a FIFO, a device, a folder)."""
+    import os
+    import stat
+
+    from kinmodels.io.input_files import what_it_is
+
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        raise URDFError(f"{path}: no such URDF file") from None
+    except OSError as exc:
+        raise URDFError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(mode):
+        raise URDFError(f"{path}: the URDF file is {what_it_is(mode)}, not a regular file")

@@ -76,3 +76,24 @@ def test_a_marker_given_twice_is_refused(cli):
     res = cli("simulate", "--robot", "puma560", "--count", "3", "--marker", "1=0,0,0",
               "--marker", "1=0,0,1", "-o", "-")
     assert res.exit_code == 2 and "--marker 1 given twice" in res.output, res.output
+
+
+def test_a_fifo_as_urdf_is_named_for_what_it_is(cli, tmp_path):
+    import os
+
+    pipe = tmp_path / "robot.urdf"
+    os.mkfifo(pipe)  # never opened: reading it would block
+    res = cli("convert", "--urdf", pipe, "--tip", "tool0", "--to", "dh")
+    assert res.exit_code == 2 and "is a FIFO (named pipe), not a regular file" in res.output
+
+
+def test_quiet_silences_convert_and_verbose_compare_states_its_noise(cli, tmp_path):
+    out = tmp_path / "p.json"
+    res = cli("--quiet", "convert", "--robot", "puma560", "--to", "mdh", "-o", out)
+    assert res.exit_code == 0 and res.stdout == "" and out.exists()
+    job = tmp_path / "job.csv"
+    assert cli("simulate", "--robot", "puma560", "--count", "20", "-o", job).exit_code == 0
+    res = cli("--verbose", "compare", "dh", "--robot", "puma560", "--measurements", job,
+              "--kfold", "2")
+    assert res.exit_code == 0, res.output
+    assert "noise assumed: 5e-05 m per coordinate" in res.stderr
