@@ -200,8 +200,11 @@ class _Child:
             return record(t.model, t.property, t.family,
                           f"crashed{where}: {_crash_reason(status)}")
 
-    def kill(self, reason: str | None = None) -> None:
+    def kill(self, reason: str | None = None, partner: str | None = None) -> None:
+        """Kill the child; ``reason`` is its cell's error, ``partner`` the partner model whose
+        code it was running (then no verdict on its own model)."""
         self.killed_for = reason
+        self.killed_partner = partner if partner != self.task.model else None
         try:
             os.kill(self.pid, signal.SIGKILL)
         except ProcessLookupError:
@@ -261,9 +264,8 @@ def run_local(tasks, registry, options: cells.Options, *, workers: int, on_done=
                         and not child.killed_for:
                     partner = child.partner()
                     whose = cells.running_code(child.task.model, partner)
-                    child.killed_partner = partner if partner != child.task.model else None
                     child.kill(f"timed out: {whose} ran longer than {limit:g} s and did not "
-                               "stop; its worker was killed")
+                               "stop; its worker was killed", partner=partner)
             if on_poll:
                 on_poll()
     finally:

@@ -161,9 +161,11 @@ def simulate(chain: Chain, *, count: int = 100, test_count: int = 0, length_erro
                              parameter="count")
     from kinmodels.calibration.planning import memory_shortfall, simulation_memory
 
-    short = memory_shortfall(simulation_memory(count + test_count, chain.n))
+    training = count if configurations is None else len(configurations)
+    short = memory_shortfall(simulation_memory(training + test_count, chain.n))
     if short:  # refused before drawing: a billion readings would fill the machine first
-        raise ParameterError(f"{count + test_count} readings {short}", parameter="count")
+        raise ParameterError(f"{training + test_count} readings {short}",
+                             parameter="test_count" if test_count > training else "count")
     if kind == "plane":  # contacts are solved for: options of readings cannot apply
         given = [name for name, value in (
             ("configurations", configurations), ("true_poses", true_poses),

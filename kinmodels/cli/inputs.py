@@ -225,18 +225,27 @@ def parse_markers(entries) -> dict:
 _PRIOR = re.compile(r"^([^=]+)=([^,]+),(.+)$")
 
 
-def prior_units(entries) -> dict[str, str]:
-    """The SI unit (``"m"`` or ``"rad"``) each ``NAME=MEAN,STD`` entry states by its units;
-    entries of bare numbers are left out (they are in the unknown's own unit)."""
+def _prior_group(parts: tuple[str, str], what: str):
+    """The units (``LENGTH_UNITS`` or ``ANGLE_UNITS``) a prior's MEAN and STD are stated in,
+    ``None`` for bare numbers; refused when they mix the two."""
+    units = {_QUANTITY.match(v).group(2) for v in parts} - {""}
+    group = next((g for g in (LENGTH_UNITS, ANGLE_UNITS) if units and units <= set(g)), None)
+    if units and group is None:
+        raise KinmodelsCLIError(f"{what}: MEAN and STD are one kind: both lengths or both "
+                                "angles")
+    return group
+
+
+def prior_units(entries, what: str = "--prior") -> dict[str, str]:
+    """The SI unit (``"m"`` or ``"rad"``) each ``NAME=MEAN,STD`` entry (as
+    :func:`parse_priors` took it) states by its units; entries of bare numbers are left out
+    (they are in the unknown's own unit)."""
     out = {}
     for entry in entries:
         m = _PRIOR.match(str(entry).strip())
-        units = {(_QUANTITY.match(v.strip()) or _QUANTITY.match("0")).group(2)
-                 for v in (m.group(2), m.group(3))} - {""} if m else set()
-        if units and units <= set(LENGTH_UNITS):
-            out[m.group(1).strip()] = "m"
-        elif units and units <= set(ANGLE_UNITS):
-            out[m.group(1).strip()] = "rad"
+        group = _prior_group((m.group(2).strip(), m.group(3).strip()), f"{what} {entry!r}")
+        if group is not None:
+            out[m.group(1).strip()] = "m" if group is LENGTH_UNITS else "rad"
     return out
 
 
@@ -254,12 +263,7 @@ def parse_priors(entries, what: str = "--prior") -> dict:
         parts = (m.group(2).strip(), m.group(3).strip())
         for v in parts:  # a malformed value or an unknown unit, named
             parse_quantity(v, both, f"{what} {entry!r}", bounded=False)
-        units = {_QUANTITY.match(v).group(2) for v in parts} - {""}
-        group = next((g for g in (LENGTH_UNITS, ANGLE_UNITS) if units and units <= set(g)),
-                     None)
-        if units and group is None:
-            raise KinmodelsCLIError(f"{what} {entry!r}: MEAN and STD are one kind: both "
-                                    "lengths or both angles")
+        group = _prior_group(parts, f"{what} {entry!r}")
         mean, std = _values_with_units(",".join(parts), [group or both] * 2,
                                        f"{what} {entry!r}")
         if not std > 0:

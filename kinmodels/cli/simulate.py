@@ -32,6 +32,7 @@ from kinmodels.cli.options import (
     noise_options,
     warn,
 )
+from kinmodels.errors import ParameterError
 from kinmodels.io.measurements import ANGLE_UNITS, LENGTH_UNITS
 
 __all__ = ["simulate_cmd"]
@@ -99,7 +100,6 @@ def simulate_cmd(ctx, robot, chain_file, urdf, tip, base, output, count, configu
                  expansion) -> None:
     """Simulate a calibration job: a true robot near the nominal one, and noisy readings."""
     from kinmodels.calibration.nominal import drawing_limits
-    from kinmodels.calibration.planning import memory_shortfall, simulation_memory
     from kinmodels.calibration.simulate import simulate
     from kinmodels.io.chain_io import chain_to_json
     from kinmodels.io.measurements import measurements_text
@@ -159,16 +159,17 @@ def simulate_cmd(ctx, robot, chain_file, urdf, tip, base, output, count, configu
                                     f"inertias, and {why}: give a robot read from a URDF "
                                     f"({', '.join(read) or 'none registered'}) or --urdf FILE "
                                     "--tip FRAME")
-    readings = (count if configurations is None else len(configurations)) + test_count
-    short = memory_shortfall(simulation_memory(readings, n))
-    if short:  # before anything is drawn
-        option = "--test-count" if test_count > readings - test_count else "--count"
-        raise KinmodelsCLIError(f"{option}: {readings} readings {short}")
     measured = None if components is None else [c.strip() for c in components.split(",")]
-    sim = simulate(chain, count=count, test_count=test_count, kind=kind, markers=marker_map,
-                   seed=seed, limits=limits, configurations=configurations,
-                   frame=parse_pose(frame_text, "--frame"), components=measured,
-                   planes=planes, **sizes, **errors)
+    try:
+        sim = simulate(chain, count=count, test_count=test_count, kind=kind,
+                       markers=marker_map, seed=seed, limits=limits,
+                       configurations=configurations, frame=parse_pose(frame_text, "--frame"),
+                       components=measured, planes=planes, **sizes, **errors)
+    except ParameterError as exc:  # the library's bound, named as the option that set it
+        if exc.parameter not in ("count", "test_count"):
+            raise
+        reason = str(exc).removeprefix(f"parameter {exc.parameter!r}: ")
+        raise KinmodelsCLIError(f"--{exc.parameter.replace('_', '-')}: {reason}") from None
     truth = {"schema": "kinmodels.simulation_truth", "schema_version": 1, "seed": seed,
              "sizes_si": sizes, "joint_offsets": sim.joint_offsets.tolist(),
              "markers": {k: v.tolist() for k, v in sim.markers.items()},
