@@ -54,7 +54,7 @@ def commands(job: Path, tree: Path | None) -> dict[str, list[str]]:
         "python -c pass": python + ["-c", "pass"],
         "calibrate": cli + ["calibrate", "dh", "--robot", "puma560", "--measurements", str(job),
                             "--position-noise", "0.05mm", "--orientation-noise", "0.05mrad"],
-        "fk": cli + ["fk", "--robot", "puma560", "--q", "0.1,0.2,0.3,0.4,0.5,0.6"],
+        "fk": cli + ["fk", "dh", "--robot", "puma560", "--q", "0.1,0.2,0.3,0.4,0.5,0.6"],
         "robots": cli + ["robots"],
     }
 

@@ -16,9 +16,13 @@ sum".
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
-from kinmodels.calibration.identification import RANK_RTOL, numerical_rank, unit_columns
+from kinmodels.calibration.identification import (
+    RANK_RTOL,
+    pivoted_columns,
+    numerical_rank,
+    unit_columns,
+)
 
 #: A unit column with less than this norm left after projecting out the chosen columns is a
 #: combination of them. Exact dependencies leave ~1e-14 (round-off of exact Jacobians);
@@ -50,11 +54,9 @@ def staged_pivots(jac: np.ndarray, stages: list[list[int]], rtol: float = PIVOT_
         block = unit[:, stage]
         for _ in range(2):  # twice: projecting out the chosen columns stays exact to round-off
             block = block - basis @ (basis.T @ block)
-        _, r, piv = scipy.linalg.qr(block, mode="economic", pivoting=True)
-        diag = np.abs(np.diag(r))
-        take = int(np.sum(diag > rtol))
-        chosen += [stage[j] for j in piv[:take]]
-        if take:
+        picked = pivoted_columns(block, len(stage), None, floor=rtol)
+        chosen += [stage[j] for j in picked]
+        if picked:
             basis, _ = np.linalg.qr(unit[:, chosen])
     return _prefer_first(unit, stages, chosen)
 

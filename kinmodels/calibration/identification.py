@@ -26,10 +26,10 @@ threaded BLAS spends far more time starting threads than computing (:func:`singl
 from __future__ import annotations
 
 import contextlib
+import sys
 from typing import NamedTuple
 
 import numpy as np
-import scipy.linalg  # noqa: F401 - loads the LAPACK that single_threaded() limits
 
 from kinmodels.errors import ParameterError
 from kinmodels.kinematics.screw import pose_error, vee
@@ -63,19 +63,21 @@ CENTRAL_STEP = 1e-3
 #: + eps/h ~ 1e-10 relative at h = 1e-6; a model that mishandles complex input misses by O(1).
 COMPLEX_CHECK_RTOL = 1e-6
 
-_CONTROLLER = None
+_CONTROLLERS: dict = {}
 
 
 def single_threaded():
-    """Context manager limiting BLAS/LAPACK to one thread (threadpoolctl)."""
-    global _CONTROLLER
+    """Context manager limiting BLAS/LAPACK to one thread (threadpoolctl): numpy's, and
+    scipy's once a command has loaded it (its wheels carry their own OpenBLAS, which a
+    controller made before it was loaded would not see)."""
     try:
         import threadpoolctl
     except ImportError:  # pragma: no cover - threadpoolctl is a dependency
         return contextlib.nullcontext()
-    if _CONTROLLER is None:
-        _CONTROLLER = threadpoolctl.ThreadpoolController()
-    return _CONTROLLER.limit(limits=1, user_api="blas")
+    key = "scipy.linalg" in sys.modules
+    if key not in _CONTROLLERS:
+        _CONTROLLERS[key] = threadpoolctl.ThreadpoolController()
+    return _CONTROLLERS[key].limit(limits=1, user_api="blas")
 
 
 class JacobianChoice(NamedTuple):
@@ -267,10 +269,12 @@ def independent_columns(jac: np.ndarray, rank: int, priority=None,
     layout or round-off; pass the priorities of the parameters to make it independent of column
     order too."""
     with single_threaded():
-        return _pivots(np.array(unit_columns(jac, weak=weak), dtype=float), rank, priority)
+        return pivoted_columns(np.array(unit_columns(jac, weak=weak), dtype=float), rank, priority)
 
 
-def _pivots(unit, rank, priority):
+def pivoted_columns(unit, rank, priority, floor: float = 0.0):
+    """Businger-Golub pivots of ``unit`` ``(m, k)`` (overwritten): at most ``rank`` columns,
+    each with more than ``floor`` of its norm left after projecting out those before it."""
     k = unit.shape[1]
     prio = np.arange(k) if priority is None else np.asarray(priority)
     remaining = np.linalg.norm(unit, axis=0)
@@ -280,7 +284,7 @@ def _pivots(unit, rank, priority):
         if not free.any():
             break
         top = float(np.max(remaining[free]))
-        if top <= 0:
+        if top <= floor:
             break
         ties = np.flatnonzero(free & (remaining >= (1 - PIVOT_TIE_RTOL) * top))
         j = int(ties[np.argmin(prio[ties])])

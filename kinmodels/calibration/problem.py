@@ -180,6 +180,11 @@ class Problem:
             return rows.reshape(-1, *rows.shape[2:])
         return rows[self.mask()]
 
+    def reading_of_rows(self) -> np.ndarray:
+        """The reading of each residual row ``(equations,)``, in :meth:`residuals`' order."""
+        index = np.broadcast_to(np.arange(self.meas.count)[:, None], self.mask().shape)
+        return self._measured(index)
+
     @property
     def equations(self) -> int:
         """Number of residual rows (measured components of all readings)."""

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinmodels.calibration.quantiles import sample_median
 from kinmodels.errors import ImplausibleReadingsError
 from kinmodels.io.measurement_table import ANGLE_UNITS, LENGTH_UNITS, POSITION_COLUMNS
 from kinmodels.kinematics.geometry import rms_spread
@@ -266,7 +267,7 @@ def stray_readings(position: np.ndarray, orientation: np.ndarray | None, lines, 
     if orientation is not None:
         score = np.maximum(score, np.where(np.isfinite(orientation),
                                            orientation / MISFIT_ANGLE, 0.0))
-    if not score.size or np.median(score) > 0.5:
+    if not score.size or sample_median(score) > 0.5:
         return []
     out = []
     for i in np.argsort(-score):

@@ -16,6 +16,7 @@ from kinmodels.calibration.rank import (
     perturbed_parameters,
     round_off_columns,
 )
+from kinmodels.calibration.trust_region import least_squares
 
 #: Termination tolerance of the least-squares solver on the relative change of the cost and
 #: of the step: unknowns are scaled by L (lengths) so a relative step of 1e-7 is ~1e-10 L
@@ -60,31 +61,30 @@ class Objective:
         return np.multiply(full[:, self.chosen], self.scales)
 
 
-def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int):
-    """scipy's least squares of ``obj`` from its start (at most ``max_nfev`` residual
-    evaluations, ``loss`` and ``f_scale`` as scipy's): the trust-region reflective method
-    with an exact subproblem (an SVD of the small Jacobian per step), the plain or a robust
-    loss, on unknowns already scaled (:func:`~.problem.unknown_scales`: ``x_scale=1``).
+def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int, start=None):
+    """The least squares of ``obj`` from its start (at most ``max_nfev`` residual
+    evaluations, ``loss`` and ``f_scale`` as scipy names them): the trust-region method with
+    an exact subproblem (an SVD of the small Jacobian per step, :mod:`.trust_region`), the
+    plain or a robust loss, on unknowns already scaled (:func:`~.problem.unknown_scales`).
 
     Not MINPACK's Levenberg-Marquardt: its first step sets the trust region to the first
     accepted step's length and then at most doubles it per step, so a fit that must walk a
     long curved valley (DH's ``d`` across nearly parallel axes: metres from the start)
     creeps. Measured on the PUMA 560 point job of ``benchmarks/calibration_figures.py``
     (``dh``, 27 unknowns): 19 evaluations for MINPACK with its Jacobian scaling, 15 with
-    none, 7 here, to the same chi-square."""
-    import scipy.optimize  # here, not at import: a command that fits nothing never loads it
-
+    none, 7 here, to the same chi-square. ``start``: the residuals and Jacobian at the
+    start, when the caller has them."""
     z0 = np.zeros(len(obj.chosen))
-    return scipy.optimize.least_squares(obj.fun, z0, jac=obj.jac, method="trf",
-                                        max_nfev=max_nfev, xtol=SOLVER_TOL,
-                                        ftol=SOLVER_TOL, gtol=1e-3 * SOLVER_TOL, x_scale=1.0,
-                                        loss=loss, f_scale=f_scale)
+    f0, j0 = (None, None) if start is None else start
+    return least_squares(obj.fun, z0, obj.jac, max_nfev=max_nfev, xtol=SOLVER_TOL,
+                         ftol=SOLVER_TOL, gtol=1e-3 * SOLVER_TOL, loss=loss, f_scale=f_scale,
+                         f0=f0, j0=j0)
 
 
 @dataclass
 class Fit:
-    """One fit: the unknowns ``x`` at the solution and the ``start`` it began from, scipy's
-    ``sol``, its objective, the ``chosen`` unknowns, the candidates' ``rank`` and the
+    """One fit: the unknowns ``x`` at the solution and the ``start`` it began from, the
+    solver's ``sol`` (:class:`~.trust_region.Solution`), its objective, the ``chosen`` unknowns, the candidates' ``rank`` and the
     Jacobian of all unknowns at the solution."""
 
     x: np.ndarray

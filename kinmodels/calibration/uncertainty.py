@@ -13,6 +13,7 @@ from kinmodels.calibration.quantiles import (
     chi2_tail,
     chi2_upper_quantile,
     normal_upper_quantile,
+    sample_median,
 )
 
 #: A reading is an outlier when its squared studentized residual exceeds the chi-square
@@ -88,7 +89,7 @@ def robust_variance(t2: np.ndarray, rows: np.ndarray) -> float:
     have = rows > 0
     if not have.any():
         return 1.0
-    first = max(float(np.median(t2[have] / chi2_median(rows[have]))), 1e-300)
+    first = max(sample_median(t2[have] / chi2_median(rows[have])), 1e-300)
     within = have & (t2 <= chi2_upper_quantile(OUTLIER_TAIL, np.maximum(rows, 1)) * first)
     return max(float(np.sum(t2[within]) / np.sum(rows[within])), 1e-300) if within.any() \
         else first

@@ -78,12 +78,22 @@ def cross_validate(problem, x, chosen, scales, extra, folds, loss, f_scale, max_
     count = problem.meas.count
     fold = fold_of(count, folds) if fold is None else fold
     parts, order = [], []
+    if chosen:
+        # every fold starts at x, where its residuals and Jacobian are rows of all readings'
+        # (each reading's rows depend on it alone; prior and constraint rows on x alone)
+        whole = Objective(problem, x, chosen, scales[chosen], extra, sorted(chosen))
+        z0 = np.zeros(len(chosen))
+        f_all, j_all = whole.fun(z0), whole.jac(z0)
+        fold_of_row = np.concatenate([fold[problem.reading_of_rows()],
+                                      np.full(extra.count, -1)])
     for f in range(folds):
         train = problem.with_readings(problem.meas.subset(fold != f))
         test = problem.with_readings(problem.meas.subset(fold == f))
         if chosen:
             obj = Objective(train, x, chosen, scales[chosen], extra, sorted(chosen))
-            xf = obj.full(solve(obj, loss, f_scale, max_nfev).x)
+            rows = fold_of_row != f
+            xf = obj.full(solve(obj, loss, f_scale, max_nfev,
+                                start=(f_all[rows], j_all[rows])).x)
             if extra.twists:
                 from kinmodels.calibration.constraints import project_lower_pair
 

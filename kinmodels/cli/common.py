@@ -51,7 +51,7 @@ def make_console(*, stderr: bool = False, result: bool = False) -> Console:
     command's ``result`` (a listing); on standard error when standard output carries a
     result (``--json -``, ``-o -``)."""
     return Console(highlight=False, soft_wrap=True, quiet=verbosity() < 0 and not result,
-                   stderr=stderr)
+                   stderr=stderr, emoji=False)  # a name between colons stays as written
 
 
 def info(message: str, *, stderr: bool = False) -> None:

@@ -10,8 +10,8 @@ it.
 
 from __future__ import annotations
 
+import gc
 import importlib
-import sys
 
 import click
 
@@ -30,10 +30,21 @@ COMMANDS = {
 }
 
 
+#: Whether this process is the ``kinmodels`` executable (:func:`run`), not a caller of
+#: :func:`main` in its own process (a test, a notebook).
+_EXECUTABLE = False
+
+
 def command(name: str) -> click.Command:
-    """The click command ``name`` of :data:`COMMANDS`, imported."""
+    """The click command ``name`` of :data:`COMMANDS`, imported. In the executable, what the
+    imports made is then frozen out of the garbage collector: those objects live until the
+    process ends, and neither the collections during the command nor the one at exit need
+    to walk them again (tens of milliseconds of a command's half second)."""
     module, _, attribute = COMMANDS[name].partition(":")
-    return getattr(importlib.import_module(f"kinmodels.cli.{module}"), attribute)
+    found = getattr(importlib.import_module(f"kinmodels.cli.{module}"), attribute)
+    if _EXECUTABLE:
+        gc.freeze()
+    return found
 
 
 class _KinmodelsGroup(click.Group):
@@ -74,5 +85,12 @@ def main(ctx: click.Context, plugins: tuple[str, ...], quiet: bool, verbose: boo
                "verbosity": -1 if quiet else 1 if verbose else 0}
 
 
+def run() -> None:
+    """The ``kinmodels`` executable: :func:`main`, as a process of its own."""
+    global _EXECUTABLE
+    _EXECUTABLE = True
+    main()
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()

@@ -105,11 +105,17 @@ class Measurements:
         return np.asarray(self.orientation_mask, bool)
 
     def rotations(self) -> np.ndarray:
-        """Measured rotations ``(N, 3, 3)`` (poses only; identity where none was measured)."""
+        """Measured rotations ``(N, 3, 3)``, read-only (poses only; identity where none was
+        measured)."""
         if self.quaternions is None:
             raise MeasurementFileError("these readings carry no orientation",
                                        file=self.source)
-        return rotation_from_quaternion(self.quaternions)
+        cached = self.__dict__.get("_rotations")
+        if cached is None:  # once: every residual evaluation of a fit asks for them
+            cached = rotation_from_quaternion(self.quaternions)
+            cached.flags.writeable = False
+            object.__setattr__(self, "_rotations", cached)
+        return cached
 
     def subset(self, mask) -> "Measurements":
         """The readings selected by a boolean mask or index array."""

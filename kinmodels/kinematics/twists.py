@@ -149,7 +149,7 @@ def link_pose_jacobian(consts, kinds: str, q: np.ndarray, derivatives, k: int,
     idx = np.concatenate([np.asarray(i, dtype=int) for i, _ in derivatives])
     tw = np.concatenate([np.asarray(t, dtype=float).reshape(-1, 6) for _, t in derivatives])
     pairs = links * k + idx
-    if idx.size and (idx.min() < 0 or idx.max() >= k or np.unique(pairs).size != idx.size):
+    if idx.size and (idx.min() < 0 or idx.max() >= k or bool(np.any(np.diff(np.sort(pairs)) == 0))):
         # no method named here: the caller (SerialLinkModel.pose_jacobian) adds the model
         # and the method, link_derivatives, whose output this is
         raise ModelContractError(f"each link needs unique parameter indices in [0, {k})")

@@ -187,10 +187,13 @@ class Registry:
     # ------------------------------------------------------------------ loading
     def load_entry_points(self, group: str = ENTRY_POINT_GROUP) -> None:
         """Load every entry point of ``group``, one at a time."""
+        named: dict[int, tuple] = {}  # a distribution's name and version, parsed once
         for ep in sorted(md.entry_points(group=group), key=lambda e: e.name):
             dist = getattr(ep, "dist", None)
-            info = PluginInfo(ep.name, dist.name if dist else None,
-                              dist.version if dist else None, "entry point", ep.value)
+            if dist is not None and id(dist) not in named:
+                named[id(dist)] = (dist, dist.name, dist.version)
+            _, dist_name, version = named[id(dist)] if dist is not None else (None, None, None)
+            info = PluginInfo(ep.name, dist_name, version, "entry point", ep.value)
             obj, error = self._run(info, "import", ep.load)
             if error is not None:
                 self._fail(info, "import", error)

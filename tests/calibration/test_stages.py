@@ -5,6 +5,7 @@ solver budget from the command line to the result (--max-nfev, max_nfev, nfev)."
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -179,3 +180,34 @@ def test_a_calibration_larger_than_the_machine_is_refused_before_it_allocates(cl
     assert "240 residual rows and 48 unknowns would need about 1.41 MiB" in res.output
     assert "more than the 1 MiB available" in res.output
     assert not (tmp_path / "r.json").exists()
+
+
+def test_each_fold_starts_from_the_rows_of_all_readings(registry, puma_job, monkeypatch):
+    """Cross-validation starts each fold's fit from the residuals and Jacobian of all readings
+    at the fit's end, cut to the fold's rows: they must be the fold's own, with partial
+    readings (rows left out) and prior rows (which depend on no reading)."""
+    from kinmodels.calibration import validate
+
+    robot, meas = puma_job
+    train = meas.subset(meas.sets == "train")
+    partial = np.ones((train.count, 3), bool)
+    partial[::4, 2] = False  # every fourth reading without its z
+    train = dataclasses.replace(train, position_mask=partial)
+    starts = []
+    real = validate.solve
+
+    def recording(obj, loss, f_scale, max_nfev, start=None):
+        starts.append((obj, start))
+        return real(obj, loss, f_scale, max_nfev, start=start)
+
+    monkeypatch.setattr(validate, "solve", recording)
+    options = FitOptions(sigma_position=SIGMA, markers={"t": [0.05, 0.0, 0.1]}, kfold=4,
+                         priors={"a2": (0.4318, 1e-3)})
+    calibrate(CalibrationProblem.from_measurements(registry.model("mdh"),
+                                                   resolve_nominal(robot), train, options))
+    assert len(starts) >= 3 * 4  # every level's folds
+    assert any(obj.extra.count for obj, _ in starts)  # the levels that fit a2 carry its prior
+    for obj, (f0, j0) in starts:
+        z0 = np.zeros(len(obj.chosen))
+        np.testing.assert_allclose(f0, obj.fun(z0), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(j0, obj.jac(z0), rtol=0, atol=1e-12)

@@ -1,6 +1,6 @@
-"""``kinmodels calibrate`` loads what a fit needs and no more: no scipy.stats (its quantiles
-come from scipy.special, which scipy.optimize loads anyway), no matplotlib without a report.
-benchmarks/bench_startup.py times the whole command against ``python -c pass``."""
+"""``kinmodels calibrate`` loads what a fit needs and no more: no scipy (the solver, the
+pivoted QR and the quantiles are numpy's and the standard library's), no matplotlib without a
+report. benchmarks/bench_startup.py times the whole command against ``python -c pass``."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import sys
 from kinmodels.calibration.simulate import simulate
 from kinmodels.io.measurements import measurements_to_csv
 
-#: Modules a fit without a report has no use for: scipy.stats alone cost ~0.7 s of a
-#: 1.1-2 s command whose fit takes 0.03 s.
-UNNEEDED = ("scipy.stats", "matplotlib")
+#: Modules a fit without a report has no use for: importing scipy.optimize costs ~0.35 s
+#: (numpy included) of a command whose fits take ~0.2 s; scipy.stats ~0.7 s more.
+UNNEEDED = ("scipy", "scipy.stats", "matplotlib")
 
 PROBE = """
 import sys
@@ -24,7 +24,7 @@ finally:
 """
 
 
-def test_calibrate_loads_no_statistics_or_plotting(registry, tmp_path):
+def test_calibrate_loads_no_scipy_or_plotting(registry, tmp_path):
     robot = registry.robot("puma560")
     sim = simulate(robot.chain(), count=20, test_count=0, position_noise=5e-5,
                    orientation_noise=5e-5, seed=4, limits=robot.joint_limits())

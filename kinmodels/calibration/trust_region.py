@@ -1,0 +1,208 @@
+"""Nonlinear least squares by a trust region with an exact subproblem, in numpy alone.
+
+The method is the unbounded case of the trust-region reflective algorithm (Branch, Coleman
+and Li, SIAM J. Sci. Comput. 21, 1999), which is what ``scipy.optimize.least_squares``
+runs for ``method="trf"`` without bounds: each step minimises the Gauss-Newton model
+``|f + J p|^2`` within ``|p| <= Delta``, solved exactly from the SVD of the Jacobian by
+Moré's iteration on the Levenberg-Marquardt parameter (Moré, *The Levenberg-Marquardt
+algorithm: implementation and theory*, 1978; Moré and Sorensen 1983). The radius shrinks to a
+quarter of the step when the cost falls by less than a quarter of the model's prediction and
+doubles when it falls by more than three quarters at the boundary. A robust loss ``rho`` of
+``z = (f / f_scale)^2`` enters as Triggs et al.'s scaling (*Bundle adjustment: a modern
+synthesis*, 2000, sec. 4.3): rows weighted by ``sqrt(rho' + 2 rho'' f^2)``.
+
+Written here so that a calibration needs no scipy: importing ``scipy.optimize`` costs a
+command about a third of a second, several times the fit of a 20-reading job.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from kinmodels.errors import CalibrationError
+
+EPS = np.finfo(float).eps
+
+#: Why a solve stopped, by status: 0 the evaluation budget ran out, 1 the gradient, 2 the
+#: cost, 3 the step, 4 both the cost and the step fell below their tolerances.
+MESSAGES = {
+    0: "the budget of residual evaluations ran out",
+    1: "the gradient is below its tolerance",
+    2: "the relative change of the cost is below its tolerance",
+    3: "the relative step is below its tolerance",
+    4: "the relative changes of the cost and of the step are below their tolerances",
+}
+#: Moré's iteration stops when the step's length is within this fraction of the radius, or
+#: after :data:`SUBPROBLEM_ITERATIONS`: an approximate radius changes the next step only.
+SUBPROBLEM_RTOL = 0.01
+SUBPROBLEM_ITERATIONS = 10
+
+
+@dataclass
+class Solution:
+    """The end of a solve: unknowns ``x`` ``(n,)``, ``cost`` (half the sum of the loss),
+    residuals ``fun`` ``(m,)`` (unweighted by the loss), ``nfev`` residual evaluations,
+    ``njev`` Jacobian evaluations, ``status`` (:data:`MESSAGES`) and its ``message``."""
+
+    x: np.ndarray
+    cost: float
+    fun: np.ndarray
+    nfev: int
+    njev: int
+    status: int
+    message: str
+
+    @property
+    def success(self) -> bool:
+        return self.status > 0
+
+
+def loss_terms(f: np.ndarray, loss: str, f_scale: float):
+    """``(rho, rho', rho'')`` ``(m,)`` each, of the squared residuals ``f^2`` ``(m,)`` under
+    ``loss`` (linear, soft_l1, huber, cauchy or arctan of ``z = (f / f_scale)^2``, scaled by
+    ``f_scale^2`` so that every loss is ``f^2`` for small residuals)."""
+    z = (f / f_scale) ** 2
+    if loss == "linear":
+        return z, np.ones_like(z), np.zeros_like(z)
+    if loss == "soft_l1":
+        t = 1 + z
+        r = (2 * (np.sqrt(t) - 1), t ** -0.5, -0.5 * t ** -1.5)
+    elif loss == "huber":
+        big = z > 1
+        root = np.sqrt(np.where(big, z, 1.0))
+        r = (np.where(big, 2 * root - 1, z), np.where(big, 1 / root, 1.0),
+             np.where(big, -0.5 / root ** 3, 0.0))
+    elif loss == "cauchy":
+        t = 1 + z
+        r = (np.log1p(z), 1 / t, -1 / t ** 2)
+    elif loss == "arctan":
+        t = 1 + z ** 2
+        r = (np.arctan(z), 1 / t, -2 * z / t ** 2)
+    else:
+        raise CalibrationError(f"unknown loss {loss!r}: one of linear, soft_l1, huber, cauchy, "
+                               "arctan")
+    return r[0] * f_scale ** 2, r[1], r[2] / f_scale ** 2
+
+
+def _cost(f, loss, f_scale) -> float:
+    return 0.5 * float(np.dot(f, f)) if loss == "linear" else \
+        0.5 * float(np.sum(loss_terms(f, loss, f_scale)[0]))
+
+
+def _weighted(jac, f, loss, f_scale):
+    """The Jacobian ``(m, n)`` and residuals ``(m,)`` the Gauss-Newton model of a robust loss
+    uses."""
+    if loss == "linear":
+        return jac, f
+    _, d1, d2 = loss_terms(f, loss, f_scale)
+    w = np.sqrt(np.maximum(d1 + 2 * d2 * f ** 2, EPS))
+    return jac * w[:, None], f * (d1 / w)
+
+
+def _subproblem(uf, s, v, radius, alpha, rows):
+    """The step ``(n,)`` minimising ``|f + J p|`` within ``|p| <= radius`` from the thin SVD
+    ``J = U diag(s) V^T`` of the ``(rows, n)`` Jacobian (``uf = U^T f``), and the
+    Levenberg-Marquardt parameter found, which starts the next search."""
+    full_rank = rows >= v.shape[0] and s.size > 0 and s[-1] > EPS * rows * s[0]
+    if full_rank:
+        p = -v @ (uf / s)
+        if np.linalg.norm(p) <= radius:
+            return p, 0.0
+    suf = s * uf
+
+    def phi(a):
+        denom = s ** 2 + a
+        norm = np.linalg.norm(suf / denom)
+        return norm - radius, -np.sum(suf ** 2 / denom ** 3) / norm
+
+    upper = np.linalg.norm(suf) / radius
+    if full_rank:
+        value, slope = phi(0.0)
+        lower = -value / slope
+    else:
+        lower = 0.0
+    if not full_rank and alpha == 0:
+        alpha = max(1e-3 * upper, np.sqrt(lower * upper))
+    for _ in range(SUBPROBLEM_ITERATIONS):
+        if alpha < lower or alpha > upper:
+            alpha = max(1e-3 * upper, np.sqrt(lower * upper))
+        value, slope = phi(alpha)
+        if value < 0:
+            upper = alpha
+        ratio = value / slope
+        lower = max(lower, alpha - ratio)
+        alpha -= (value + radius) * ratio / radius
+        if abs(value) < SUBPROBLEM_RTOL * radius:
+            break
+    p = -v @ (suf / (s ** 2 + alpha))
+    return p * (radius / np.linalg.norm(p)), alpha
+
+
+def least_squares(fun: Callable, x0: np.ndarray, jac: Callable, *, max_nfev: int,
+                  xtol: float, ftol: float, gtol: float, loss: str = "linear",
+                  f_scale: float = 1.0, f0: np.ndarray | None = None,
+                  j0: np.ndarray | None = None) -> Solution:
+    """Minimise ``sum(rho(fun(x)^2)) / 2`` from ``x0`` ``(n,)``; ``fun(x)`` ``(m,)``,
+    ``jac(x)`` ``(m, n)``; ``f0``, ``j0``: their values at ``x0`` when the caller has them
+    (counted as evaluations all the same). Stops when the largest gradient component is
+    below ``gtol``, when a successful step lowers the cost by less than ``ftol`` of it, when
+    the step is shorter than ``xtol * (xtol + |x|)``, or after ``max_nfev`` residual
+    evaluations. A step whose residuals are not finite shrinks the radius and is tried
+    again. The Jacobian is not evaluated at the end point (no caller needs it there)."""
+    x = np.array(x0, dtype=float)
+    f = np.asarray(fun(x) if f0 is None else f0, dtype=float)
+    nfev, njev = 1, 1
+    cost = _cost(f, loss, f_scale)
+    f_true = f
+    jw, fw = _weighted(np.asarray(jac(x) if j0 is None else j0, dtype=float), f, loss,
+                       f_scale)
+    g = jw.T @ fw
+    radius = float(np.linalg.norm(x)) or 1.0
+    alpha, status = 0.0, None
+    while True:
+        if np.linalg.norm(g, np.inf) < gtol:
+            status = 1
+        if status is not None or nfev >= max_nfev:
+            break
+        u, s, vt = np.linalg.svd(jw, full_matrices=False)
+        v, uf = vt.T, u.T @ fw
+        reduction = -1.0
+        while reduction <= 0 and nfev < max_nfev:
+            step, alpha = _subproblem(uf, s, v, radius, alpha, jw.shape[0])
+            js = jw @ step
+            predicted = -(0.5 * float(js @ js) + float(g @ step))
+            x_new = x + step
+            f_new = np.asarray(fun(x_new), dtype=float)
+            nfev += 1
+            length = float(np.linalg.norm(step))
+            if not np.all(np.isfinite(f_new)):
+                radius = 0.25 * length
+                continue
+            cost_new = _cost(f_new, loss, f_scale)
+            reduction = cost - cost_new
+            ratio = (reduction / predicted if predicted > 0 else
+                     1.0 if predicted == reduction == 0 else 0.0)
+            new_radius = radius
+            if ratio < 0.25:
+                new_radius = 0.25 * length
+            elif ratio > 0.75 and length > 0.95 * radius:
+                new_radius = 2.0 * radius
+            small_cost = reduction < ftol * cost and ratio > 0.25
+            small_step = length < xtol * (xtol + float(np.linalg.norm(x)))
+            if small_cost or small_step:
+                status = 4 if small_cost and small_step else 2 if small_cost else 3
+                break
+            alpha *= radius / new_radius if new_radius > 0 else 1.0
+            radius = new_radius
+        if reduction > 0:
+            x, f_true, cost = x_new, f_new, cost_new
+            if status is not None:
+                break
+            jw, fw = _weighted(np.asarray(jac(x), dtype=float), f_new, loss, f_scale)
+            njev += 1
+            g = jw.T @ fw
+    status = 0 if status is None else status
+    return Solution(x, cost, f_true, nfev, njev, status, MESSAGES[status])
