@@ -75,8 +75,11 @@ def test_no_outlier_is_listed_inside_its_bound(registry):
     robot = registry.robot("puma560")
     sim = simulate(robot.chain(), count=60, test_count=0, position_noise=SIGMA, kind="plane",
                    seed=0, limits=robot.joint_limits())
+    # hayati, proportional at the PUMA's parallel axes 2 and 3: it reaches the minimum MDH
+    # reaches (the same residual scale, 0.7514) in 15 evaluations where MDH walks its
+    # valley for ~2000
     res = calibrate(CalibrationProblem.from_measurements(
-        registry.model("mdh"), resolve_nominal(robot), sim.measurements,
+        registry.model("hayati"), resolve_nominal(robot), sim.measurements,
         # no held-out folds or lower levels: the outliers are the fit's own
         FitOptions(sigma_position=SIGMA, cross_validation=False, baselines=False)))
     assert res.outliers == []
