@@ -12,6 +12,12 @@ from pathlib import Path
 
 import pytest
 
+# Where PYTHONDONTWRITEBYTECODE is set (some CI images and sandboxes) pytest would rewrite the
+# assertions of all ~230 test modules again in every worker of every run (measured: 6 of the
+# 12 s of collecting the suite under cProfile); the cache it writes is the one an ordinary
+# environment keeps, under the __pycache__ folders .gitignore leaves out.
+sys.dont_write_bytecode = False
+
 FIXTURES = Path(__file__).parent / "fixtures"
 
 #: The built-in models by kind, named here so that tests are parametrized over them without a

@@ -9,8 +9,10 @@ validated, and every output rendered to text, before the first file is written; 
 are written as a set (each to a temporary beside it, then all renamed: a full disk leaves every
 file as it was). Bad input exits with code 2 and writes nothing; a gate (``--fail-above``,
 ``--max-error``) not met exits with code 1, after writing the ``--json`` and ``--report`` that
-show why (not the calibrated chain or URDF); so does an output that cannot be made (a model
-with no lower-pair chain, a URDF the chain does not fit), the reason in both.
+show why (not the calibrated chain or URDF); so does an output that cannot be made (POE's
+unconstrained twists, which no lower-pair chain holds; a URDF the chain does not fit), the
+reason in both. ``-o`` or ``--urdf-out`` of a higher-pair model, whose corrections vary with the
+readings, is refused before the fit (exit 2).
 
 ``--urdf-out`` writes the calibration into the nominal URDF (``--urdf``, or the URDF of a
 catalogue robot read from one; :func:`kinmodels.io.urdf_into.calibrated_urdf`): only the
@@ -21,7 +23,6 @@ calibrated joints' origins change. The instrument frame stays out of the robot u
 from __future__ import annotations
 
 import dataclasses
-import re
 from pathlib import Path
 
 import click
@@ -30,6 +31,7 @@ import numpy as np
 from kinmodels.calibration.levels import LEVELS
 from kinmodels.calibration.options import LOSSES, FitOptions
 from kinmodels.calibration.sanity import CHECKS
+from kinmodels.cli.calibrate_outputs import calibrate_outputs, urdf_target, world_link_clash
 from kinmodels.cli.calibrate_text import gates_failed, print_result, print_selection
 from kinmodels.cli.common import (
     ArgvCommand,
@@ -212,6 +214,12 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
     options = fit_options(opts, cross_validation=True if gated else None)
     registry = registry_of(ctx)
     model = registry.model(model_name)
+    if model.higher_pair and (output or urdf_out):
+        asked = " and ".join(o for o, path in (("-o", output), ("--urdf-out", urdf_out)) if path)
+        raise KinmodelsCLIError(
+            f"{asked}: {model_name!r} is a higher-pair model, whose joint corrections vary with "
+            "the joint readings, so no chain or URDF is the calibrated robot; --json and "
+            "--report keep its parameters (its lower-pair base calibrates to a chain)")
     meas = load_measurements(meas_file, kind_columns=registry.kind_columns())
     validation = (load_measurements(validate_file, kind_columns=registry.kind_columns())
                   if validate_file else None)
@@ -235,14 +243,9 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
     provenance = provenance_record(invocation_argv(ctx), inputs, robot=opts["robot"],
                                    model=model_name)
     check_prior_units(problem, opts.get("priors") or ())
-    target = _urdf_target(registry, opts, nominal) if urdf_out else {}
-    if world_link is not None and target.get("urdf"):
-        from kinmodels.io.urdf_frames import link_and_joint_names
-
-        taken = link_and_joint_names(target["urdf"])
-        if {world_link, f"{world_link}_joint"} & taken:
-            raise KinmodelsCLIError(f"--world-link {world_link}: {target['urdf']} already has "
-                                    f"a link or joint {world_link!r} or {world_link + '_joint'!r}")
+    target = urdf_target(registry, opts, nominal) if urdf_out else {}
+    if world_link is not None and (clash := world_link_clash(world_link, target, model_name)):
+        raise KinmodelsCLIError(clash)
     console = make_console(stderr=json_path == STDIO)
     if select_level:
         from kinmodels.calibration.select import select
@@ -253,11 +256,11 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
     result = calibrate(problem)
     gates = {"failed": gates_failed(result, **limits), **limits}
     paths = {"-o": output, "--json": json_path, "--urdf-out": urdf_out}
-    outputs, unwritten = _outputs(result, problem, paths, gates,
-                                  {"measurements": meas_file, "validate": validate_file,
-                                   "provenance": provenance.to_dict(),
-                                   "command": provenance.command},
-                                  target | {"world_link": world_link})
+    outputs, unwritten = calibrate_outputs(result, problem, paths, gates,
+                                           {"measurements": meas_file, "validate": validate_file,
+                                            "provenance": provenance.to_dict(),
+                                            "command": provenance.command},
+                                           target | {"world_link": world_link})
     if unwritten:
         result = dataclasses.replace(result, diagnoses=list(result.diagnoses) + [
             f"not written: {option} {paths[option]}: {why}" for option, why in unwritten.items()])
@@ -289,120 +292,3 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
     if unwritten:
         raise CheckFailed("; ".join(f"{option} {paths[option]} not written: {why}"
                                     for option, why in unwritten.items()))
-
-
-#: Parameter names of unconstrained joint twists (the ``poe`` model's), which only
-#: ``--lower-pair`` holds to a lower-pair chain.
-_TWIST = re.compile(r"^xi\d+_(vx|vy|vz|wx|wy|wz)$")
-
-
-def _no_chain_reason(result) -> str:
-    if any(_TWIST.match(name) for name in result.parameter_names):
-        return (f"model {result.model_name!r} fits unconstrained twists, and unconstrained "
-                "twists have no lower-pair chain: calibrate with --lower-pair to get one")
-    return (f"model {result.model_name!r}: no lower-pair chain is the calibrated robot (its "
-            "joint corrections vary with the readings); --json and --report keep its "
-            "parameters")
-
-
-def _urdf_target(registry, opts: dict, nominal) -> dict:
-    """Where a calibrated URDF goes: ``urdf`` (the nominal URDF's path) and ``tip`` for a
-    --urdf source or a catalogue robot read from one (else a URDF is made of the nominal
-    chain); and the ``nominal`` chain, whose joint names the calibrated chain takes."""
-    chain = None if nominal is None else nominal.chain
-    if opts.get("urdf"):
-        return {"urdf": opts["urdf"], "tip": opts["tip"], "nominal": chain}
-    if opts.get("robot") is not None:
-        entry = registry.robot(opts["robot"])
-        if getattr(entry, "urdf", None) is not None:
-            return {"urdf": str(entry.urdf_path()), "tip": entry.tip, "nominal": chain}
-    return {"nominal": chain}
-
-
-def _outputs(result, problem, paths: dict, gates: dict, sources: dict, target: dict
-             ) -> tuple[list[tuple[str, str]], dict]:
-    """The ``(path, text)`` of the outputs ``paths`` asks for (``{option: path or None}``):
-    the calibrated chain and URDF unless a gate failed (``gates["failed"]``), the JSON with the
-    input ``sources``, the gates and what could not be written; and ``{option: reason}`` of
-    the outputs that cannot be made. ``target`` is :func:`_urdf_target`'s, with the
-    ``world_link`` asked for."""
-    from kinmodels.io.chain_io import chain_to_json, with_names_and_limits
-    from kinmodels.strict_json import strict_dumps
-
-    failed = gates["failed"]
-    output, urdf_out = paths["-o"], paths["--urdf-out"]
-    unwritten: dict[str, str] = {}
-    texts: dict[str, str] = {}
-    if (output or urdf_out) and not failed:
-        if result.chain is None:
-            why = _no_chain_reason(result)
-            unwritten |= {option: why for option in ("-o", "--urdf-out") if paths[option]}
-        else:
-            texts = _chain_texts(result, problem, target, paths, unwritten,
-                                 chain_to_json, with_names_and_limits)
-    outputs = []
-    if output and "-o" in texts:
-        outputs.append((output, texts["-o"]))
-    if paths["--json"]:
-        data = result.to_dict() | {**sources, "gates": gates,
-                                   "not_written": {paths[k]: v for k, v in unwritten.items()}}
-        data["diagnoses"] = list(data.get("diagnoses", [])) + [
-            f"not written: {option} {paths[option]}: {why}" for option, why in unwritten.items()]
-        if "--urdf-out" in texts:
-            data["urdf"] = {"path": urdf_out, "tip": texts["tip"],
-                            "world_link": target.get("world_link")}
-        outputs.append((paths["--json"], strict_dumps(data, indent=2) + "\n"))
-    if urdf_out and "--urdf-out" in texts:
-        outputs.append((urdf_out, texts["--urdf-out"]))
-    return outputs, unwritten
-
-
-def _chain_texts(result, problem, target, paths, unwritten, chain_to_json,
-                 with_names_and_limits) -> dict:
-    """The calibrated chain file and URDF texts, named and limited as the nominal robot."""
-    import xml.etree.ElementTree as ET
-
-    from kinmodels.errors import KinmodelsError
-    from kinmodels.io.chain_io import joint_limits_of
-    from kinmodels.io.urdf_frames import urdf_ratings
-    from kinmodels.io.urdf_into import calibration_urdf
-
-    nominal = target.get("nominal")
-    names = nominal.names if nominal is not None and nominal.n == result.chain.n else None
-    limits = problem.joint_limits
-    if limits is not None and np.shape(limits) != (result.chain.n, 2):
-        limits = None
-    urdf = target.get("urdf")
-    try:
-        urdf_text = Path(urdf).read_text(encoding="utf-8") if urdf else None
-        ratings = (urdf_ratings(urdf_text, names) if urdf_text and names else
-                   [joint_limits_of(j) for j in nominal.joints] if names else None)
-    except (KinmodelsError, OSError, ET.ParseError) as exc:
-        urdf_text, ratings = None, None
-        unwritten["--urdf-out"] = f"cannot read {urdf}: {exc}"
-    chain = with_names_and_limits(result.chain, names, limits, ratings)
-    texts = {"-o": chain_to_json(chain) + "\n"} if paths["-o"] else {}
-    if paths["--urdf-out"] and "--urdf-out" not in unwritten:
-        try:
-            made = calibration_urdf(
-                chain, name=f"{result.model_name}_calibrated",
-                urdf_text=urdf_text,
-                tip=target.get("tip"), nominal=_named(nominal, names, limits, chain),
-                limits=limits, source=str(urdf or "the chain's URDF"),
-                world_link=target.get("world_link"), frame=result.frame)
-        except (KinmodelsError, OSError) as exc:
-            unwritten["--urdf-out"] = str(exc)
-        else:
-            texts |= {"--urdf-out": made.text, "tip": made.tip}
-    return texts
-
-
-def _named(nominal, names, limits, chain):
-    """The nominal chain with the names, limits, effort and velocity the calibrated one
-    carries (the URDF made of it is the one the calibration is written into)."""
-    from kinmodels.io.chain_io import joint_limits_of, with_names_and_limits
-
-    if nominal is None or names is None:
-        return chain
-    return with_names_and_limits(nominal, names, limits,
-                                 [joint_limits_of(j) for j in chain.joints])

@@ -187,13 +187,11 @@ class Registry:
     # ------------------------------------------------------------------ loading
     def load_entry_points(self, group: str = ENTRY_POINT_GROUP) -> None:
         """Load every entry point of ``group``, one at a time."""
-        named: dict[int, tuple] = {}  # a distribution's name and version, parsed once
+        named: dict[int, tuple] = {id(None): (None, None, None)}  # each metadata parsed once
         for ep in sorted(md.entry_points(group=group), key=lambda e: e.name):
-            dist = getattr(ep, "dist", None)
-            if dist is not None and id(dist) not in named:
+            if id(dist := getattr(ep, "dist", None)) not in named:
                 named[id(dist)] = (dist, dist.name, dist.version)
-            _, dist_name, version = named[id(dist)] if dist is not None else (None, None, None)
-            info = PluginInfo(ep.name, dist_name, version, "entry point", ep.value)
+            info = PluginInfo(ep.name, *named[id(dist)][1:], "entry point", ep.value)
             obj, error = self._run(info, "import", ep.load)
             if error is not None:
                 self._fail(info, "import", error)

@@ -104,6 +104,27 @@ def test_poe_without_lower_pair_says_why_and_keeps_json(ur5_job, tmp_path):
     assert any("not written" in d for d in data["diagnoses"])
 
 
+@pytest.mark.parametrize("outputs", [["-o", "c.json"], ["--urdf-out", "c.urdf"]])
+def test_a_higher_pair_model_is_refused_a_chain_before_the_fit(ur5_job, tmp_path, outputs,
+                                                               monkeypatch):
+    import kinmodels.calibration
+    from kinmodels.calibration import fit
+
+    def no_fit(problem):  # the refusal comes before any fit
+        raise AssertionError("fitted")
+
+    monkeypatch.setattr(fit, "calibrate", no_fit)
+    monkeypatch.setattr(kinmodels.calibration, "calibrate", no_fit, raising=False)
+    option, name = outputs
+    res = CliRunner().invoke(main, ["calibrate", "mdh+poly2", "--robot", "ur5",
+                                    "--measurements", str(ur5_job / "j.csv"), option,
+                                    str(tmp_path / name)])
+    assert res.exit_code == 2, res.output
+    assert f"{option}: 'mdh+poly2' is a higher-pair model" in res.output
+    assert "--json and --report keep its parameters" in res.output
+    assert not (tmp_path / name).exists()
+
+
 def test_outputs_are_all_or_nothing(ur5_job, tmp_path, monkeypatch):
     import os
 
@@ -179,6 +200,24 @@ def test_world_link_mistakes_exit_2_before_the_fit(ur5_job, tmp_path, args, mess
                                     "--measurements", str(ur5_job / "j.csv"), *args])
     assert res.exit_code == 2 and message in res.output
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_world_link_clashing_with_the_urdf_made_of_a_chain_exits_2_before_the_fit(
+        ur5_job, tmp_path):
+    """The UR5 from its chain file: the URDF written is made of the chain, whose root link is
+    base_link."""
+    from kinmodels.io.chain_io import chain_to_json
+    from kinmodels.robots import BY_NAME
+
+    chain = tmp_path / "ur5.json"
+    chain.write_text(chain_to_json(BY_NAME["ur5"].chain()))
+    res = CliRunner().invoke(main, ["calibrate", "cpc", "--chain", str(chain),
+                                    "--measurements", str(ur5_job / "j.csv"), "--world-link",
+                                    "base_link", "--urdf-out", str(tmp_path / "c.urdf")])
+    assert res.exit_code == 2, res.output
+    assert "the URDF made of the nominal chain already has a link or joint 'base_link'" in \
+        res.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ur5.json"]
 
 
 def test_the_json_and_the_report_say_where_they_came_from(ur5_job, tmp_path):

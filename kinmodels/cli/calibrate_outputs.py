@@ -1,0 +1,152 @@
+"""The files ``kinmodels calibrate`` writes besides its tables: the calibrated chain (``-o``)
+and URDF (``--urdf-out``), named and limited as the nominal robot, and the JSON record
+(``--json``) with its inputs, gates and what could not be written."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["calibrate_outputs", "urdf_target", "world_link_clash"]
+
+
+#: Parameter names of unconstrained joint twists (the ``poe`` model's), which only
+#: ``--lower-pair`` holds to a lower-pair chain.
+_TWIST = re.compile(r"^xi\d+_(vx|vy|vz|wx|wy|wz)$")
+
+
+def _no_chain_reason(result) -> str:
+    if any(_TWIST.match(name) for name in result.parameter_names):
+        return (f"model {result.model_name!r} fits unconstrained twists, and unconstrained "
+                "twists have no lower-pair chain: calibrate with --lower-pair to get one")
+    return (f"model {result.model_name!r}: no lower-pair chain is the calibrated robot (its "
+            "joint corrections vary with the readings); --json and --report keep its "
+            "parameters")
+
+
+def urdf_target(registry, opts: dict, nominal) -> dict:
+    """Where a calibrated URDF goes: ``urdf`` (the nominal URDF's path) and ``tip`` for a
+    --urdf source or a catalogue robot read from one (else a URDF is made of the nominal
+    chain); and the ``nominal`` chain, whose joint names the calibrated chain takes."""
+    chain = None if nominal is None else nominal.chain
+    if opts.get("urdf"):
+        return {"urdf": opts["urdf"], "tip": opts["tip"], "nominal": chain}
+    if opts.get("robot") is not None:
+        entry = registry.robot(opts["robot"])
+        if getattr(entry, "urdf", None) is not None:
+            return {"urdf": str(entry.urdf_path()), "tip": entry.tip, "nominal": chain}
+    return {"nominal": chain}
+
+
+def world_link_clash(world_link: str, target: dict, model_name: str) -> str | None:
+    """Why ``--world-link`` cannot be added to the URDF of :func:`urdf_target`'s ``target``
+    (the nominal URDF, or the one made of the nominal chain): a link or joint of that name
+    is there already; ``None`` when it can. Asked before the fit, so a clash costs none."""
+    import io
+
+    from kinmodels.io.urdf_frames import link_and_joint_names
+    from kinmodels.io.urdf_out import urdf_from_chain
+
+    if target.get("urdf"):
+        source, taken = target["urdf"], link_and_joint_names(target["urdf"])
+    elif target.get("nominal") is not None:
+        text = urdf_from_chain(target["nominal"], name=f"{model_name}_calibrated")
+        source, taken = "the URDF made of the nominal chain", link_and_joint_names(
+            io.StringIO(text))
+    else:
+        return None
+    if {world_link, f"{world_link}_joint"} & taken:
+        return (f"--world-link {world_link}: {source} already has a link or joint "
+                f"{world_link!r} or {world_link + '_joint'!r}")
+    return None
+
+
+def calibrate_outputs(result, problem, paths: dict, gates: dict, sources: dict, target: dict
+             ) -> tuple[list[tuple[str, str]], dict]:
+    """The ``(path, text)`` of the outputs ``paths`` asks for (``{option: path or None}``):
+    the calibrated chain and URDF unless a gate failed (``gates["failed"]``), the JSON with the
+    input ``sources``, the gates and what could not be written; and ``{option: reason}`` of
+    the outputs that cannot be made. ``target`` is :func:`urdf_target`'s, with the
+    ``world_link`` asked for."""
+    from kinmodels.io.chain_io import chain_to_json, with_names_and_limits
+    from kinmodels.strict_json import strict_dumps
+
+    failed = gates["failed"]
+    output, urdf_out = paths["-o"], paths["--urdf-out"]
+    unwritten: dict[str, str] = {}
+    texts: dict[str, str] = {}
+    if (output or urdf_out) and not failed:
+        if result.chain is None:
+            why = _no_chain_reason(result)
+            unwritten |= {option: why for option in ("-o", "--urdf-out") if paths[option]}
+        else:
+            texts = _chain_texts(result, problem, target, paths, unwritten,
+                                 chain_to_json, with_names_and_limits)
+    outputs = []
+    if output and "-o" in texts:
+        outputs.append((output, texts["-o"]))
+    if paths["--json"]:
+        data = result.to_dict() | {**sources, "gates": gates,
+                                   "not_written": {paths[k]: v for k, v in unwritten.items()}}
+        data["diagnoses"] = list(data.get("diagnoses", [])) + [
+            f"not written: {option} {paths[option]}: {why}" for option, why in unwritten.items()]
+        if "--urdf-out" in texts:
+            data["urdf"] = {"path": urdf_out, "tip": texts["tip"],
+                            "world_link": target.get("world_link")}
+        outputs.append((paths["--json"], strict_dumps(data, indent=2) + "\n"))
+    if urdf_out and "--urdf-out" in texts:
+        outputs.append((urdf_out, texts["--urdf-out"]))
+    return outputs, unwritten
+
+
+def _chain_texts(result, problem, target, paths, unwritten, chain_to_json,
+                 with_names_and_limits) -> dict:
+    """The calibrated chain file and URDF texts, named and limited as the nominal robot."""
+    import xml.etree.ElementTree as ET
+
+    from kinmodels.errors import KinmodelsError
+    from kinmodels.io.chain_io import joint_limits_of
+    from kinmodels.io.urdf_frames import urdf_ratings
+    from kinmodels.io.urdf_into import calibration_urdf
+
+    nominal = target.get("nominal")
+    names = nominal.names if nominal is not None and nominal.n == result.chain.n else None
+    limits = problem.joint_limits
+    if limits is not None and np.shape(limits) != (result.chain.n, 2):
+        limits = None
+    urdf = target.get("urdf")
+    try:
+        urdf_text = Path(urdf).read_text(encoding="utf-8") if urdf else None
+        ratings = (urdf_ratings(urdf_text, names) if urdf_text and names else
+                   [joint_limits_of(j) for j in nominal.joints] if names else None)
+    except (KinmodelsError, OSError, ET.ParseError) as exc:
+        urdf_text, ratings = None, None
+        unwritten["--urdf-out"] = f"cannot read {urdf}: {exc}"
+    chain = with_names_and_limits(result.chain, names, limits, ratings)
+    texts = {"-o": chain_to_json(chain) + "\n"} if paths["-o"] else {}
+    if paths["--urdf-out"] and "--urdf-out" not in unwritten:
+        try:
+            made = calibration_urdf(
+                chain, name=f"{result.model_name}_calibrated",
+                urdf_text=urdf_text,
+                tip=target.get("tip"), nominal=_named(nominal, names, limits, chain),
+                limits=limits, source=str(urdf or "the chain's URDF"),
+                world_link=target.get("world_link"), frame=result.frame)
+        except (KinmodelsError, OSError) as exc:
+            unwritten["--urdf-out"] = str(exc)
+        else:
+            texts |= {"--urdf-out": made.text, "tip": made.tip}
+    return texts
+
+
+def _named(nominal, names, limits, chain):
+    """The nominal chain with the names, limits, effort and velocity the calibrated one
+    carries (the URDF made of it is the one the calibration is written into)."""
+    from kinmodels.io.chain_io import joint_limits_of, with_names_and_limits
+
+    if nominal is None or names is None:
+        return chain
+    return with_names_and_limits(nominal, names, limits,
+                                 [joint_limits_of(j) for j in chain.joints])
