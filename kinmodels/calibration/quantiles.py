@@ -1,7 +1,8 @@
 """Tail probabilities and quantiles of the chi-square, normal and F distributions, in numpy
 and the standard library: the values :mod:`scipy.stats` gives (to ~1e-13 relative), without
-the tenths of a second that importing scipy costs a command. Arrays broadcast as numpy's
-ufuncs do; degrees of freedom are whole numbers, as every test of a fit has.
+the tenths of a second that importing scipy costs a command. The chi-square and normal
+functions broadcast arrays as numpy's ufuncs do (the F quantile takes numbers); degrees of
+freedom are whole numbers, as every test of a fit has.
 
 - Chi-square of ``k`` degrees of freedom: ``P(X > x) = Q(k/2, x/2)``, the regularised upper
   incomplete gamma function, which for whole and half-whole ``a`` is a finite sum
@@ -48,10 +49,11 @@ def _upper_gamma_half(y: np.ndarray, k: int) -> np.ndarray:
     """``Q(k/2, y)`` ``(n,)`` for whole ``k >= 1`` and ``y >= 0`` ``(n,)``."""
     start = 0.0 if k % 2 == 0 else 0.5
     terms = k // 2
+    given = y
+    y = np.where(np.isfinite(y) & (y > 0), y, 1.0)  # the others are answered at the end
     out = np.zeros_like(y) if start == 0 else \
         np.array([math.erfc(math.sqrt(v)) for v in y.ravel()]).reshape(y.shape)
-    positive = y > 0
-    logy = np.log(np.where(positive, y, 1.0))
+    logy = np.log(y)
     if terms <= 64:  # few terms: a loop over them, each vectorised over the points
         for i in range(terms):
             out += np.exp((i + start) * logy - y - math.lgamma(i + start + 1))
@@ -59,7 +61,8 @@ def _upper_gamma_half(y: np.ndarray, k: int) -> np.ndarray:
         powers, logs = _log_factorials(terms, start)
         for j in np.ndindex(y.shape):
             out[j] += np.sum(np.exp(powers * logy[j] - y[j] - logs))
-    return np.where(positive, np.minimum(out, 1.0), 1.0)
+    out = np.where(given > 0, np.minimum(out, 1.0), 1.0)
+    return np.where(np.isnan(given), np.nan, np.where(given == np.inf, 0.0, out))
 
 
 def chi2_tail(x, dof):

@@ -106,7 +106,7 @@ def test_studentized_residuals_divide_by_the_leverage():
     assert uncertainty.studentized(np.array([1e-17, 1.0, 1.0, 1.0]), exact, 4)[0] == 0.0
 
 
-@pytest.mark.parametrize("dof", [1, 3, 6, 90])
+@pytest.mark.parametrize("dof", [1, 2, 3, 6, 90, 3001])
 def test_quantiles_are_scipy_stats_ones(dof):
     assert quantiles.chi2_upper_quantile(1e-3, dof) == pytest.approx(
         scipy.stats.chi2.isf(1e-3, dof), rel=1e-12)
@@ -115,6 +115,15 @@ def test_quantiles_are_scipy_stats_ones(dof):
                                                           rel=1e-12)
     assert quantiles.f_upper_quantile(1e-3, dof, 40) == pytest.approx(
         scipy.stats.f.isf(1e-3, dof, 40), rel=1e-9)
+    # the whole line: no mass below 0, none at infinity, nan for nan; the median as numpy's
+    x = np.array([-1.0, 0.0, 1e-300, 0.5, dof, 3.0 * dof + 30, np.inf, np.nan])
+    np.testing.assert_allclose(quantiles.chi2_tail(x, dof), scipy.stats.chi2.sf(x, dof),
+                               rtol=1e-12, atol=0)
+    for tail in (1e-9, 0.05, 0.9):
+        assert quantiles.chi2_upper_quantile(tail, dof) == pytest.approx(
+            scipy.stats.chi2.isf(tail, dof), rel=1e-12)
+    values = np.random.default_rng(dof).normal(size=dof)
+    assert quantiles.sample_median(values) == np.median(values)
     z = quantiles.normal_upper_quantile(np.array([5e-4, 0.5, 1e-300]))
     assert np.allclose(z, scipy.stats.norm.isf([5e-4, 0.5, 1e-300]), rtol=1e-12)
     assert not np.signbit(z[1])
