@@ -19,8 +19,9 @@ import numpy as np
 
 from kinmodels.calibration.identification import (
     RANK_RTOL,
-    pivoted_columns,
+    gram_factor,
     numerical_rank,
+    pivoted_columns,
     unit_columns,
 )
 
@@ -110,6 +111,7 @@ def choose_unknowns(jac: np.ndarray, stages: list[list[int]], rtol: float = RANK
     """The chosen columns (sorted) and the numerical rank of the candidate columns; ``weak``
     ``(p,)`` bool: columns zero to round-off (default: by norm, ZERO_COLUMN_RTOL)."""
     cand = sorted(i for s in stages for i in s)
+    jac = gram_factor(jac)
     rank, _ = numerical_rank(jac[:, cand], rtol, None if weak is None else weak[cand])
     chosen = staged_pivots(jac, stages, weak=weak)
     if len(chosen) > rank:  # the stage threshold kept a direction the SVD calls round-off
@@ -124,6 +126,7 @@ def held_notes(jac: np.ndarray, stages: list[list[int]], chosen: list[int], name
     held = [i for s in stages for i in s if i not in chosen]
     if not held:
         return {}
+    jac = gram_factor(jac)
     norms = np.linalg.norm(jac, axis=0)
     coef = np.linalg.lstsq(jac[:, chosen], jac[:, held], rcond=None)[0] if chosen else \
         np.zeros((0, len(held)))

@@ -31,6 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from kinmodels.calibration.trust_region import TALL_MIN_ROWS, TALL_RATIO
 from kinmodels.errors import ParameterError
 from kinmodels.kinematics.screw import pose_error, vee
 from kinmodels.model.checked import checked
@@ -224,6 +225,17 @@ def zero_columns(norms: np.ndarray, floor: float = ZERO_COLUMN_RTOL) -> np.ndarr
     """Which columns of norms ``(k,)`` are at most ``floor`` of the largest: ``(k,)`` bool."""
     top = float(np.max(norms, initial=0.0))
     return norms <= floor * top
+
+
+def gram_factor(jac: np.ndarray) -> np.ndarray:
+    """``jac`` ``(m, k)`` itself, or for a tall one (:data:`~.trust_region.TALL_RATIO`) its R
+    factor ``(k, k)``: a matrix whose columns have the same inner products, all that the
+    decisions of rank, pivots and held combinations depend on (``J^T J = R^T R``)."""
+    jac = np.asarray(jac, dtype=float)
+    if jac.ndim != 2 or jac.shape[0] <= max(TALL_RATIO * jac.shape[1], TALL_MIN_ROWS):
+        return jac
+    with single_threaded():
+        return np.linalg.qr(jac, mode="r")
 
 
 def unit_columns(jac: np.ndarray, floor: float = ZERO_COLUMN_RTOL,

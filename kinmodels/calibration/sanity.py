@@ -169,6 +169,23 @@ def check_position_spread(meas, predicted: np.ndarray, length: float, accept=())
                 f"{_fmt(length)} m){hint}", file=meas.source, check="units")
 
 
+def first_repeated_row(keys: np.ndarray) -> tuple[int, int] | None:
+    """``(j, i)``: the first row ``i`` of ``keys`` ``(N, c)`` (integers) equal to an earlier
+    one, and the first such ``j``; ``None`` when all rows differ. A stable sort puts equal
+    rows next to each other in their order, so each run's first two are its ``j`` and ``i``
+    (one sort of the rows, not a dictionary lookup per row)."""
+    if len(keys) < 2:
+        return None
+    order = np.lexsort(keys.T[::-1])
+    ordered = keys[order]
+    repeats = np.flatnonzero(np.all(ordered[1:] == ordered[:-1], axis=1)) + 1
+    if not repeats.size:
+        return None
+    seconds = repeats[~np.isin(repeats - 1, repeats)]  # the second row of each run
+    k = seconds[np.argmin(order[seconds])]
+    return int(order[k - 1]), int(order[k])
+
+
 def check_duplicates_and_constants(meas, accept=()) -> None:
     """Two identical rows (joint readings, marker and measurement), and a joint or coordinate
     column with a single value."""
@@ -182,16 +199,16 @@ def check_duplicates_and_constants(meas, accept=()) -> None:
         table = np.concatenate(parts, axis=1)
         labels = [tuple(map(str, row)) for row in zip(
             meas.markers, *[v for v in meas.extra.values() if np.asarray(v).dtype == object])]
-        seen: dict = {}
-        for i in range(n):
-            key = (labels[i], np.nan_to_num(table[i], nan=np.inf).tobytes())
-            if key in seen:
-                j = seen[key]
-                raise ImplausibleReadingsError(
-                    f"lines {meas.lines[j]} and {meas.lines[i]} are the same reading (the same "
-                    "joint readings, marker and measurement): a row written twice?",
-                    file=meas.source, check="duplicates", line=int(meas.lines[i]) or None)
-            seen[key] = i
+        codes = {}
+        label_codes = np.array([codes.setdefault(label, len(codes)) for label in labels])
+        pair = first_repeated_row(np.column_stack([
+            label_codes, np.nan_to_num(table, nan=np.inf).view(np.int64)]))
+        if pair is not None:
+            j, i = pair
+            raise ImplausibleReadingsError(
+                f"lines {meas.lines[j]} and {meas.lines[i]} are the same reading (the same "
+                "joint readings, marker and measurement): a row written twice?",
+                file=meas.source, check="duplicates", line=int(meas.lines[i]) or None)
     if "constant" in accept or n < 3:
         return
     for j in range(meas.joint_count):

@@ -27,6 +27,12 @@ SOLVER_TOL = 1e-7
 #: pilot fit's start (:mod:`.restart`), and the restarted fit is kept only if it lowers the
 #: chi-square beyond the quantile of one degree of freedom.
 SIGNIFICANCE = 1e-3
+#: A fit of more than twice this many readings starts where this many of them, evenly spread,
+#: are fitted. Far from the solution each step costs a Jacobian of every reading, and DH or
+#: MDH walking its valley across nearly parallel axes takes ~60 steps; a few thousand
+#: readings already bring the start within a few steps of the minimum of all of them, which
+#: the fit then reaches from there (the same minimum: only the path to it differs).
+COARSE_READINGS = 5000
 
 
 class Objective:
@@ -61,7 +67,7 @@ class Objective:
         return np.multiply(full[:, self.chosen], self.scales)
 
 
-def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int, start=None):
+def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int, start=None, z0=None):
     """The least squares of ``obj`` from its start (at most ``max_nfev`` residual
     evaluations, ``loss`` and ``f_scale`` as scipy names them): the trust-region method with
     an exact subproblem (an SVD of the small Jacobian per step, :mod:`.trust_region`), the
@@ -72,13 +78,27 @@ def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int, start=None):
     long curved valley (DH's ``d`` across nearly parallel axes: metres from the start)
     creeps. Measured on the PUMA 560 point job of ``benchmarks/calibration_figures.py``
     (``dh``, 27 unknowns): 19 evaluations for MINPACK with its Jacobian scaling, 15 with
-    none, 7 here, to the same chi-square. ``start``: the residuals and Jacobian at the
-    start, when the caller has them."""
-    z0 = np.zeros(len(obj.chosen))
+    none, 7 here, to the same chi-square. ``z0``: the scaled unknowns to start from
+    (default 0, the objective's ``x0``); ``start``: the residuals and Jacobian there, when
+    the caller has them."""
+    z0 = np.zeros(len(obj.chosen)) if z0 is None else z0
     f0, j0 = (None, None) if start is None else start
     return least_squares(obj.fun, z0, obj.jac, max_nfev=max_nfev, xtol=SOLVER_TOL,
                          ftol=SOLVER_TOL, gtol=1e-3 * SOLVER_TOL, loss=loss, f_scale=f_scale,
                          f0=f0, j0=j0)
+
+
+def coarse_start(obj: Objective, loss: str, f_scale: float, max_nfev: int):
+    """Where the fit of ``obj`` starts when it has more than twice :data:`COARSE_READINGS`
+    readings: the scaled unknowns ``(len(obj.chosen),)`` that fit that many of them, evenly
+    spread through the file; ``None`` (the start itself) for fewer readings."""
+    count = obj.problem.meas.count
+    if count <= 2 * COARSE_READINGS or not obj.chosen:
+        return None
+    spread = np.linspace(0, count - 1, COARSE_READINGS).round().astype(int)  # distinct
+    few = Objective(obj.problem.with_readings(obj.problem.meas.subset(spread)), obj.x0,
+                    obj.chosen, obj.scales, obj.extra, obj.columns)
+    return solve(few, loss, f_scale, max_nfev).x
 
 
 @dataclass
@@ -126,7 +146,7 @@ def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_nfev) -> 
     chosen, rank = _choose(obj, x, obj.full_jacobian(x), stages, scales)
     for attempt in range(2):
         obj = Objective(problem, x, chosen, scales[chosen], extra, columns)
-        sol = solve(obj, loss, f_scale, max_nfev)
+        sol = solve(obj, loss, f_scale, max_nfev, z0=coarse_start(obj, loss, f_scale, max_nfev))
         x = obj.full(sol.x)
         jac_end = obj.full_jacobian(x)
         if attempt == 1:

@@ -102,6 +102,30 @@ def _weighted(jac, f, loss, f_scale):
     return jac * w[:, None], f * (d1 / w)
 
 
+#: A Jacobian of more rows than TALL_RATIO times its columns, and than TALL_MIN_ROWS, is
+#: factored as QR first, with the residuals as one more column, and its SVD taken of the
+#: square R: the same singular values and V, and ``U^T f`` from ``Q^T f``, without the (m, n)
+#: U of a thin SVD. Householder QR is columnwise backward stable (Higham, *Accuracy and
+#: stability of numerical algorithms*, thm. 19.4): a column 1e-11 of the largest keeps its
+#: relative accuracy. Below the limits (every test job, every job of a few thousand readings)
+#: the Jacobian is used as it is.
+TALL_RATIO = 8
+TALL_MIN_ROWS = 20_000
+
+
+def _decomposed(jac, f):
+    """``(s (k,), V (n, k), U^T f (k,), R or None)`` of the thin SVD ``J = U diag(s) V^T``
+    of ``jac`` ``(m, n)``, for the residuals ``f`` ``(m,)``; the R factor when ``jac`` is
+    tall and was reduced to it."""
+    m, n = jac.shape
+    if m <= max(TALL_RATIO * n, TALL_MIN_ROWS):
+        u, s, vt = np.linalg.svd(jac, full_matrices=False)
+        return s, vt.T, u.T @ f, None
+    r = np.linalg.qr(np.column_stack([jac, f]), mode="r")
+    u, s, vt = np.linalg.svd(r[:n, :n])
+    return s, vt.T, u.T @ r[:n, n], r[:n, :n]
+
+
 def _subproblem(uf, s, v, radius, alpha, rows):
     """The step ``(n,)`` minimising ``|f + J p|`` within ``|p| <= radius`` from the thin SVD
     ``J = U diag(s) V^T`` of the ``(rows, n)`` Jacobian (``uf = U^T f``), and the
@@ -167,12 +191,11 @@ def least_squares(fun: Callable, x0: np.ndarray, jac: Callable, *, max_nfev: int
             status = 1
         if status is not None or nfev >= max_nfev:
             break
-        u, s, vt = np.linalg.svd(jw, full_matrices=False)
-        v, uf = vt.T, u.T @ fw
+        s, v, uf, tall = _decomposed(jw, fw)
         reduction = -1.0
         while reduction <= 0 and nfev < max_nfev:
             step, alpha = _subproblem(uf, s, v, radius, alpha, jw.shape[0])
-            js = jw @ step
+            js = jw @ step if tall is None else s * (v.T @ step)  # |J p| = |diag(s) V^T p|
             predicted = -(0.5 * float(js @ js) + float(g @ step))
             x_new = x + step
             f_new = np.asarray(fun(x_new), dtype=float)

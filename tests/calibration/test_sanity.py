@@ -179,3 +179,26 @@ def test_a_validation_file_is_checked_as_the_training_one(camera_job, fit):
     twice = replace(twice.subset(np.r_[np.arange(twice.count), 0]), source="check.csv")
     with pytest.raises(ImplausibleReadingsError, match="the same reading"):
         fit("cpc", robot, sim.measurements, validation=twice)
+
+
+def test_the_first_repeated_row_is_the_one_a_reading_at_a_time_finds():
+    """first_repeated_row sorts once where the check once kept a dictionary of the rows seen:
+    the same pair, the earliest row that repeats one before it and that first one, on small
+    tables of few values, where repeats, runs of three and interleaved runs are common."""
+    from kinmodels.calibration.sanity import first_repeated_row
+
+    def row_at_a_time(keys):
+        seen = {}
+        for i, row in enumerate(keys):
+            if row.tobytes() in seen:
+                return seen[row.tobytes()], i
+            seen[row.tobytes()] = i
+        return None
+
+    rng = np.random.default_rng(0)
+    found = 0
+    for _ in range(500):
+        keys = rng.integers(0, 3, (int(rng.integers(1, 12)), int(rng.integers(1, 4))))
+        assert first_repeated_row(keys) == row_at_a_time(keys), keys
+        found += first_repeated_row(keys) is not None
+    assert 100 < found < 500  # both outcomes were tried
