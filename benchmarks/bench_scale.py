@@ -4,6 +4,7 @@ its start to its end, with its peak resident memory.
 
     python benchmarks/bench_scale.py              # 10^3 .. 10^6
     python benchmarks/bench_scale.py --max 100000 # 10^3 .. 10^5
+    python benchmarks/bench_scale.py --sizes 1000000 --steps simulate "parse csv"
 
 Prints, per step and size, the wall time and peak memory, and the growth per tenfold (time at
 N over time at N/10: 10 is linear, 100 quadratic). The goals (issue 16, on a 2-core machine):
@@ -57,19 +58,34 @@ def steps(n: int, folder: Path) -> dict[str, list[str]]:
     }
 
 
+#: The step whose file a step reads: it runs first (and is reported) when not asked for.
+NEEDS = {"parse csv": "simulate", "calibrate": "simulate", "parse json": "simulate json"}
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--max", type=int, default=1_000_000, help="largest count (1e3..)")
+    parser.add_argument("--sizes", type=int, nargs="+", metavar="N",
+                        help="these counts instead of the tenfold ones up to --max")
+    parser.add_argument("--steps", nargs="+", choices=list(steps(1, Path("."))),
+                        metavar="STEP", help="only these steps (and the simulation each "
+                        f"reads): {', '.join(steps(1, Path('.')))}")
     args = parser.parse_args()
-    sizes = [n for n in (1_000, 10_000, 100_000, 1_000_000) if n <= args.max]
+    sizes = args.sizes or [n for n in (1_000, 10_000, 100_000, 1_000_000) if n <= args.max]
+    wanted = set(args.steps or steps(1, Path(".")))
+    wanted |= {NEEDS[s] for s in wanted if s in NEEDS}
     rows: dict[str, list[tuple[int, float, float]]] = {}
     with tempfile.TemporaryDirectory(prefix="kinmodels-scale-") as tmp:
         for n in sizes:
             for step, argv in steps(n, Path(tmp)).items():
+                if step not in wanted:
+                    continue
                 seconds, mb = measured(argv)
                 rows.setdefault(step, []).append((n, seconds, mb))
                 print(f"{step:14s} {n:>9,d} readings: {seconds:8.2f} s {mb:8.0f} MB",
                       flush=True)
+            if "calibrate" not in wanted:
+                continue
             result = json.loads((Path(tmp) / f"cal{n}.json").read_text())
             print(f"{'':14s} calibrated: residual {result['residual_scale']:.4g} x the stated "
                   f"noise, {result['nfev']} evaluations", flush=True)

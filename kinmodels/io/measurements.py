@@ -54,6 +54,7 @@ from kinmodels.io.measurement_table import (  # noqa: F401 - the file format's
     SETS,
     measurements_from_table,
 )
+from kinmodels.io.table_columns import PARALLEL_ROWS, TextRows, in_two_processes
 from kinmodels.io.readings import Measurements  # noqa: F401 - the readings of a file
 from kinmodels.kinematics.quaternions import quaternion_from_rotation, rotation_from_quaternion  # noqa: F401
 from kinmodels.strict_json import strict_loads
@@ -82,6 +83,13 @@ def measurements_from_csv(text: str, source: str = "<csv>", *,
                           kind_columns: dict | None = None) -> Measurements:
     """Parse CSV text (see the module docstring; ``kind_columns`` as
     :func:`~kinmodels.io.measurement_table.measurements_from_table` takes them)."""
+    plain = _plain(text)
+    if plain is not None and not _inputs.metadata_columns(plain[2]):
+        header_line, header, comments, rows = plain
+        return measurements_from_table([c.strip() for c in header.split(",")], rows,
+                                       source=source, header_line=header_line,
+                                       euler_order=_euler_order(comments, source),
+                                       kind_columns=kind_columns)
     kept, comments = [], []
     for number, raw in enumerate(io.StringIO(text), start=1):
         stripped = raw.strip()
@@ -105,6 +113,41 @@ def measurements_from_csv(text: str, source: str = "<csv>", *,
     return measurements_from_table(names, rows, source=source, header_line=header_line,
                                    euler_order=_euler_order(comments, source),
                                    kind_columns=kind_columns)
+
+
+#: What makes the lines after a header no plain table (:class:`TextRows`): a character
+#: ``str.strip`` removes (besides the newline), a quote, a comment mark.
+_NOT_PLAIN = (" ", "\t", "\r", "\x0b", "\x0c", "\x1c", "\x1d", "\x1e", "\x1f", "\x00", "#")
+
+
+def _plain(text: str):
+    """``(header line, header text, comments, TextRows)`` of CSV text whose lines after the
+    header are plain (:class:`~kinmodels.io.table_columns.TextRows`), or ``None``: such a
+    table is read without a list of its rows (that list alone took 6 s and 1 GB for a
+    million readings). Windows line ends are read as the newlines they end in, as the
+    general reader strips them."""
+    if '"' in text:
+        return None
+    if "\r" in text:
+        text = text.replace("\r\n", "\n")
+    comments, start, number = [], 0, 1
+    while True:  # the lines before the header, as the general reader sees them
+        end = text.find("\n", start)
+        if end < 0:
+            return None
+        stripped = text[start:end].strip()
+        if stripped and not stripped.startswith("#"):
+            break
+        if stripped:
+            comments.append((number, stripped))
+        start, number = end + 1, number + 1
+    start, end = end + 1, len(text) - text.endswith("\n")
+    # single characters are searched at memory speed; the slice (a copy) only when needed
+    if (start >= end or text[start] == "\n" or text.find("\n\n", start) >= 0
+            or any(text.find(c, start) >= 0 for c in _NOT_PLAIN)
+            or not (text.isascii() or text[start:end].isascii())):
+        return None
+    return number, stripped, comments, TextRows(text, start, end, number + 1)
 
 
 def _row_lines(text: str, count: int) -> list[int]:
@@ -209,9 +252,10 @@ def load_measurements(path: str | os.PathLike, *,
 
 
 # ------------------------------------------------------------------------- writing
-def measurement_table(meas: Measurements) -> tuple[list[str], list[list]]:
-    """Header and rows (metres, radians) of ``meas``; floats kept at full precision, a
-    coordinate or orientation not measured as an empty cell (``None``)."""
+def measurement_columns(meas: Measurements) -> tuple[list[str], list]:
+    """Header and columns (metres, radians) of ``meas``: a column of numbers as ``(values,
+    measured)`` (a numpy array; a bool array, or ``None`` when every row is measured), one
+    of labels as a list of strings. :func:`column_values` makes Python values of them."""
     n = meas.joint_count
     names = [f"q{i}" for i in range(1, n + 1)]
     pos_mask, rot_mask = meas.position_measured(), meas.orientation_measured()
@@ -228,34 +272,84 @@ def measurement_table(meas: Measurements) -> tuple[list[str], list[list]]:
     extra, columns = _inputs.input_table(written, n, meas.count)
     names += extra + ["marker", "weight", "set"]
 
-    def masked(values: np.ndarray, mask: np.ndarray) -> list:
-        out = values.tolist()  # Python floats, all at once (a loop per cell is 30x slower)
-        return out if mask.all() else [v if m else None for v, m in zip(out, mask.tolist())]
+    def masked(values: np.ndarray, mask: np.ndarray):
+        return values, None if mask.all() else mask
 
-    cols = [meas.q[:, j].tolist() for j in range(n)]
+    cols = [(meas.q[:, j], None) for j in range(n)]
     cols += [masked(meas.positions[:, a], pos_mask[:, a]) for a in axes]
     if meas.kind == "pose":
         cols += [masked(meas.quaternions[:, c], rot_mask) for c in range(4)]
-    cols += [np.asarray(meas.extra[k], dtype=float).tolist() for k in numbers]
-    cols += [[str(v) for v in meas.extra[k]] for k in labels]
+    cols += [(np.asarray(meas.extra[k], dtype=float), None) for k in numbers]
+    cols += [list(map(str, meas.extra[k])) for k in labels]
     for j, name in enumerate(extra):
         values = np.asarray(columns[:, j])
-        cols.append(values.astype(int).tolist() if name.startswith(("dir", "sequence"))
-                    else values.astype(float).tolist())
-    cols += [[str(m) for m in meas.markers], np.asarray(meas.weights, dtype=float).tolist(),
-             [str(v) for v in meas.sets]]
-    rows = [list(r) for r in zip(*cols)]
-    return names, rows
+        cols.append((values.astype(int) if name.startswith(("dir", "sequence"))
+                     else values.astype(float), None))
+    cols += [list(map(str, meas.markers)), (np.asarray(meas.weights, dtype=float), None),
+             list(map(str, meas.sets))]
+    return names, cols
+
+
+def column_values(col, start: int = 0, stop: int | None = None) -> list:
+    """Python values of rows ``start:stop`` of a column of :func:`measurement_columns`
+    (floats at full precision, ``None`` where not measured)."""
+    if isinstance(col, list):
+        return col[start:stop]
+    values, mask = col
+    out = values[start:stop].tolist()  # all at once: a loop per cell is 30x slower
+    if mask is None:
+        return out
+    return [v if m else None for v, m in zip(out, mask[start:stop].tolist())]
+
+
+def measurement_table(meas: Measurements) -> tuple[list[str], list[list]]:
+    """Header and rows of ``meas`` (:func:`measurement_columns` a row at a time)."""
+    names, cols = measurement_columns(meas)
+    return names, [list(r) for r in zip(*map(column_values, cols))]
+
+
+#: Characters for which the csv module quotes a cell.
+_QUOTED = (",", '"', "\r", "\n")
+
+
+def _cells(col, start: int, stop: int) -> list[str]:
+    """Rows ``start:stop`` of a column as the csv module writes them: ``str`` of a value (of
+    a float its repr, the shortest text that reads back as the same float), an empty cell
+    for ``None``. A column of one number (the weights of a simulation) is formatted once: a
+    float's repr costs ~0.8 us, a million of them most of a second."""
+    if isinstance(col, list):
+        return col[start:stop]
+    values, mask = col[0][start:stop], col[1]
+    if (mask is None and values.size and np.all(values == values[0])
+            and values[0] != 0):  # 0.0 == -0.0, but they are two texts
+        return [str(values[:1].tolist()[0])] * values.size
+    if mask is None:
+        return list(map(str, values.tolist()))
+    return ["" if v is None else str(v) for v in column_values(col, start, stop)]
 
 
 def measurements_to_csv(meas: Measurements) -> str:
-    names, rows = measurement_table(meas)
-    out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(names)
-    # the csv module writes a float as repr does (shortest round-trip) and None as empty
-    writer.writerows(rows)
-    return out.getvalue()
+    names, cols = measurement_columns(meas)
+    if any(c in text for text in names + ["".join(col) for col in cols
+                                          if isinstance(col, list)] for c in _QUOTED):
+        out = io.StringIO()  # a cell the csv module quotes: its rules, a row at a time
+        writer = csv.writer(out, lineterminator="\n")
+        writer.writerow(names)
+        writer.writerows(zip(*map(column_values, cols)))
+        return out.getvalue()
+    count = meas.count
+
+    def text(span):
+        start, stop = span
+        if start == stop:
+            return ""
+        cells = [_cells(col, start, stop) for col in cols]
+        return "\n".join(map(",".join, zip(*cells))) + "\n"
+
+    # two cores format a million rows (ten million floats) in about half the time
+    first, second = in_two_processes(text, (0, count // 2), (count // 2, count),
+                                     count >= PARALLEL_ROWS)
+    return ",".join(names) + "\n" + first + second
 
 
 def measurements_to_json(meas: Measurements) -> str:
