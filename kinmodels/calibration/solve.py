@@ -104,8 +104,8 @@ def coarse_start(obj: Objective, loss: str, f_scale: float, max_nfev: int):
 @dataclass
 class Fit:
     """One fit: the unknowns ``x`` at the solution and the ``start`` it began from, the
-    solver's ``sol`` (:class:`~.trust_region.Solution`), its objective, the ``chosen`` unknowns, the candidates' ``rank`` and the
-    Jacobian of all unknowns at the solution."""
+    solver's ``sol`` (:class:`~.trust_region.Solution`), its objective, the ``chosen``
+    unknowns, the candidates' ``rank`` and the Jacobian of all unknowns at the solution."""
 
     x: np.ndarray
     sol: object
