@@ -24,6 +24,7 @@ from kinmodels.errors import CalibrationError
 MAX_NFEV = 2000
 #: The losses of :func:`scipy.optimize.least_squares`.
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
+F_SCALE_RANGE = (1e-6, 1e6)
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,6 +92,13 @@ class FitOptions:
         put("max_nfev", int(nfev))
         if self.loss not in LOSSES:
             raise CalibrationError(f"unknown loss {self.loss!r} (known: {', '.join(LOSSES)})")
+        # f_scale is where a robust loss bends, in stated noises; beyond these bounds its
+        # square over- or underflows against residuals of a few noises
+        if not (isinstance(self.f_scale, (int, float, np.number)) and
+                F_SCALE_RANGE[0] <= self.f_scale <= F_SCALE_RANGE[1]):
+            raise CalibrationError(f"f_scale is a number of stated noises in "
+                                   f"[{F_SCALE_RANGE[0]:g}, {F_SCALE_RANGE[1]:g}], got "
+                                   f"{self.f_scale!r}")
         if self.level not in LEVELS:
             raise CalibrationError(f"unknown level {self.level!r} (known: {', '.join(LEVELS)})")
         unknown = sorted(set(self.accept) - set(CHECKS))

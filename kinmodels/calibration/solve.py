@@ -4,6 +4,7 @@ decide a pilot restart (:mod:`.restart`)."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,17 +89,19 @@ def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int, start=None, 
                          f0=f0, j0=j0)
 
 
-def coarse_start(obj: Objective, loss: str, f_scale: float, max_nfev: int):
-    """Where the fit of ``obj`` starts when it has more than twice :data:`COARSE_READINGS`
-    readings: the scaled unknowns ``(len(obj.chosen),)`` that fit that many of them, evenly
-    spread through the file; ``None`` (the start itself) for fewer readings."""
+def solve_all(obj: Objective, loss: str, f_scale: float, max_nfev: int):
+    """:func:`solve` of ``obj``; with more than twice :data:`COARSE_READINGS` readings,
+    started where that many of them, evenly spread through the file, are fitted. Its
+    ``nfev`` counts both fits' evaluations, which ``max_nfev`` bounds together."""
     count = obj.problem.meas.count
     if count <= 2 * COARSE_READINGS or not obj.chosen:
-        return None
+        return solve(obj, loss, f_scale, max_nfev)
     spread = np.linspace(0, count - 1, COARSE_READINGS).round().astype(int)  # distinct
     few = Objective(obj.problem.with_readings(obj.problem.meas.subset(spread)), obj.x0,
                     obj.chosen, obj.scales, obj.extra, obj.columns)
-    return solve(few, loss, f_scale, max_nfev).x
+    first = solve(few, loss, f_scale, max_nfev)
+    sol = solve(obj, loss, f_scale, max(max_nfev - first.nfev, 1), z0=first.x)
+    return dataclasses.replace(sol, nfev=sol.nfev + first.nfev)
 
 
 @dataclass
@@ -146,7 +149,7 @@ def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_nfev) -> 
     chosen, rank = _choose(obj, x, obj.full_jacobian(x), stages, scales)
     for attempt in range(2):
         obj = Objective(problem, x, chosen, scales[chosen], extra, columns)
-        sol = solve(obj, loss, f_scale, max_nfev, z0=coarse_start(obj, loss, f_scale, max_nfev))
+        sol = solve_all(obj, loss, f_scale, max_nfev)
         x = obj.full(sol.x)
         jac_end = obj.full_jacobian(x)
         if attempt == 1:

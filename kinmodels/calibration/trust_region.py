@@ -60,6 +60,21 @@ class Solution:
         return self.status > 0
 
 
+def _first_bad(values: np.ndarray) -> str:
+    index = np.unravel_index(int(np.argmax(~np.isfinite(values))), values.shape)
+    return f"entry {tuple(int(i) for i in index)} is {values[index]}"
+
+
+def _finite_jacobian(jac, where: str) -> np.ndarray:
+    """``jac`` as floats, or a CalibrationError naming its first entry that is not finite
+    (an SVD of it would fail without saying why)."""
+    jac = np.asarray(jac, dtype=float)
+    if not np.all(np.isfinite(jac)):
+        raise CalibrationError(f"the Jacobian is not finite at {where} ({_first_bad(jac)}): "
+                               "a derivative of the model overflowed or divided by zero there")
+    return jac
+
+
 def loss_terms(f: np.ndarray, loss: str, f_scale: float):
     """``(rho, rho', rho'')`` ``(m,)`` each, of the squared residuals ``f^2`` ``(m,)`` under
     ``loss`` (linear, soft_l1, huber, cauchy or arctan of ``z = (f / f_scale)^2``, scaled by
@@ -175,13 +190,18 @@ def least_squares(fun: Callable, x0: np.ndarray, jac: Callable, *, max_nfev: int
     below ``gtol``, when a successful step lowers the cost by less than ``ftol`` of it, when
     the step is shorter than ``xtol * (xtol + |x|)``, or after ``max_nfev`` residual
     evaluations. A step whose residuals are not finite shrinks the radius and is tried
-    again. The Jacobian is not evaluated at the end point (no caller needs it there)."""
+    again; residuals at the start, or a Jacobian anywhere, that are not finite are a
+    :class:`~kinmodels.errors.CalibrationError`. The Jacobian is not evaluated at the end
+    point (no caller needs it there)."""
     x = np.array(x0, dtype=float)
     f = np.asarray(fun(x) if f0 is None else f0, dtype=float)
+    if not np.all(np.isfinite(f)):
+        raise CalibrationError(f"the residuals are not finite at the start ({_first_bad(f)}): "
+                               "no step can be judged from there")
     nfev, njev = 1, 1
     cost = _cost(f, loss, f_scale)
     f_true = f
-    jw, fw = _weighted(np.asarray(jac(x) if j0 is None else j0, dtype=float), f, loss,
+    jw, fw = _weighted(_finite_jacobian(jac(x) if j0 is None else j0, "the start"), f, loss,
                        f_scale)
     g = jw.T @ fw
     radius = float(np.linalg.norm(x)) or 1.0
@@ -224,7 +244,8 @@ def least_squares(fun: Callable, x0: np.ndarray, jac: Callable, *, max_nfev: int
             x, f_true, cost = x_new, f_new, cost_new
             if status is not None:
                 break
-            jw, fw = _weighted(np.asarray(jac(x), dtype=float), f_new, loss, f_scale)
+            jw, fw = _weighted(_finite_jacobian(jac(x), f"step {nfev}"), f_new, loss,
+                               f_scale)
             njev += 1
             g = jw.T @ fw
     status = 0 if status is None else status

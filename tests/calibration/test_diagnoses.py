@@ -10,6 +10,7 @@ import scipy.stats
 
 from kinmodels.calibration import CalibrationProblem, FitOptions, calibrate, quantiles, uncertainty
 from kinmodels.calibration.simulate import simulate
+from kinmodels.errors import ParameterError
 from kinmodels.robots import resolve_nominal
 
 #: The smoke job's noise: 0.05 mm and 0.05 mrad.
@@ -86,6 +87,35 @@ def test_no_outlier_is_listed_inside_its_bound(registry):
     bound = quantiles.normal_upper_quantile(uncertainty.OUTLIER_TAIL / 2)
     assert np.all(res.reading_sigmas <= bound)
     assert np.max(res.reading_sigmas) > 1.0  # the deviates are there, only inside the bound
+
+
+@pytest.mark.parametrize("dof", [1, 6, 1000, 10000])
+def test_quantiles_near_a_tail_of_one_come_from_the_lower_tail(dof):
+    """Above a tail of 1/2 the quantile inverts the lower tail, where ``1 - tail`` is exact:
+    inverting the upper tail's logarithm, round-off there, once gave 124 for scipy's 676."""
+    for tail in (0.9, 1 - 1e-6, 1 - 1e-10, 1 - 1e-16):
+        assert quantiles.chi2_upper_quantile(tail, dof) == pytest.approx(
+            scipy.stats.chi2.isf(tail, dof), rel=1e-11)
+        assert quantiles.f_upper_quantile(tail, dof, 40) == pytest.approx(
+            scipy.stats.f.isf(tail, dof, 40), rel=1e-8)
+
+
+def test_quantiles_at_their_edges_answer_as_scipy_or_name_the_input():
+    # where w = n / (n + m x) rounds to 0 or 1 the F quantile once took log(0)
+    for tail, dfn, dfd in [(1 - 1e-12, 1, 1), (1 - 1e-6, 1, 10000)]:
+        assert quantiles.f_upper_quantile(tail, dfn, dfd) == pytest.approx(
+            scipy.stats.f.isf(tail, dfn, dfd), rel=1e-8)
+    # F(2, 1) has the closed form P(F > x) = (1 + 2x)^(-1/2), which scipy misses by 4e-5 here
+    assert quantiles.f_upper_quantile(1e-12, 2, 1) == pytest.approx((1e24 - 1) / 2, rel=1e-12)
+    assert np.isnan(quantiles.f_upper_quantile(np.nan, 3, 4))
+    assert np.isnan(quantiles.chi2_upper_quantile(np.nan, 3))
+    for dof in (2.5, 0, -1, np.nan):
+        with pytest.raises(ParameterError, match="whole numbers >= 1"):
+            quantiles.chi2_tail(3.0, dof)
+        with pytest.raises(ParameterError, match="whole numbers >= 1"):
+            quantiles.chi2_upper_quantile(0.5, dof)
+    with pytest.raises(ParameterError, match="F degrees of freedom"):
+        quantiles.f_upper_quantile(0.5, 0, 4)
 
 
 def test_studentized_residuals_divide_by_the_leverage():

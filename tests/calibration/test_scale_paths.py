@@ -57,15 +57,20 @@ def test_a_start_from_a_subset_ends_at_the_fit_of_all_readings(registry, puma_po
     real = solve.solve
 
     def counting(obj, *args, **kw):
-        seen.append(obj.problem.meas.count)
-        return real(obj, *args, **kw)
+        sol = real(obj, *args, **kw)
+        seen.append((obj.problem.meas.count, sol.nfev))
+        return sol
 
     monkeypatch.setattr(solve, "COARSE_READINGS", 60)
     monkeypatch.setattr(solve, "solve", counting)
     coarse = _fit(registry, robot, meas)
-    assert 60 in seen  # the subsets were fitted first
+    assert 60 in {count for count, _ in seen}  # the subsets were fitted first
     _same(plain, coarse)
-    assert coarse.nfev < plain.nfev  # the fit of all readings started near its end
+    # the fits of all readings (frames, levels and the model) started near their ends, and
+    # took fewer evaluations together than the model's fit alone from the nominal; the
+    # result counts the subset's evaluations too
+    of_all = sum(nfev for count, nfev in seen if count == meas.count)
+    assert of_all < plain.nfev and coarse.nfev > of_all
 
 
 def test_a_tall_jacobian_reduced_to_its_r_factor_steps_and_chooses_alike(

@@ -211,3 +211,9 @@ def test_each_fold_starts_from_the_rows_of_all_readings(registry, puma_job, monk
         z0 = np.zeros(len(obj.chosen))
         np.testing.assert_allclose(f0, obj.fun(z0), rtol=0, atol=1e-12)
         np.testing.assert_allclose(j0, obj.jac(z0), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("f_scale", [0.0, -1.0, float("nan"), 1e-300, 1e300, "3"])
+def test_a_robust_loss_scale_outside_its_range_is_refused(f_scale):
+    with pytest.raises(CalibrationError, match="f_scale is a number of stated noises"):
+        FitOptions(loss="soft_l1", f_scale=f_scale)

@@ -92,3 +92,19 @@ def test_an_unknown_loss_is_a_calibration_error():
     with pytest.raises(CalibrationError, match="unknown loss 'l1'"):
         least_squares(lambda x: x, np.ones(2), lambda x: np.eye(2), max_nfev=5, xtol=1e-8,
                       ftol=1e-8, gtol=1e-8, loss="l1")
+
+
+def test_residuals_or_a_jacobian_that_are_not_finite_are_named():
+    # scipy refuses the first; an SVD of the second fails without saying why
+    with pytest.raises(CalibrationError, match=r"residuals are not finite at the start "
+                                               r"\(entry \(1,\) is nan\)"):
+        least_squares(lambda x: np.array([x[0], np.nan]), np.ones(1),
+                      lambda x: np.ones((2, 1)), max_nfev=50, xtol=1e-8, ftol=1e-8, gtol=1e-8)
+
+    def jac(x):
+        return np.array([[1.0], [np.inf if x[0] < 0.5 else 1.0]])
+
+    with pytest.raises(CalibrationError, match=r"Jacobian is not finite at step 2 "
+                                               r"\(entry \(1, 0\) is inf\)"):
+        least_squares(lambda x: np.array([x[0], x[0]]), np.ones(1), jac, max_nfev=50,
+                      xtol=1e-12, ftol=1e-12, gtol=1e-12)
