@@ -28,12 +28,15 @@ SOLVER_TOL = 1e-7
 #: pilot fit's start (:mod:`.restart`), and the restarted fit is kept only if it lowers the
 #: chi-square beyond the quantile of one degree of freedom.
 SIGNIFICANCE = 1e-3
-#: A fit of more than twice this many readings starts where this many of them, evenly spread,
-#: are fitted. Far from the solution each step costs a Jacobian of every reading, and DH or
-#: MDH walking its valley across nearly parallel axes takes ~60 steps; a few thousand
-#: readings already bring the start within a few steps of the minimum of all of them, which
-#: the fit then reaches from there (the same minimum: only the path to it differs).
+#: A fit of more than COARSE_FROM readings starts where a fifth of them, evenly spread, are
+#: fitted (at least half and at most all of COARSE_READINGS). Far from the solution each step
+#: costs a Jacobian of every reading, and DH or MDH walking its valley across nearly parallel
+#: axes takes ~60 steps; a few thousand readings already bring the start within a few steps
+#: of the minimum of all of them, which the fit then reaches from there (the same minimum:
+#: only the path to it differs). Measured with benchmarks/bench_scale.py (PUMA, mdh): 10^4
+#: readings 5.0 s from the nominal, 3.4 s from 2000 of them; 10^5 97 s, 26 s from 5000.
 COARSE_READINGS = 5000
+COARSE_FROM = 4000
 
 
 class Objective:
@@ -90,13 +93,14 @@ def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int, start=None, 
 
 
 def solve_all(obj: Objective, loss: str, f_scale: float, max_nfev: int):
-    """:func:`solve` of ``obj``; with more than twice :data:`COARSE_READINGS` readings,
-    started where that many of them, evenly spread through the file, are fitted. Its
-    ``nfev`` counts both fits' evaluations, which ``max_nfev`` bounds together."""
+    """:func:`solve` of ``obj``; with more than :data:`COARSE_FROM` readings, started where
+    a subset of them, evenly spread through the file, is fitted. Its ``nfev`` counts both
+    fits' evaluations, which ``max_nfev`` bounds together."""
     count = obj.problem.meas.count
-    if count <= 2 * COARSE_READINGS or not obj.chosen:
+    if count <= COARSE_FROM or not obj.chosen:
         return solve(obj, loss, f_scale, max_nfev)
-    spread = np.linspace(0, count - 1, COARSE_READINGS).round().astype(int)  # distinct
+    size = min(max(count // 5, COARSE_READINGS // 2), COARSE_READINGS, count // 2)
+    spread = np.linspace(0, count - 1, size).round().astype(int)  # distinct
     few = Objective(obj.problem.with_readings(obj.problem.meas.subset(spread)), obj.x0,
                     obj.chosen, obj.scales, obj.extra, obj.columns)
     first = solve(few, loss, f_scale, max_nfev)

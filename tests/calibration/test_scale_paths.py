@@ -1,5 +1,5 @@
 """The paths a fit of many readings takes, checked on a small job where both can run: the start
-from an evenly spread subset of the readings (kinmodels.calibration.solve.COARSE_READINGS),
+from an evenly spread subset of the readings (kinmodels.calibration.solve.COARSE_FROM),
 and the tall Jacobian reduced to its R factor for the solver's step and for the choice of
 unknowns (trust_region.TALL_RATIO, TALL_MIN_ROWS). Each must end at the fit the plain path
 ends at: only the way there differs."""
@@ -62,6 +62,7 @@ def test_a_start_from_a_subset_ends_at_the_fit_of_all_readings(registry, puma_po
         return sol
 
     monkeypatch.setattr(solve, "COARSE_READINGS", 60)
+    monkeypatch.setattr(solve, "COARSE_FROM", 120)
     monkeypatch.setattr(solve, "solve", counting)
     coarse = _fit(registry, robot, meas)
     assert 60 in {count for count, _ in seen}  # the subsets were fitted first
