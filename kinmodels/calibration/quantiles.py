@@ -144,13 +144,19 @@ def _invert(target: float, log_f, log_density, start: float, increasing: bool) -
     return x
 
 
-def _chi2_quantile(tail: float, k: int) -> float:
+def _at_the_ends(tail: float) -> float | None:
+    """The quantile of a distribution on ``[0, inf)`` where ``tail`` decides it alone: nan
+    for nan, inf for a tail of 0 (or less), 0 for 1 (or more); ``None`` in between."""
     if math.isnan(tail):
         return math.nan
     if tail <= 0:
         return math.inf
-    if tail >= 1:
-        return 0.0
+    return 0.0 if tail >= 1 else None
+
+
+def _chi2_quantile(tail: float, k: int) -> float:
+    if (end := _at_the_ends(tail)) is not None:
+        return end
     z = -_NORMAL.inv_cdf(tail)  # Wilson and Hilferty's cube-root normal start
     start = k * max(1 - 2 / (9 * k) + z * math.sqrt(2 / (9 * k)), 0.1) ** 3
     if tail > 0.5:  # the lower tail, 1 - tail, is exact where the upper one is near 1
@@ -238,12 +244,8 @@ def f_upper_quantile(tail, dfn, dfd):
     tail, m, n = float(tail), float(dfn), float(dfd)
     if not (math.isfinite(m) and math.isfinite(n) and m > 0 and n > 0):
         raise ParameterError(f"F degrees of freedom are finite and > 0, got {dfn!r}, {dfd!r}")
-    if math.isnan(tail):
-        return math.nan
-    if tail <= 0:
-        return math.inf
-    if tail >= 1:
-        return 0.0
+    if (end := _at_the_ends(tail)) is not None:
+        return end
     a, b = n / 2, m / 2
 
     def upper(x):  # P(F > x) = I_w(n/2, m/2), w = n / (n + m x)
