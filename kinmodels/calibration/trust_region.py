@@ -129,16 +129,16 @@ TALL_MIN_ROWS = 20_000
 
 
 def _decomposed(jac, f):
-    """``(s (k,), V (n, k), U^T f (k,), R or None)`` of the thin SVD ``J = U diag(s) V^T``
-    of ``jac`` ``(m, n)``, for the residuals ``f`` ``(m,)``; the R factor when ``jac`` is
-    tall and was reduced to it."""
+    """``(s (k,), V (n, k), U^T f (k,), tall)`` of the thin SVD ``J = U diag(s) V^T`` of
+    ``jac`` ``(m, n)``, for the residuals ``f`` ``(m,)``; ``tall``: whether ``jac`` was
+    reduced to its R factor first."""
     m, n = jac.shape
     if m <= max(TALL_RATIO * n, TALL_MIN_ROWS):
         u, s, vt = np.linalg.svd(jac, full_matrices=False)
-        return s, vt.T, u.T @ f, None
+        return s, vt.T, u.T @ f, False
     r = np.linalg.qr(np.column_stack([jac, f]), mode="r")
     u, s, vt = np.linalg.svd(r[:n, :n])
-    return s, vt.T, u.T @ r[:n, n], r[:n, :n]
+    return s, vt.T, u.T @ r[:n, n], True
 
 
 def _subproblem(uf, s, v, radius, alpha, rows):
@@ -215,7 +215,7 @@ def least_squares(fun: Callable, x0: np.ndarray, jac: Callable, *, max_nfev: int
         reduction = -1.0
         while reduction <= 0 and nfev < max_nfev:
             step, alpha = _subproblem(uf, s, v, radius, alpha, jw.shape[0])
-            js = jw @ step if tall is None else s * (v.T @ step)  # |J p| = |diag(s) V^T p|
+            js = s * (v.T @ step) if tall else jw @ step  # |J p| = |diag(s) V^T p|
             predicted = -(0.5 * float(js @ js) + float(g @ step))
             x_new = x + step
             f_new = np.asarray(fun(x_new), dtype=float)
