@@ -26,7 +26,7 @@ __all__ = ["parse_quantity", "length_of", "angle_of", "finite_option", "has_unit
            "check_link_name", "parse_payload", "per_joint", "nominal_of", "stated_joint_limits",
            "structure_from_names"]
 
-_QUANTITY = re.compile(r"^\s*([-+0-9.eE]+)\s*([a-zµ]*)\s*$")
+_QUANTITY = re.compile(r"^\s*([-+0-9.eE]+)\s*([a-zµμ]*)\s*$")  # micro sign, mu
 #: Largest magnitude of a length (m) or an angle (rad) an option takes: the bound of
 #: measurement files (10 km of travel, 1600 turns is no robot's); beyond it a value is a unit
 #: mistake, and near 1e308 its squares and products overflow to inf inside the fit.

@@ -42,7 +42,7 @@ _DECIMAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
 _NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
 
 
-_UNIT = re.compile(r"([a-zµ]+)$")
+_UNIT = re.compile(r"([a-zµμ]+)$")  # micro sign, mu
 
 
 def _parse_q(text: str | None, n: int, kinds: str | None = None) -> np.ndarray:

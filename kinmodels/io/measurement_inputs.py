@@ -26,7 +26,8 @@ import numpy as np
 from kinmodels.errors import MeasurementFileError
 from kinmodels.numbers import number_or_none
 
-LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "in": 0.0254}
+LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "μm": 1e-6,
+                "in": 0.0254}  # micro as the micro sign and as the Greek mu
 TORQUE_UNITS = {"N*m": 1.0, "Nm": 1.0, "N": 1.0, "kN*m": 1e3}
 MASS_UNITS = {"kg": 1.0, "g": 1e-3}
 TEMPERATURE_UNITS = ("degC", "C", "K")

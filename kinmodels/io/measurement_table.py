@@ -34,8 +34,12 @@ from kinmodels.kinematics.quaternions import rotation_from_quaternion
 from kinmodels.numbers import ascii_float
 
 #: Factors to metres and radians of the units a column may name.
-LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "in": 0.0254}
-ANGLE_UNITS = {"rad": 1.0, "mrad": 1e-3, "urad": 1e-6, "µrad": 1e-6, "deg": math.pi / 180}
+#: Micro as the micro sign (U+00B5) and as the Greek letter mu (U+03BC): keyboards and
+#: spreadsheets type either, and the two look alike.
+LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "μm": 1e-6,
+                "in": 0.0254}
+ANGLE_UNITS = {"rad": 1.0, "mrad": 1e-3, "urad": 1e-6, "µrad": 1e-6, "μrad": 1e-6,
+               "deg": math.pi / 180}
 #: A measured quaternion may deviate this much from unit norm (files written with 6 digits
 #: deviate by ~1e-6); it is then normalised. Larger deviations are a wrong column, not round-off.
 QUATERNION_NORM_TOLERANCE = 1e-3

@@ -10,7 +10,7 @@ first non-blank character is ``{``, else CSV):
   skipped, and a first row ``name,value`` is a header.
 
 A name may carry a unit in brackets, ``d1[mm]`` or ``alpha2[deg]`` (lengths ``m, cm, mm, um,
-µm, in``; angles ``rad, mrad, urad, µrad, deg``); the value is converted to SI (metres,
+µm, in``; angles ``rad, mrad, urad, µrad, deg``; micro also as the Greek μ); the value is converted to SI (metres,
 radians); without one it is SI. The path ``-`` reads standard input (read once, so the names
 and the values come from the same text).
 

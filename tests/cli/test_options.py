@@ -18,6 +18,8 @@ UNIT_RTOL = 1e-15
     ("5µm", "length", 5e-6), ("5um", "length", 5e-6), ("0.05 mm", "length", 5e-5),
     ("2mrad", "angle", 2e-3), ("3µrad", "angle", 3e-6), ("3urad", "angle", 3e-6),
     ("90deg", "angle", math.pi / 2), ("0.4", "length", 0.4),
+    # micro as the Greek letter mu (U+03BC), which looks like the micro sign (U+00B5)
+    ("5μm", "length", 5e-6), ("3μrad", "angle", 3e-6),
 ])
 def test_lengths_and_angles_take_their_units(text, units, si):
     from kinmodels.cli.inputs import parse_quantity
@@ -303,3 +305,13 @@ def test_the_bounds_hold_for_units_and_leave_unitless_numbers_alone():
     with pytest.raises(KinmodelsCLIError, match=r"--a: 100000 is beyond 10000 rad"):
         parse_quantity("1e5", ANGLE_UNITS, "--a")
     assert parse_quantity("1e20", {}, "--expansion") == 1e20  # no unit, no physical bound
+
+
+def test_a_column_in_greek_micrometres_reads_as_in_micrometres():
+    from kinmodels.io.measurements import measurements_from_csv
+
+    text = "q1,q2,x[{u}m],y[{u}m],z[{u}m]\n0.1,0.2,1500,-20,3\n0.3,0.4,7,8,9\n"
+    greek = measurements_from_csv(text.format(u="\u03bc"))
+    sign = measurements_from_csv(text.format(u="\u00b5"))
+    np.testing.assert_array_equal(greek.positions, sign.positions)
+    np.testing.assert_allclose(greek.positions[0], [1.5e-3, -2e-5, 3e-6], rtol=UNIT_RTOL)
