@@ -26,7 +26,14 @@ __all__ = ["parse_quantity", "length_of", "angle_of", "finite_option", "has_unit
            "check_link_name", "parse_payload", "per_joint", "nominal_of", "stated_joint_limits",
            "structure_from_names"]
 
-_QUANTITY = re.compile(r"^\s*([-+0-9.eE]+)\s*([a-zµμ]*)\s*$")  # micro sign, mu
+#: A number and its unit, as ``0.05mm``, ``0.05 mm`` or ``0.05[mm]`` (the brackets of column
+#: names and ``--marker ID=x,y,z[mm]``); micro as the micro sign or the Greek mu.
+_QUANTITY = re.compile(r"^\s*([-+0-9.eE]+)\s*(?:\[\s*([a-zµμ]+)\s*\]|([a-zµμ]*))\s*$")
+
+
+def _unit(match) -> str:
+    """The unit of a :data:`_QUANTITY` match, ``""`` for none."""
+    return match.group(2) or match.group(3)
 #: Largest magnitude of a length (m) or an angle (rad) an option takes: the bound of
 #: measurement files (10 km of travel, 1600 turns is no robot's); beyond it a value is a unit
 #: mistake, and near 1e308 its squares and products overflow to inf inside the fit.
@@ -81,7 +88,7 @@ def parse_quantity(text: str, units: dict, what: str, *, bounded: bool = True) -
     unit not in ``units`` is an error naming ``what`` and the units it takes, and so is a
     length or angle beyond :data:`MAX_QUANTITY` (unless not ``bounded``)."""
     m = _QUANTITY.match(str(text))
-    unit = m.group(2) if m else None
+    unit = _unit(m) if m else None
     if m is not None and unit and unit not in units:
         raise KinmodelsCLIError(f"{what}: unknown unit {unit!r} in {str(text)!r}: "
                                 f"{_kind_words(units)} takes {', '.join(units)}")
@@ -145,7 +152,7 @@ def _values_with_units(text: str, units: list[dict], what: str) -> list[float]:
     for group, kind, si in ((LENGTH_UNITS, "length", "metres"), (ANGLE_UNITS, "angle",
                                                                    "radians")):
         idx = [i for i, u in enumerate(units) if u is group]
-        unit_of = {i: _QUANTITY.match(parts[i]).group(2) for i in idx}
+        unit_of = {i: _unit(_QUANTITY.match(parts[i])) for i in idx}
         with_unit = [i for i in idx if unit_of[i]]
         bare = [i for i in idx if not unit_of[i] and out[i] != 0.0]
         if len(idx) > 1 and with_unit == [idx[-1]]:  # one unit after the group
@@ -164,7 +171,7 @@ def _values_with_units(text: str, units: list[dict], what: str) -> list[float]:
 
 def has_units(text: str) -> bool:
     """Whether any comma-separated value of ``text`` carries a unit."""
-    return any(m and m.group(2) for m in (_QUANTITY.match(v) for v in str(text).split(",")))
+    return any(m and _unit(m) for m in (_QUANTITY.match(v) for v in str(text).split(",")))
 
 
 POSE_HELP = ("x,y,z,rx,ry,rz: a translation and a rotation vector (axis times angle); bare "
@@ -228,7 +235,7 @@ _PRIOR = re.compile(r"^([^=]+)=([^,]+),(.+)$")
 def _prior_group(parts: tuple[str, str], what: str):
     """The units (``LENGTH_UNITS`` or ``ANGLE_UNITS``) a prior's MEAN and STD are stated in,
     ``None`` for bare numbers; refused when they mix the two."""
-    units = {_QUANTITY.match(v).group(2) for v in parts} - {""}
+    units = {_unit(_QUANTITY.match(v)) for v in parts} - {""}
     group = next((g for g in (LENGTH_UNITS, ANGLE_UNITS) if units and units <= set(g)), None)
     if units and group is None:
         raise KinmodelsCLIError(f"{what}: MEAN and STD are one kind: both lengths or both "

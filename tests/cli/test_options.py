@@ -315,3 +315,18 @@ def test_a_column_in_greek_micrometres_reads_as_in_micrometres():
     sign = measurements_from_csv(text.format(u="\u00b5"))
     np.testing.assert_array_equal(greek.positions, sign.positions)
     np.testing.assert_allclose(greek.positions[0], [1.5e-3, -2e-5, 3e-6], rtol=UNIT_RTOL)
+
+
+@pytest.mark.parametrize("bracketed, plain", [
+    ("1000,0,500[mm],0,0,90[deg]", "1000,0,500mm,0,0,90deg"),  # a unit after each group
+    ("1[m],0,0.5[m],0,0,1.5[rad]", "1m,0,0.5m,0,0,1.5rad"),     # on every nonzero value
+])
+def test_a_unit_in_brackets_is_the_unit_written_after_the_number(bracketed, plain):
+    """As column names and --marker ID=x,y,z[mm] write it; --frame once refused it."""
+    from kinmodels.cli.common import KinmodelsCLIError
+    from kinmodels.cli.inputs import parse_pose
+
+    np.testing.assert_array_equal(parse_pose(bracketed, "--frame"), parse_pose(plain, "--frame"))
+    for broken in ("1,0,0.5[],0,0,0", "1,0,0.5[mm,0,0,0", "1,0,0.5mm],0,0,0"):
+        with pytest.raises(KinmodelsCLIError, match="expected a finite number"):
+            parse_pose(broken, "--frame")
