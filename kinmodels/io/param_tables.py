@@ -10,9 +10,9 @@ first non-blank character is ``{``, else CSV):
   skipped, and a first row ``name,value`` is a header.
 
 A name may carry a unit in brackets, ``d1[mm]`` or ``alpha2[deg]`` (lengths ``m, cm, mm, um,
-µm, in``; angles ``rad, mrad, urad, µrad, deg``; micro also as the Greek μ); the value is converted to SI (metres,
-radians); without one it is SI. The path ``-`` reads standard input (read once, so the names
-and the values come from the same text).
+µm, in``; angles ``rad, mrad, urad, µrad, deg``; micro also as the Greek μ); the
+value is converted to SI (metres, radians); without one it is SI. The path ``-`` reads
+standard input (read once, so the names and the values come from the same text).
 
 Every value must be a finite number (JSON ``true``/``false`` are not numbers), every name one of
 the model's, each exactly once. Omitted ``base_*`` and ``tool_*`` entries are zero (the base and
@@ -257,6 +257,13 @@ def _unit_factor(unit: str, kind: str | None, name: str, source, line, column) -
     return allowed[unit]
 
 
+#: Largest magnitude of a table's value (SI). Not the 10 km of measurement files: DH's ``d``
+#: across nearly parallel axes reaches hundreds of metres legitimately. Beyond 1e12 the
+#: round-off of the value itself (1e12 x 2.2e-16) passes 0.2 mm or 0.2 mrad, and near
+#: 1e308 forward kinematics overflows to inf.
+TABLE_LIMIT = 1e12
+
+
 def _values_in_order(entries, names: tuple[str, ...], source: str, units=None,
                      notes: list | None = None) -> np.ndarray:
     index = {n: i for i, n in enumerate(names)}
@@ -279,6 +286,11 @@ def _values_in_order(entries, names: tuple[str, ...], source: str, units=None,
         factor = 1.0 if unit is None else _unit_factor(
             unit, None if units is None else units[index[name]], name, source, line, name_col)
         values[index[name]] = _number(value, text, given, source, line, col) * factor
+        if not abs(values[index[name]]) <= TABLE_LIMIT:
+            raise ParameterTableError(
+                f"{given} = {values[index[name]]:g} is beyond {TABLE_LIMIT:g} in SI units, where "
+                "the round-off of the value alone passes 0.2 mm or 0.2 mrad: a unit or a cell "
+                "gone wrong?", file=source, line=line, column=col, parameter=name)
     missing = [n for n, v in zip(names, values) if v is None]
     frames = [n for n in missing if n.startswith(FRAME_PREFIXES)]
     missing = [n for n in missing if n not in frames]
@@ -304,6 +316,10 @@ def table_text(names, values, fmt: str = "json") -> str:
         raise ShapeError(f"{len(names)} names but values of shape {values.shape}")
     if not np.all(np.isfinite(values)):
         raise ParameterError("a parameter table holds finite values only")
+    if not np.all(np.abs(values) <= TABLE_LIMIT):  # what reading it back would refuse
+        name = names[int(np.argmax(np.abs(values)))]
+        raise ParameterError(f"a parameter table holds values within {TABLE_LIMIT:g} only: "
+                             f"{name} is {float(values[names.index(name)]):g}", parameter=name)
     if fmt == "json":
         return json.dumps({n: float(v) for n, v in zip(names, values)}, indent=2) + "\n"
     if fmt == "csv":

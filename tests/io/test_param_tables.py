@@ -8,8 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kinmodels.errors import KinmodelsError
+from kinmodels.errors import KinmodelsError, ParameterError
 from kinmodels.io.param_tables import (
+    TABLE_LIMIT,
     ParameterTableError,
     parse_parameter_table,
     read_parameter_table,
@@ -78,6 +79,9 @@ BAD_VALUES = [
     ("csv", "nan", "finite"), ("csv", "abc", "expected a number, got 'abc'"),
     ("json", "true", "expected a number, got True"), ("json", '"1.0"', "expected a number"),
     ("json", "null", "expected a number, got None"), ("json", '{"x": 1}', "a JSON object"),
+    # finite, but past where its own round-off passes 0.2 mm (FK once overflowed to inf and
+    # convert reported an infinite deviation instead)
+    ("csv", "1e308", "theta1 = 1e\\+308 is beyond 1e\\+12"), ("json", "-2e12", "beyond 1e\\+12"),
 ]
 
 
@@ -105,7 +109,7 @@ def test_empty_csv_and_unreadable_file(tmp_path):
         read_parameter_table(tmp_path / "bin.csv", NAMES)
 
 
-finite = st.floats(allow_nan=False, allow_infinity=False)
+finite = st.floats(-TABLE_LIMIT, TABLE_LIMIT)
 
 
 @settings(max_examples=50, deadline=None)
@@ -114,6 +118,13 @@ def test_written_tables_read_back_exactly(values, fmt):
     text = table_text(NAMES, values, fmt)
     back = parse_parameter_table(text, NAMES, fmt=fmt)
     assert back.tolist() == [float(v) for v in values]  # exact: repr round-trips doubles
+
+
+def test_a_value_beyond_the_limit_is_neither_written_nor_read():
+    with pytest.raises(ParameterError, match="within 1e\\+12 only: a1 is 2e\\+12"):
+        table_text(NAMES, [0.0, 0.0, 2e12, 0.0], "csv")
+    assert parse_parameter_table(table_text(NAMES, [0, 0, TABLE_LIMIT, 0], "csv"), NAMES,
+                                 fmt="csv")[2] == TABLE_LIMIT
 
 
 def test_write_is_atomic_and_by_suffix(tmp_path):
