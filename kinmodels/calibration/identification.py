@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kinmodels.calibration.trust_region import TALL_MIN_ROWS, TALL_RATIO
+from kinmodels.calibration.trust_region import is_tall
 from kinmodels.errors import ParameterError
 from kinmodels.kinematics.screw import pose_error, vee
 from kinmodels.model.checked import checked
@@ -232,7 +232,7 @@ def gram_factor(jac: np.ndarray) -> np.ndarray:
     factor ``(k, k)``: a matrix whose columns have the same inner products, all that the
     decisions of rank, pivots and held combinations depend on (``J^T J = R^T R``)."""
     jac = np.asarray(jac, dtype=float)
-    if jac.ndim != 2 or jac.shape[0] <= max(TALL_RATIO * jac.shape[1], TALL_MIN_ROWS):
+    if jac.ndim != 2 or not is_tall(*jac.shape):
         return jac
     with single_threaded():
         return np.linalg.qr(jac, mode="r")

@@ -128,12 +128,17 @@ TALL_RATIO = 8
 TALL_MIN_ROWS = 20_000
 
 
+def is_tall(rows: int, columns: int) -> bool:
+    """Whether a Jacobian of ``rows`` by ``columns`` is reduced to its R factor first."""
+    return rows > max(TALL_RATIO * columns, TALL_MIN_ROWS)
+
+
 def _decomposed(jac, f):
     """``(s (k,), V (n, k), U^T f (k,), tall)`` of the thin SVD ``J = U diag(s) V^T`` of
     ``jac`` ``(m, n)``, for the residuals ``f`` ``(m,)``; ``tall``: whether ``jac`` was
     reduced to its R factor first."""
     m, n = jac.shape
-    if m <= max(TALL_RATIO * n, TALL_MIN_ROWS):
+    if not is_tall(m, n):
         u, s, vt = np.linalg.svd(jac, full_matrices=False)
         return s, vt.T, u.T @ f, False
     r = np.linalg.qr(np.column_stack([jac, f]), mode="r")

@@ -226,6 +226,8 @@ def _piece(text: str, width: int, numeric, labels, sets, physical_limit):
                for i in wanted}
     return fast_columns(columns, count, numeric, labels, False, sets, physical_limit,
                         converted)
+
+
 def in_two_processes(func, first, second, parallel: bool = True) -> tuple:
     """``(func(first), func(second))``, the second computed in a forked child while this
     process computes the first, on Linux and when ``parallel``: two cores judge a million

@@ -78,25 +78,21 @@ def test_a_tall_jacobian_reduced_to_its_r_factor_steps_and_chooses_alike(
         registry, puma_points, monkeypatch):
     robot, meas = puma_points
     plain = _fit(registry, robot, meas)
-    for module in (trust_region, identification):
-        monkeypatch.setattr(module, "TALL_RATIO", 2)
-        monkeypatch.setattr(module, "TALL_MIN_ROWS", 0)
+    monkeypatch.setattr(trust_region, "TALL_RATIO", 2)  # the solver's step and the choice
+    monkeypatch.setattr(trust_region, "TALL_MIN_ROWS", 0)
     reduced = _fit(registry, robot, meas)
     _same(plain, reduced)
     assert reduced.nfev == plain.nfev
 
 
-def test_the_r_factor_has_the_columns_inner_products():
+def test_the_r_factor_has_the_columns_inner_products(monkeypatch):
     jac = np.random.default_rng(0).normal(size=(50, 4)) * [1.0, 1e-6, 3.0, 1e-11]
-    original = (identification.TALL_RATIO, identification.TALL_MIN_ROWS)
-    try:
-        identification.TALL_RATIO, identification.TALL_MIN_ROWS = 2, 0
-        r = identification.gram_factor(jac)
-    finally:
-        identification.TALL_RATIO, identification.TALL_MIN_ROWS = original
+    assert identification.gram_factor(jac) is jac  # below the limits: the matrix itself
+    monkeypatch.setattr(trust_region, "TALL_RATIO", 2)
+    monkeypatch.setattr(trust_region, "TALL_MIN_ROWS", 0)
+    r = identification.gram_factor(jac)
     assert r.shape == (4, 4)
     gram, norms = jac.T @ jac, np.linalg.norm(jac, axis=0)
     # columnwise backward stable: each inner product to round-off of its columns' norms
     np.testing.assert_allclose(r.T @ r, gram, rtol=0, atol=1e-14 * np.outer(norms, norms).max())
     np.testing.assert_allclose(np.linalg.norm(r, axis=0), norms, rtol=1e-13)
-    assert identification.gram_factor(jac) is jac  # below the limits: the matrix itself
