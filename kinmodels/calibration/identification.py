@@ -31,6 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from kinmodels.calibration.tall import TallJacobian
 from kinmodels.calibration.trust_region import is_tall
 from kinmodels.errors import ParameterError
 from kinmodels.kinematics.screw import pose_error, vee
@@ -230,7 +231,10 @@ def zero_columns(norms: np.ndarray, floor: float = ZERO_COLUMN_RTOL) -> np.ndarr
 def gram_factor(jac: np.ndarray) -> np.ndarray:
     """``jac`` ``(m, k)`` itself, or for a tall one (:data:`~.trust_region.TALL_RATIO`) its R
     factor ``(k, k)``: a matrix whose columns have the same inner products, all that the
-    decisions of rank, pivots and held combinations depend on (``J^T J = R^T R``)."""
+    decisions of rank, pivots and held combinations depend on (``J^T J = R^T R``); a
+    :class:`~.tall.TallJacobian`'s own."""
+    if isinstance(jac, TallJacobian):
+        return jac.r
     jac = np.asarray(jac, dtype=float)
     if jac.ndim != 2 or not is_tall(*jac.shape):
         return jac

@@ -29,6 +29,8 @@ import numpy as np
 from kinmodels.calibration.constraints import ExtraRows
 from kinmodels.calibration.identification import RANK_RTOL
 from kinmodels.calibration.problem import unknown_scales
+from kinmodels.calibration.tall import RowBlocks, stacked_r
+from kinmodels.calibration.trust_region import is_tall
 from kinmodels.errors import KinmodelsError, ModelContractError
 from kinmodels.kinematics.chain import Chain
 from kinmodels.kinematics.screw import vector_from_pose
@@ -110,10 +112,18 @@ def stationarity_gain(model, structure, nominal: Chain, problem, x, candidates) 
     xp = np.concatenate([pilot._from_screw(chain, nominal.structure), x[k:]])
     res = pp.residuals(xp)
     cols = list(range(kp)) + [kp + i - k for i in candidates if i >= k]
-    jac, _ = pp.jacobian(xp, cols)
     from kinmodels.calibration.identification import unit_columns
 
-    u, s, _ = np.linalg.svd(unit_columns(jac[:, cols]), full_matrices=False)
+    if is_tall(len(res), len(cols)):
+        # the projection through the R factor of [J | res], block by block: the unit columns
+        # of R are those of J times Q^T, and R's last column is Q^T res
+        blocks = RowBlocks(len(res), len(cols),
+                           lambda: (j[:, cols] for j, _ in pp.jacobian_blocks(xp, cols)))
+        r = stacked_r(blocks, res)
+        jac, res = r[:-1, :-1], r[:-1, -1]
+    else:
+        jac = pp.jacobian(xp, cols)[0][:, cols]
+    u, s, _ = np.linalg.svd(unit_columns(jac), full_matrices=False)
     basis = u[:, s > s[0] * RANK_RTOL] if s.size and s[0] > 0 else u[:, :0]
     return float(np.sum((basis.T @ res) ** 2))
 

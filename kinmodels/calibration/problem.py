@@ -30,6 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from kinmodels.calibration import tall
 from kinmodels.io.measurements import Measurements
 from kinmodels.kinematics.geometry import rms_spread
 from kinmodels.kinematics.rotations import frame_left_jacobian, frame_rotation, left_jacobian
@@ -156,10 +157,11 @@ class Problem:
     def _distinct(self) -> tuple[np.ndarray, np.ndarray | None]:
         """The distinct configurations ``(M, n)`` and, per reading, its row among them
         ``(N,)`` (None when every reading is distinct, or readings carry inputs): each
-        configuration measured for several markers is computed once (cached)."""
+        configuration measured for several markers is computed once (cached). Readings of
+        one marker are taken as distinct: two alike would be one reading written twice."""
         def build():
             q = self.meas.q
-            if not self.meas.inputs and len(q):
+            if not self.meas.inputs and len(q) and len(self.marker_ids) > 1:
                 unique, inverse = np.unique(q, axis=0, return_inverse=True)
                 if len(unique) < len(q):
                     return unique, inverse.reshape(-1)
@@ -265,6 +267,25 @@ class Problem:
             jac_shared = np.concatenate([jac_shared, jac_own], axis=2)
         jac_shared *= self.row_scale()[:, :, None]
         return self._measured(jac_shared), method
+
+    def reading_blocks(self) -> list["Problem"]:
+        """The readings in consecutive blocks of :data:`~.tall.BLOCK_READINGS`, each the same
+        unknowns on them (cached): the rows of :meth:`residuals`, block after block."""
+        def build():
+            n, size = self.meas.count, tall.BLOCK_READINGS
+            return [self.with_readings(self.meas.subset(np.arange(a, min(a + size, n))))
+                    for a in range(0, n, size)]
+        return self._cached("_reading_blocks", build)
+
+    def jacobian_blocks(self, x: np.ndarray, columns=None):
+        """:meth:`jacobian` block by block of readings (:meth:`reading_blocks`): yields each
+        block's ``(jacobian (rows, size), method)``; a block keeps nothing of it (the poses and
+        model Jacobian a block would cache are dropped), so that one block is in memory."""
+        for block in self.reading_blocks():
+            out = block.jacobian(x, columns)
+            for name in ("_last_poses", "_last_prediction", "_last_model_jacobian"):
+                block.__dict__.pop(name, None)
+            yield out
 
     def spread(self, x: np.ndarray) -> float:
         """The predicted marker positions' RMS distance from their centre (m): the size of

@@ -169,13 +169,7 @@ def check_position_spread(meas, predicted: np.ndarray, length: float, accept=())
                 f"{_fmt(length)} m){hint}", file=meas.source, check="units")
 
 
-def first_repeated_row(keys: np.ndarray) -> tuple[int, int] | None:
-    """``(j, i)``: the first row ``i`` of ``keys`` ``(N, c)`` (integers) equal to an earlier
-    one, and the first such ``j``; ``None`` when all rows differ. A stable sort puts equal
-    rows next to each other in their order, so each run's first two are its ``j`` and ``i``
-    (one sort of the rows, not a dictionary lookup per row)."""
-    if len(keys) < 2:
-        return None
+def _repeated_exactly(keys: np.ndarray) -> tuple[int, int] | None:
     order = np.lexsort(keys.T[::-1])
     ordered = keys[order]
     repeats = np.flatnonzero(np.all(ordered[1:] == ordered[:-1], axis=1)) + 1
@@ -184,6 +178,27 @@ def first_repeated_row(keys: np.ndarray) -> tuple[int, int] | None:
     seconds = repeats[~np.isin(repeats - 1, repeats)]  # the second row of each run
     k = seconds[np.argmin(order[seconds])]
     return int(order[k - 1]), int(order[k])
+
+
+def first_repeated_row(keys: np.ndarray) -> tuple[int, int] | None:
+    """``(j, i)``: the first row ``i`` of ``keys`` ``(N, c)`` (integers) equal to an earlier
+    one, and the first such ``j``; ``None`` when all rows differ. Equal rows have equal
+    hashes (a sum of the columns times fixed odd numbers, wrapping), so one sort of the
+    hashes finds the few rows that can repeat; a stable sort of those rows puts equal ones
+    next to each other in their order, so each run's first two are its ``j`` and ``i``."""
+    if len(keys) < 2:
+        return None
+    keys = np.asarray(keys, dtype=np.int64)
+    odd = np.random.default_rng(0).integers(1, 2 ** 62, size=keys.shape[1]) | 1
+    with np.errstate(over="ignore"):
+        hashes = (keys * odd).sum(axis=1)
+    order = np.argsort(hashes, kind="stable")
+    same = np.flatnonzero(hashes[order][1:] == hashes[order][:-1])
+    if not same.size:
+        return None
+    maybe = np.unique(np.concatenate([order[same], order[same + 1]]))  # ascending rows
+    pair = _repeated_exactly(keys[maybe])
+    return None if pair is None else (int(maybe[pair[0]]), int(maybe[pair[1]]))
 
 
 def check_duplicates_and_constants(meas, accept=()) -> None:
@@ -197,10 +212,12 @@ def check_duplicates_and_constants(meas, accept=()) -> None:
         parts += [np.asarray(v, float)[:, None] for v in meas.extra.values()
                   if np.asarray(v).dtype != object]
         table = np.concatenate(parts, axis=1)
-        labels = [tuple(map(str, row)) for row in zip(
-            meas.markers, *[v for v in meas.extra.values() if np.asarray(v).dtype == object])]
-        codes = {}
-        label_codes = np.array([codes.setdefault(label, len(codes)) for label in labels])
+        named = [np.asarray(v) for v in meas.extra.values() if np.asarray(v).dtype == object]
+        labels = meas.markers.tolist() if not named else list(zip(
+            *[list(map(str, a.tolist())) for a in [meas.markers, *named]]))
+        codes: dict = {}
+        label_codes = np.fromiter((codes.setdefault(label, len(codes)) for label in labels),
+                                  dtype=np.int64, count=n)
         pair = first_repeated_row(np.column_stack([
             label_codes, np.nan_to_num(table, nan=np.inf).view(np.int64)]))
         if pair is not None:

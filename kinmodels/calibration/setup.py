@@ -308,7 +308,7 @@ def _build(given: Given, options: FitOptions) -> CalibrationProblem:
     p_nominal, r_nominal = bare.predict(x0)
     reading_kind = reading_kind.prepare(train, p_nominal, r_nominal)
     problem = Problem(model, structure, train, ids, sigma_p, sigma_r, reading_kind)
-    _refuse_beyond_memory(measurements.count * len(reading_kind.rows), problem.size)
+    _refuse_beyond_memory(measurements.count, len(reading_kind.rows), problem.size)
     x0 = np.concatenate([x0, reading_kind.start()])
     names, units = problem.names(), problem.units()
     fixed = set(resolved_unknowns(names, options.fix, "fix"))
@@ -348,20 +348,36 @@ def _build(given: Given, options: FitOptions) -> CalibrationProblem:
         priors=prior_ix, certify=certify, labels=labels)
 
 
-#: Bytes of peak memory per entry of the identification Jacobian (rows x unknowns): the fit
-#: holds the Jacobian, its scaled copy and the solver's factorisations, the levels and
-#: diagnostics theirs. Measured with /usr/bin/time: `calibrate mdh --robot puma560` on 10^5
-#: point readings (3e5 rows, 45 unknowns) peaked at 1.51 GB, 112 bytes an entry; 128 leaves
-#: a margin.
+#: Peak memory of a calibration: bytes per residual row (the readings, their predictions,
+#: residuals and the blocks' copies of them) plus bytes per entry of the Jacobian held at once
+#: (all of it below the tall limit, :func:`~.trust_region.is_tall`; one block of
+#: :data:`~.tall.BLOCK_READINGS` readings above it: its copies and factorisations). Measured
+#: with /usr/bin/time, `calibrate mdh --robot puma560`: 10^5 point readings held whole (3e5
+#: rows, 45 unknowns) peaked at 1.51 GB, 112 bytes an entry; 10^6 in blocks (3e6 rows, 48
+#: unknowns) at 1.47 GB, ~360 bytes a row past one block's 300 MB. 128 and 512 leave margins.
 CALIBRATION_BYTES_PER_ENTRY = 128
+CALIBRATION_BYTES_PER_ROW = 512
 
 
-def _refuse_beyond_memory(rows: int, unknowns: int) -> None:
-    """Refuse, before anything is allocated, a calibration whose Jacobian of ``rows`` x
-    ``unknowns`` would need more memory than the machine has available."""
+def calibration_bytes(readings: int, rows_per_reading: int, unknowns: int) -> int:
+    """The peak memory a calibration of ``readings`` of ``rows_per_reading`` rows and
+    ``unknowns`` is expected to take (bytes)."""
+    from kinmodels.calibration import tall
+    from kinmodels.calibration.trust_region import is_tall
+
+    rows = readings * rows_per_reading
+    held = min(rows, tall.BLOCK_READINGS * rows_per_reading) if is_tall(rows, unknowns) \
+        else rows
+    return CALIBRATION_BYTES_PER_ROW * rows + CALIBRATION_BYTES_PER_ENTRY * held * unknowns
+
+
+def _refuse_beyond_memory(readings: int, rows_per_reading: int, unknowns: int) -> None:
+    """Refuse, before anything is allocated, a calibration that would need more memory than
+    the machine has available (:func:`calibration_bytes`)."""
     from kinmodels.calibration.planning import memory_shortfall
 
-    short = memory_shortfall(CALIBRATION_BYTES_PER_ENTRY * rows * unknowns)
+    rows = readings * rows_per_reading
+    short = memory_shortfall(calibration_bytes(readings, rows_per_reading, unknowns))
     if short:
         raise CalibrationError(f"{rows} residual rows and {unknowns} unknowns {short}: "
                                "calibrate on a subset of the readings (every k-th, say)")

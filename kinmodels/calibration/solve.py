@@ -17,7 +17,8 @@ from kinmodels.calibration.rank import (
     perturbed_parameters,
     round_off_columns,
 )
-from kinmodels.calibration.trust_region import least_squares
+from kinmodels.calibration.tall import RowBlocks, TallJacobian
+from kinmodels.calibration.trust_region import is_tall, least_squares
 
 #: Termination tolerance of the least-squares solver on the relative change of the cost and
 #: of the step: unknowns are scaled by L (lengths) so a relative step of 1e-7 is ~1e-10 L
@@ -60,15 +61,55 @@ class Objective:
         res = self.problem.residuals(x)
         return np.concatenate([res, self.extra.values(x)]) if self.extra.count else res
 
-    def full_jacobian(self, x, columns=None):
-        jac, method = self.problem.jacobian(x, self.columns if columns is None else columns)
+    @property
+    def rows(self) -> int:
+        """Residual rows: the readings' equations, then the prior and constraint rows."""
+        return self.problem.equations + self.extra.count
+
+    def _blocks(self, x, columns, select=None) -> RowBlocks:
+        """The Jacobian at ``x`` of the ``columns`` asked for (:meth:`full_jacobian`) block by
+        block of readings, the prior and constraint rows last; only the columns ``select``,
+        times the scales, where given."""
+        width = self.problem.size if select is None else len(select)
+
+        def picked(jac):
+            return jac if select is None else np.multiply(jac[:, select], self.scales)
+
+        def blocks():
+            for jac, method in self.problem.jacobian_blocks(x, columns):
+                if method != "none":
+                    self.method = method
+                yield picked(jac)
+            if self.extra.count:
+                yield picked(self.extra.jacobian(x))
+        return RowBlocks(self.rows, width, blocks)
+
+    def full_jacobian(self, x, columns=None, whole: bool = False):
+        """The Jacobian at ``x`` ``(rows, size)`` (:meth:`rows`; columns not asked for are
+        zero); a tall one (:func:`~.trust_region.is_tall`) as its R factor and its blocks
+        (:class:`~.tall.TallJacobian`), unless ``whole``."""
+        columns = self.columns if columns is None else columns
+        if not whole and is_tall(self.rows, self.problem.size):
+            return TallJacobian.of(self._blocks(x, columns))
+        jac, method = self.problem.jacobian(x, columns)
         if method != "none":
             self.method = method
         return np.vstack([jac, self.extra.jacobian(x)]) if self.extra.count else jac
 
     def jac(self, z):
-        full = self.full_jacobian(self.full(z), self.chosen)
+        """The Jacobian of :meth:`fun` ``(rows, chosen)``: the chosen unknowns' columns,
+        scaled; a tall one as :class:`~.tall.RowBlocks` (reduced by the solver block by
+        block)."""
+        x = self.full(z)
+        if is_tall(self.rows, len(self.chosen)):
+            return self._blocks(x, self.chosen, self.chosen)
+        full = self.full_jacobian(x, self.chosen)
         return np.multiply(full[:, self.chosen], self.scales)
+
+    def on_readings(self, meas) -> "Objective":
+        """The same objective on other readings."""
+        return Objective(self.problem.with_readings(meas), self.x0, self.chosen, self.scales,
+                         self.extra, self.columns)
 
 
 def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int, start=None, z0=None):
@@ -92,6 +133,13 @@ def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int, start=None, 
                          f0=f0, j0=j0)
 
 
+def spread_readings(count: int) -> np.ndarray:
+    """The readings ``(c,)`` of a coarse start (:data:`COARSE_READINGS`), evenly spread among
+    ``count``."""
+    size = min(max(count // 5, COARSE_READINGS // 2), COARSE_READINGS, count // 2)
+    return np.linspace(0, count - 1, size).round().astype(int)  # distinct
+
+
 def solve_all(obj: Objective, loss: str, f_scale: float, max_nfev: int):
     """:func:`solve` of ``obj``; with more than :data:`COARSE_FROM` readings, started where
     a subset of them, evenly spread through the file, is fitted. Its ``nfev`` counts both
@@ -99,10 +147,7 @@ def solve_all(obj: Objective, loss: str, f_scale: float, max_nfev: int):
     count = obj.problem.meas.count
     if count <= COARSE_FROM or not obj.chosen:
         return solve(obj, loss, f_scale, max_nfev)
-    size = min(max(count // 5, COARSE_READINGS // 2), COARSE_READINGS, count // 2)
-    spread = np.linspace(0, count - 1, size).round().astype(int)  # distinct
-    few = Objective(obj.problem.with_readings(obj.problem.meas.subset(spread)), obj.x0,
-                    obj.chosen, obj.scales, obj.extra, obj.columns)
+    few = obj.on_readings(obj.problem.meas.subset(spread_readings(count)))
     first = solve(few, loss, f_scale, max_nfev)
     sol = solve(obj, loss, f_scale, max(max_nfev - first.nfev, 1), z0=first.x)
     return dataclasses.replace(sol, nfev=sol.nfev + first.nfev)
@@ -112,14 +157,15 @@ def solve_all(obj: Objective, loss: str, f_scale: float, max_nfev: int):
 class Fit:
     """One fit: the unknowns ``x`` at the solution and the ``start`` it began from, the
     solver's ``sol`` (:class:`~.trust_region.Solution`), its objective, the ``chosen``
-    unknowns, the candidates' ``rank`` and the Jacobian of all unknowns at the solution."""
+    unknowns, the candidates' ``rank`` and the Jacobian of all unknowns at the solution
+    (:class:`~.tall.TallJacobian` for a tall one)."""
 
     x: np.ndarray
     sol: object
     obj: Objective
     chosen: list
     rank: int
-    jac_end: np.ndarray
+    jac_end: np.ndarray | TallJacobian
     start: np.ndarray | None = None
 
 
@@ -132,11 +178,18 @@ def residual_variance(sol, unknowns: int) -> float:
 def _choose(obj, x, jac, stages, scales):
     """:func:`choose_unknowns` at ``x`` with the columns whose round-off a few-ulp move of
     the unknowns shows (:func:`kinmodels.calibration.rank.round_off_columns`) held as zero: a
-    structural zero
-    left at 1e-11 by cancellation is no direction to fit."""
-    moved = (obj.full_jacobian(perturbed_parameters(x, scales, np.random.default_rng(0)))
-             if needs_moved_jacobian(jac) else jac)
-    return choose_unknowns(jac, stages, weak=round_off_columns(jac, moved))
+    structural zero left at 1e-11 by cancellation is no direction to fit. For a tall
+    Jacobian the move is judged on evenly spread readings (:func:`spread_readings`): a
+    column's round-off is the model's arithmetic at ``x``, which a few thousand readings show
+    as well as all of them."""
+    probe, jac_probe = obj, jac
+    if isinstance(jac, TallJacobian):
+        probe = obj.on_readings(obj.problem.meas.subset(spread_readings(obj.problem.meas.count)))
+        jac_probe = probe.full_jacobian(x, whole=True)
+    moved = (probe.full_jacobian(perturbed_parameters(x, scales, np.random.default_rng(0)),
+                                 whole=True)
+             if needs_moved_jacobian(jac_probe) else jac_probe)
+    return choose_unknowns(jac, stages, weak=round_off_columns(jac_probe, moved))
 
 
 def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_nfev) -> Fit:

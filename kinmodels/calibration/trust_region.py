@@ -22,6 +22,7 @@ from typing import Callable
 
 import numpy as np
 
+from kinmodels.calibration.tall import RowBlocks, stacked_r
 from kinmodels.errors import CalibrationError
 
 EPS = np.finfo(float).eps
@@ -107,14 +108,14 @@ def _cost(f, loss, f_scale) -> float:
         0.5 * float(np.sum(loss_terms(f, loss, f_scale)[0]))
 
 
-def _weighted(jac, f, loss, f_scale):
-    """The Jacobian ``(m, n)`` and residuals ``(m,)`` the Gauss-Newton model of a robust loss
-    uses."""
+def _row_weights(f, loss, f_scale):
+    """The row weights ``(m,)`` of the Jacobian and the residuals ``(m,)`` the Gauss-Newton
+    model of a robust loss uses (``None`` and ``f`` for the plain loss)."""
     if loss == "linear":
-        return jac, f
+        return None, f
     _, d1, d2 = loss_terms(f, loss, f_scale)
     w = np.sqrt(np.maximum(d1 + 2 * d2 * f ** 2, EPS))
-    return jac * w[:, None], f * (d1 / w)
+    return w, f * (d1 / w)
 
 
 #: A Jacobian of more rows than TALL_RATIO times its columns, and than TALL_MIN_ROWS, is
@@ -123,7 +124,8 @@ def _weighted(jac, f, loss, f_scale):
 #: U of a thin SVD. Householder QR is columnwise backward stable (Higham, *Accuracy and
 #: stability of numerical algorithms*, thm. 19.4): a column 1e-11 of the largest keeps its
 #: relative accuracy. Below the limits (every test job, every job of a few thousand readings)
-#: the Jacobian is used as it is.
+#: the Jacobian is used as it is. A Jacobian given in blocks of rows
+#: (:class:`~.tall.RowBlocks`) is always reduced so, block by block.
 TALL_RATIO = 8
 TALL_MIN_ROWS = 20_000
 
@@ -133,17 +135,46 @@ def is_tall(rows: int, columns: int) -> bool:
     return rows > max(TALL_RATIO * columns, TALL_MIN_ROWS)
 
 
-def _decomposed(jac, f):
-    """``(s (k,), V (n, k), U^T f (k,), tall)`` of the thin SVD ``J = U diag(s) V^T`` of
-    ``jac`` ``(m, n)``, for the residuals ``f`` ``(m,)``; ``tall``: whether ``jac`` was
-    reduced to its R factor first."""
-    m, n = jac.shape
+@dataclass
+class _Model:
+    """The Gauss-Newton model at a point: gradient ``g`` ``(n,)``, the thin SVD of the
+    weighted Jacobian (``s`` ``(k,)``, ``v`` ``(n, k)``, ``uf = U^T f`` ``(k,)``), whether it
+    was reduced to its R factor (``tall``: then ``|J p| = |diag(s) V^T p|``), its rows, and the
+    weighted Jacobian itself where it was not."""
+
+    g: np.ndarray
+    s: np.ndarray
+    v: np.ndarray
+    uf: np.ndarray
+    tall: bool
+    rows: int
+    jac: np.ndarray | None
+
+    def image_norm2(self, step) -> float:
+        js = self.s * (self.v.T @ step) if self.tall else self.jac @ step
+        return float(js @ js)
+
+
+def _model(jac, f, loss, f_scale, where: str) -> _Model:
+    """The Gauss-Newton model of ``jac`` (``(m, n)``, or :class:`~.tall.RowBlocks`) and the
+    residuals ``f`` ``(m,)`` under ``loss``."""
+    w, fw = _row_weights(f, loss, f_scale)
+    if isinstance(jac, RowBlocks):
+        n = jac.columns
+        r = stacked_r(jac, fw, w, where)
+        u, s, vt = np.linalg.svd(r[:n, :n])
+        return _Model(r[:n, :n].T @ r[:n, n], s, vt.T, u.T @ r[:n, n], True, jac.rows, None)
+    jw = _finite_jacobian(jac, where)
+    if w is not None:
+        jw = jw * w[:, None]
+    m, n = jw.shape
+    g = jw.T @ fw
     if not is_tall(m, n):
-        u, s, vt = np.linalg.svd(jac, full_matrices=False)
-        return s, vt.T, u.T @ f, False
-    r = np.linalg.qr(np.column_stack([jac, f]), mode="r")
+        u, s, vt = np.linalg.svd(jw, full_matrices=False)
+        return _Model(g, s, vt.T, u.T @ fw, False, m, jw)
+    r = np.linalg.qr(np.column_stack([jw, fw]), mode="r")
     u, s, vt = np.linalg.svd(r[:n, :n])
-    return s, vt.T, u.T @ r[:n, n], True
+    return _Model(g, s, vt.T, u.T @ r[:n, n], True, m, None)
 
 
 def _subproblem(uf, s, v, radius, alpha, rows):
@@ -206,22 +237,18 @@ def least_squares(fun: Callable, x0: np.ndarray, jac: Callable, *, max_nfev: int
     nfev, njev = 1, 1
     cost = _cost(f, loss, f_scale)
     f_true = f
-    jw, fw = _weighted(_finite_jacobian(jac(x) if j0 is None else j0, "the start"), f, loss,
-                       f_scale)
-    g = jw.T @ fw
+    gn = _model(jac(x) if j0 is None else j0, f, loss, f_scale, "the start")
     radius = float(np.linalg.norm(x)) or 1.0
     alpha, status = 0.0, None
     while True:
-        if np.linalg.norm(g, np.inf) < gtol:
+        if np.linalg.norm(gn.g, np.inf) < gtol:
             status = 1
         if status is not None or nfev >= max_nfev:
             break
-        s, v, uf, tall = _decomposed(jw, fw)
         reduction = -1.0
         while reduction <= 0 and nfev < max_nfev:
-            step, alpha = _subproblem(uf, s, v, radius, alpha, jw.shape[0])
-            js = s * (v.T @ step) if tall else jw @ step  # |J p| = |diag(s) V^T p|
-            predicted = -(0.5 * float(js @ js) + float(g @ step))
+            step, alpha = _subproblem(gn.uf, gn.s, gn.v, radius, alpha, gn.rows)
+            predicted = -(0.5 * gn.image_norm2(step) + float(gn.g @ step))
             x_new = x + step
             f_new = np.asarray(fun(x_new), dtype=float)
             nfev += 1
@@ -249,9 +276,7 @@ def least_squares(fun: Callable, x0: np.ndarray, jac: Callable, *, max_nfev: int
             x, f_true, cost = x_new, f_new, cost_new
             if status is not None:
                 break
-            jw, fw = _weighted(_finite_jacobian(jac(x), f"step {nfev}"), f_new, loss,
-                               f_scale)
+            gn = _model(jac(x), f_new, loss, f_scale, f"step {nfev}")
             njev += 1
-            g = jw.T @ fw
     status = 0 if status is None else status
     return Solution(x, cost, f_true, nfev, njev, status, MESSAGES[status])

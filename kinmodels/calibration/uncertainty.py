@@ -15,6 +15,7 @@ from kinmodels.calibration.quantiles import (
     normal_upper_quantile,
     sample_median,
 )
+from kinmodels.calibration.tall import TallJacobian, leverages, stacked_r
 
 #: A reading is an outlier when its squared studentized residual exceeds the chi-square
 #: quantile of this upper-tail probability (as many degrees of freedom as it has rows) times
@@ -55,7 +56,12 @@ def spread(problem, x, sol, jac_end, chosen, loss: str) -> Spread:
     e2 = np.sum(normalized ** 2, axis=1)
     equations = problem.equations
     student = np.zeros(normalized.shape)
-    student[mask] = studentized(normalized[mask], jac_end[:, chosen], equations)
+    tall = isinstance(jac_end, TallJacobian)
+    if tall:
+        student[mask] = _studentized_by(normalized[mask], _tall_leverages(jac_end, chosen,
+                                                                          equations))
+    else:
+        student[mask] = studentized(normalized[mask], jac_end[:, chosen], equations)
     t2 = np.sum(student ** 2, axis=1)
     robust_var = robust_variance(t2, rows)
     inlier = t2 <= chi2_upper_quantile(OUTLIER_TAIL, np.maximum(rows, 1)) * robust_var
@@ -69,7 +75,12 @@ def spread(problem, x, sol, jac_end, chosen, loss: str) -> Spread:
         variance = float(np.sum(res ** 2) / max(len(res) - len(chosen), 1))
     else:
         variance = float(np.sum(e2[inlier]) / max(int(rows[inlier].sum()) - len(chosen), 1))
-    jac = jac_end[keep][:, chosen]  # physical units, at the solution
+    if not tall:
+        jac = jac_end[keep][:, chosen]  # physical units, at the solution
+    elif keep.all():
+        jac = jac_end.r[:, chosen]  # the same inner products, so the same s and V
+    else:
+        jac = stacked_r(jac_end.blocks, weights=keep.astype(float))[:, chosen]
     _, s, vt = np.linalg.svd(jac, full_matrices=False)
     good = s > s[0] * 1e-14 if s.size else s > 0
     cov = (vt[good].T / s[good] ** 2) @ vt[good] * variance
@@ -109,7 +120,21 @@ def studentized(residuals: np.ndarray, jac: np.ndarray, equations: int) -> np.nd
         return residuals.copy()
     u, s, _ = np.linalg.svd(jac, full_matrices=False)
     good = s > s[0] * 1e-14 if s.size else s > 0
-    h = np.sum(u[:equations, good] ** 2, axis=1)
+    return _studentized_by(residuals, np.sum(u[:equations, good] ** 2, axis=1))
+
+
+def _tall_leverages(jac: TallJacobian, chosen, equations: int) -> np.ndarray:
+    """The leverages ``(equations,)`` of :func:`studentized` from a tall Jacobian: the SVD of
+    its R factor's chosen columns, the rows streamed (``h_i = |J_i V / s|^2``)."""
+    if not chosen:
+        return np.zeros(equations)
+    _, s, vt = np.linalg.svd(jac.r[:, chosen], full_matrices=False)
+    good = s > s[0] * 1e-14 if s.size else s > 0
+    return leverages(jac.blocks, chosen, vt[good].T, s[good], equations)
+
+
+def _studentized_by(residuals: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """``residuals`` over ``sqrt(1 - h)``, zero within :data:`EXACT_LEVERAGE` of one."""
     free = 1.0 - h
     exact = free < EXACT_LEVERAGE
     return np.where(exact, 0.0, residuals / np.sqrt(np.where(exact, 1.0, free)))

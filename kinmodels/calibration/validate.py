@@ -25,6 +25,7 @@ import numpy as np
 from kinmodels.calibration.quantiles import f_upper_quantile
 from kinmodels.calibration.result import ErrorStats
 from kinmodels.calibration.solve import SIGNIFICANCE, Objective, solve
+from kinmodels.calibration.tall import RowBlocks
 from kinmodels.errors import CalibrationError
 
 #: With no held-out readings, fits of fewer equations than this per identified unknown are
@@ -84,6 +85,7 @@ def cross_validate(problem, x, chosen, scales, extra, folds, loss, f_scale, max_
         whole = Objective(problem, x, chosen, scales[chosen], extra, sorted(chosen))
         z0 = np.zeros(len(chosen))
         f_all, j_all = whole.fun(z0), whole.jac(z0)
+        shared = not isinstance(j_all, RowBlocks)  # a tall one's rows are not kept
         fold_of_row = np.concatenate([fold[problem.reading_of_rows()],
                                       np.full(extra.count, -1)])
     for f in range(folds):
@@ -93,7 +95,7 @@ def cross_validate(problem, x, chosen, scales, extra, folds, loss, f_scale, max_
             obj = Objective(train, x, chosen, scales[chosen], extra, sorted(chosen))
             rows = fold_of_row != f
             xf = obj.full(solve(obj, loss, f_scale, max_nfev,
-                                start=(f_all[rows], j_all[rows])).x)
+                                start=(f_all[rows], j_all[rows]) if shared else None).x)
             if extra.twists:
                 from kinmodels.calibration.constraints import project_lower_pair
 

@@ -1,10 +1,13 @@
 """The paths a fit of many readings takes, checked on a small job where both can run: the start
 from an evenly spread subset of the readings (kinmodels.calibration.solve.COARSE_FROM),
 and the tall Jacobian reduced to its R factor for the solver's step and for the choice of
-unknowns (trust_region.TALL_RATIO, TALL_MIN_ROWS). Each must end at the fit the plain path
-ends at: only the way there differs."""
+unknowns (trust_region.TALL_RATIO, TALL_MIN_ROWS), accumulated block by block of readings
+(tall.BLOCK_READINGS) for the solver, the choice, the covariance and the leverages. Each must
+end at the fit the plain path ends at: only the way there differs."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -15,9 +18,11 @@ from kinmodels.calibration import (
     calibrate,
     identification,
     solve,
+    tall,
     trust_region,
 )
 from kinmodels.calibration.simulate import simulate
+from kinmodels.errors import CalibrationError
 from kinmodels.robots import resolve_nominal
 
 SIGMA = 5e-5
@@ -35,10 +40,10 @@ def puma_points(registry):
     return robot, sim.measurements
 
 
-def _fit(registry, robot, meas):
+def _fit(registry, robot, meas, loss="linear"):
     return calibrate(CalibrationProblem.from_measurements(
         registry.model("mdh"), resolve_nominal(robot), meas,
-        FitOptions(sigma_position=SIGMA, markers={"t": [0.05, 0.0, 0.1]})))
+        FitOptions(sigma_position=SIGMA, markers={"t": [0.05, 0.0, 0.1]}, loss=loss)))
 
 
 def _same(a, b):
@@ -74,15 +79,64 @@ def test_a_start_from_a_subset_ends_at_the_fit_of_all_readings(registry, puma_po
     assert of_all < plain.nfev and coarse.nfev > of_all
 
 
+#: The covariance from the R factor and from the whole Jacobian: the same SVD to round-off of
+#: a condition number ~1e6 (1e-16 * 1e6^2 relative on the smallest directions' variance, far
+#: less on the standard deviations printed).
+SAME_SPREAD = 1e-6
+
+
+@pytest.mark.parametrize("block, loss", [(16_384, "linear"), (90, "linear"), (90, "soft_l1")])
 def test_a_tall_jacobian_reduced_to_its_r_factor_steps_and_chooses_alike(
-        registry, puma_points, monkeypatch):
+        registry, puma_points, monkeypatch, block, loss):
     robot, meas = puma_points
-    plain = _fit(registry, robot, meas)
+    if loss != "linear":  # a blunder of 200 sigmas, which the robust fit leaves out
+        meas = dataclasses.replace(meas, positions=meas.positions + np.where(
+            np.arange(meas.count)[:, None] == 37, [0.01, 0.0, 0.0], 0.0))
+    plain = _fit(registry, robot, meas, loss)
     monkeypatch.setattr(trust_region, "TALL_RATIO", 2)  # the solver's step and the choice
     monkeypatch.setattr(trust_region, "TALL_MIN_ROWS", 0)
-    reduced = _fit(registry, robot, meas)
+    monkeypatch.setattr(tall, "BLOCK_READINGS", block)  # one block, or five
+    reduced = _fit(registry, robot, meas, loss)
     _same(plain, reduced)
     assert reduced.nfev == plain.nfev
+    np.testing.assert_allclose([e.std for e in reduced.estimates],
+                               [e.std for e in plain.estimates], rtol=SAME_SPREAD)
+    assert reduced.condition_number == pytest.approx(plain.condition_number, rel=SAME_SPREAD)
+    # the leverages streamed block by block name the same readings, as many sigmas out
+    assert [(o.index, o.excluded) for o in reduced.outliers] == \
+        [(o.index, o.excluded) for o in plain.outliers]
+    np.testing.assert_allclose([o.sigmas for o in reduced.outliers],
+                               [o.sigmas for o in plain.outliers], rtol=SAME_SPREAD)
+    if loss != "linear":
+        assert 37 in [o.index for o in plain.outliers]
+
+
+def test_blocks_stack_to_the_r_factor_of_the_whole_matrix():
+    rng = np.random.default_rng(3)
+    jac = rng.normal(size=(230, 5)) * [1.0, 1e-6, 3.0, 1e-11, 2.0]
+    f, w = rng.normal(size=230), rng.uniform(0.5, 2.0, size=230)
+    blocks = tall.RowBlocks(230, 5, lambda: (jac[a:a + 64] for a in range(0, 230, 64)))
+    r = tall.stacked_r(blocks, f, w)
+    whole = np.column_stack([jac * w[:, None], f])
+    norms = np.linalg.norm(whole, axis=0)
+    np.testing.assert_allclose(r.T @ r, whole.T @ whole, rtol=0,
+                               atol=1e-14 * np.outer(norms, norms).max())
+    # the leverages of the rows, streamed, are the hat matrix's diagonal
+    u, s, vt = np.linalg.svd(jac[:, [0, 2, 4]], full_matrices=False)
+    h = tall.leverages(blocks, [0, 2, 4], vt.T, s, 200)
+    np.testing.assert_allclose(h, np.sum(u[:200] ** 2, axis=1), rtol=1e-12)
+
+
+def test_a_block_that_is_not_finite_is_named_by_its_row():
+    jac = np.ones((40, 2))
+    jac[33, 1] = np.nan
+    blocks = tall.RowBlocks(40, 2, lambda: (jac[a:a + 16] for a in range(0, 40, 16)))
+    with pytest.raises(CalibrationError, match=r"entry \(33, 1\) is nan"):
+        tall.stacked_r(blocks, np.zeros(40))
+    jac[33, 1] = 1.0
+    short = tall.RowBlocks(41, 2, lambda: (jac[a:a + 16] for a in range(0, 40, 16)))
+    with pytest.raises(CalibrationError, match="hold 40 rows, not 41"):
+        tall.stacked_r(short)
 
 
 def test_the_r_factor_has_the_columns_inner_products(monkeypatch):
@@ -96,3 +150,14 @@ def test_the_r_factor_has_the_columns_inner_products(monkeypatch):
     # columnwise backward stable: each inner product to round-off of its columns' norms
     np.testing.assert_allclose(r.T @ r, gram, rtol=0, atol=1e-14 * np.outer(norms, norms).max())
     np.testing.assert_allclose(np.linalg.norm(r, axis=0), norms, rtol=1e-13)
+
+
+def test_a_tall_calibration_counts_the_memory_of_one_block_not_of_the_jacobian():
+    from kinmodels.calibration.setup import calibration_bytes
+
+    # 10^6 point readings, 48 unknowns: 1.47 GB measured in blocks (docs/calibration.md), the
+    # whole Jacobian's copies would be 128 bytes an entry (18 GB)
+    need = calibration_bytes(10 ** 6, 3, 48)
+    assert 1.47e9 < need < 0.2 * 128 * 3e6 * 48
+    # below the tall limit the whole Jacobian is held and counted
+    assert calibration_bytes(1000, 3, 48) > 128 * 3000 * 48
