@@ -117,8 +117,8 @@ def stationarity_gain(model, structure, nominal: Chain, problem, x, candidates) 
     if is_tall(len(res), len(cols)):
         # the projection through the R factor of [J | res], block by block: the unit columns
         # of R are those of J times Q^T, and R's last column is Q^T res
-        blocks = RowBlocks(len(res), len(cols),
-                           lambda: (j[:, cols] for j, _ in pp.jacobian_blocks(xp, cols)))
+        blocks = RowBlocks(len(cols), pp.block_equations(),
+                           lambda i: pp.jacobian_block(i, xp, cols)[0][:, cols])
         r = stacked_r(blocks, res)
         jac, res = r[:-1, :-1], r[:-1, -1]
     else:

@@ -258,7 +258,7 @@ class Problem:
         model's columns (``"analytic"``, ``"complex-step"``, ``"central"``; ``"none"`` when
         ``columns``, the unknowns asked for, include none of the model's: its columns are then
         left zero, and so are the other columns not asked for)."""
-        dp, w, method = self.marker_derivatives(x, columns)
+        dp, w, method = self.marker_derivatives(x, columns, self.kind.rotation_rates)
         p, rot = self.predict(x)
         own = self.split(x).own
         errors = self.kind.errors(self.meas, p, rot, own)
@@ -277,15 +277,21 @@ class Problem:
                     for a in range(0, n, size)]
         return self._cached("_reading_blocks", build)
 
-    def jacobian_blocks(self, x: np.ndarray, columns=None):
-        """:meth:`jacobian` block by block of readings (:meth:`reading_blocks`): yields each
-        block's ``(jacobian (rows, size), method)``; a block keeps nothing of it (the poses and
-        model Jacobian a block would cache are dropped), so that one block is in memory."""
-        for block in self.reading_blocks():
-            out = block.jacobian(x, columns)
-            for name in ("_last_poses", "_last_prediction", "_last_model_jacobian"):
-                block.__dict__.pop(name, None)
-            yield out
+    def block_equations(self) -> tuple[int, ...]:
+        """The residual rows of each of :meth:`reading_blocks` (cached)."""
+        return self._cached("_block_equations",
+                            lambda: tuple(b.equations for b in self.reading_blocks()))
+
+    def jacobian_block(self, i: int, x: np.ndarray, columns=None):
+        """:meth:`jacobian` of the readings of block ``i`` (:meth:`reading_blocks`): its
+        ``(jacobian (rows, size), method)``. The block keeps only its tool poses (16
+        numbers a reading, which a fit of the frames alone asks for again at every step):
+        its model Jacobian and predictions are dropped, so that one block's are in memory."""
+        block = self.reading_blocks()[i]
+        out = block.jacobian(x, columns)
+        for name in ("_last_prediction", "_last_model_jacobian"):
+            block.__dict__.pop(name, None)
+        return out
 
     def spread(self, x: np.ndarray) -> float:
         """The predicted marker positions' RMS distance from their centre (m): the size of
@@ -296,7 +302,7 @@ class Problem:
         """The derivative of :meth:`spread` with respect to every unknown ``(size,)``:
         ``sum_i (p_i - c) . dp_i / (N S)`` (the centre's own change sums to zero); the
         model's columns come from the Jacobian of the same point, computed once."""
-        dp, _, _ = self.marker_derivatives(x, columns)
+        dp, _, _ = self.marker_derivatives(x, columns, rates=False)
         p, _ = self.predict(x)
         d = p - p.mean(axis=0)
         out = np.zeros(self.size)
@@ -325,10 +331,10 @@ class Problem:
         object.__setattr__(self, "_last_model_jacobian", (params.copy(), out))
         return out
 
-    def marker_derivatives(self, x: np.ndarray, columns=None):
+    def marker_derivatives(self, x: np.ndarray, columns=None, rates: bool = True):
         """The derivatives of the predicted marker positions and the rotation rates with
-        respect to the shared unknowns, ``dp`` and ``w`` ``(N, 3, shared)``, and the method
-        of the model's columns (see :meth:`jacobian`)."""
+        respect to the shared unknowns, ``dp`` and ``w`` ``(N, 3, shared)`` (``w`` None
+        unless ``rates``), and the method of the model's columns (see :meth:`jacobian`)."""
         parts = self.split(x)
         n, k, shared = self.meas.count, self.k, self.shared
         poses = self._poses(parts.params)
@@ -336,7 +342,7 @@ class Problem:
         mi = self._marker_index()
         arm = np.einsum("nij,nj->ni", poses[:, :3, :3], parts.offsets[mi])  # R_T m, base frame
         dp = np.zeros((n, 3, shared))
-        w = np.zeros((n, 3, shared))
+        w = np.zeros((n, 3, shared)) if rates else None
         wanted = np.zeros(self.size, bool)
         wanted[slice(None) if columns is None else np.asarray(columns, dtype=int)] = True
         method = "none"
@@ -347,25 +353,28 @@ class Problem:
             rate = frame_left_jacobian(parts.rotation)  # columns: rotation rates of the frame
             world = (poses[:, :3, 3] + arm) @ r_w.T
             dp[:, :, k + 3:k + 6] = _cross(rate[None, :, :], world[:, :, None])
-            w[:, :, k + 3:k + 6] = rate
+            if rates:
+                w[:, :, k + 3:k + 6] = rate
         width = self.marker_width
         if wanted[k + 6:shared].any():
             in_world = r_w @ poses[:, :3, :3]  # d p / d m and the marker rotations' frame
-            if width == 6:
+            if width == 6 and rates:
                 marker_rate = in_world @ left_jacobian(parts.rotations)[mi]
             for j in range(len(self.marker_ids)):
                 sel = mi == j
                 c = k + 6 + width * j
                 dp[sel, :, c:c + 3] = in_world[sel]
-                if width == 6:
+                if width == 6 and rates:
                     w[sel, :, c + 3:c + 6] = marker_rate[sel]
         return dp, w, method
 
     def _model_columns(self, params, r_w, arm, dp, w) -> str:
-        """Fill the model's columns of ``dp`` and ``w`` ``(N, 3, shared)``; the method."""
+        """Fill the model's columns of ``dp`` and ``w`` ``(N, 3, shared)`` (``w`` where not
+        None); the method."""
         jm, method = self._model_jacobian(params)
         dt, wt = jm[:, :3], jm[:, 3:]
         k = self.k
         np.matmul(r_w, dt + _cross(wt, arm[:, :, None]), out=dp[:, :, :k])
-        np.matmul(r_w, wt, out=w[:, :, :k])
+        if w is not None:
+            np.matmul(r_w, wt, out=w[:, :, :k])
         return method

@@ -71,18 +71,19 @@ class Objective:
         block of readings, the prior and constraint rows last; only the columns ``select``,
         times the scales, where given."""
         width = self.problem.size if select is None else len(select)
+        sizes = self.problem.block_equations() + ((self.extra.count,) if self.extra.count
+                                                   else ())
+        readings = len(self.problem.reading_blocks())
 
-        def picked(jac):
-            return jac if select is None else np.multiply(jac[:, select], self.scales)
-
-        def blocks():
-            for jac, method in self.problem.jacobian_blocks(x, columns):
+        def block(i):
+            if i < readings:
+                jac, method = self.problem.jacobian_block(i, x, columns)
                 if method != "none":
                     self.method = method
-                yield picked(jac)
-            if self.extra.count:
-                yield picked(self.extra.jacobian(x))
-        return RowBlocks(self.rows, width, blocks)
+            else:
+                jac = self.extra.jacobian(x)
+            return jac if select is None else np.multiply(jac[:, select], self.scales)
+        return RowBlocks(width, sizes, block)
 
     def full_jacobian(self, x, columns=None, whole: bool = False):
         """The Jacobian at ``x`` ``(rows, size)`` (:meth:`rows`; columns not asked for are

@@ -18,7 +18,7 @@ Jacobian entry of a dense fit (12.6 GB for 10^6 point readings of a 6-joint arm)
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Iterator
+from typing import Callable
 
 import numpy as np
 
@@ -26,41 +26,69 @@ from kinmodels.errors import CalibrationError
 
 #: Readings per block of a tall Jacobian: 16384 point readings of 48 unknowns are 19 MB per
 #: copy of the block; the fit of a block costs the same per reading as the fit of all of them
-#: (the blocks are large enough for numpy's vectorised arithmetic to dominate).
+#: (the blocks are large enough for numpy's vectorised arithmetic to dominate: measured, 1024
+#: to 8192 readings a block cost the same per reading, 512 twice as much).
 BLOCK_READINGS = 16_384
+#: A Jacobian of at least this many rows in two blocks or more is computed by two processes,
+#: this one and a forked child, each taking half of the blocks
+#: (:func:`kinmodels.io.table_columns.in_two_processes`): the blocks' work is independent,
+#: and the two R factors stack into the R of all rows as blocks do.
+PARALLEL_ROWS = 100_000
 
 
 @dataclass(frozen=True, eq=False)
 class RowBlocks:
-    """A Jacobian ``(rows, columns)`` given by its rows in blocks: ``blocks()`` yields arrays
-    ``(b, columns)`` in row order that together hold all ``rows``, computing each when asked
-    (and may be asked again)."""
+    """A Jacobian ``(rows, columns)`` given by its rows in blocks: ``block(i)`` computes block
+    ``i`` ``(sizes[i], columns)`` (and may be asked again), the blocks in row order."""
 
-    rows: int
     columns: int
-    blocks: Callable[[], Iterator[np.ndarray]]
+    sizes: tuple[int, ...]
+    block: Callable[[int], np.ndarray]
+
+    @property
+    def rows(self) -> int:
+        return int(sum(self.sizes))
 
     @property
     def shape(self) -> tuple[int, int]:
         return self.rows, self.columns
 
-    def __iter__(self):
-        start = 0
-        for block in self.blocks():
-            yield start, block
-            start += len(block)
-        if start != self.rows:
-            raise CalibrationError(f"the Jacobian's blocks hold {start} rows, not {self.rows}")
+    def starts(self) -> np.ndarray:
+        """The first row of each block ``(blocks,)``."""
+        return np.concatenate([[0], np.cumsum(self.sizes)[:-1]]).astype(int)
+
+    def computed(self, i: int, where: str) -> np.ndarray:
+        """Block ``i`` as floats, checked: its shape, and every entry finite (else a
+        :class:`~kinmodels.errors.CalibrationError` naming the entry and ``where``)."""
+        block = np.asarray(self.block(i), dtype=float)
+        if block.shape != (self.sizes[i], self.columns):
+            raise CalibrationError(f"block {i} of the Jacobian has shape {block.shape}, not "
+                                   f"{(self.sizes[i], self.columns)}")
+        if not np.all(np.isfinite(block)):
+            r, c = np.unravel_index(int(np.argmax(~np.isfinite(block))), block.shape)
+            raise CalibrationError(
+                f"the Jacobian is not finite at {where} (entry ({self.starts()[i] + r}, {c}) "
+                f"is {block[r, c]}): a derivative of the model overflowed or divided by zero "
+                "there")
+        return block
 
 
-def _finite(block: np.ndarray, start: int, where: str) -> np.ndarray:
-    block = np.asarray(block, dtype=float)
-    if not np.all(np.isfinite(block)):
-        i, j = np.unravel_index(int(np.argmax(~np.isfinite(block))), block.shape)
-        raise CalibrationError(f"the Jacobian is not finite at {where} (entry ({start + i}, {j}) "
-                               f"is {block[i, j]}): a derivative of the model overflowed or "
-                               "divided by zero there")
-    return block
+def _halves(blocks: RowBlocks, work) -> tuple:
+    """``work(indices)`` over the first and the second half of the blocks, the second in a
+    forked child where the Jacobian is large (:data:`PARALLEL_ROWS`). Each runs its BLAS on
+    one thread: the QR of a block of 49152 rows by 49 took 99 ms so and 297 ms on two
+    threads (a loaded 2-core machine), the threads waiting on each other."""
+    from kinmodels.calibration.identification import single_threaded
+    from kinmodels.io.table_columns import in_two_processes
+
+    def alone(indices):
+        with single_threaded():
+            return work(indices)
+
+    count = len(blocks.sizes)
+    half = (count + 1) // 2
+    return in_two_processes(alone, range(half), range(half, count),
+                            parallel=count >= 2 and blocks.rows >= PARALLEL_ROWS)
 
 
 def stacked_r(blocks: RowBlocks, f: np.ndarray | None = None, weights: np.ndarray | None = None,
@@ -70,15 +98,21 @@ def stacked_r(blocks: RowBlocks, f: np.ndarray | None = None, weights: np.ndarra
     ``weights`` ``(m,)`` (default 1). Needs ``m >= n + 1``. A Jacobian entry that is not finite
     is a :class:`~kinmodels.errors.CalibrationError` naming it (and ``where``)."""
     width = blocks.columns + (f is not None)
-    r = np.zeros((0, width))
-    for start, block in blocks:
-        block = _finite(block, start, where)
-        stop = start + len(block)
-        if weights is not None:
-            block = block * weights[start:stop, None]
-        if f is not None:
-            block = np.column_stack([block, f[start:stop]])
-        r = np.linalg.qr(np.vstack([r, block]), mode="r")
+    starts = blocks.starts()
+
+    def over(indices) -> np.ndarray:
+        r = np.zeros((0, width))
+        for i in indices:
+            block = blocks.computed(i, where)
+            rows = slice(starts[i], starts[i] + len(block))
+            if weights is not None:
+                block = block * weights[rows, None]
+            if f is not None:
+                block = np.column_stack([block, f[rows]])
+            r = np.linalg.qr(np.vstack([r, block]), mode="r")
+        return r
+
+    r = np.linalg.qr(np.vstack(_halves(blocks, over)), mode="r")
     if len(r) < width:
         raise CalibrationError(f"a Jacobian of {blocks.rows} rows has no R factor of "
                                f"{width} columns")
@@ -109,12 +143,15 @@ def leverages(blocks: RowBlocks, columns, v: np.ndarray, s: np.ndarray, rows: in
     stacked ``blocks``, from that matrix's SVD ``s`` ``(p,)``, ``v`` ``(n, p)`` (the kept
     singular values and their right vectors): ``h_i = |J_i V / s|^2``, the diagonal of the hat
     matrix ``U U^T``."""
-    out = np.empty(rows)
     columns = np.asarray(columns, dtype=int)
-    for start, block in blocks:
-        if start >= rows:
-            break
-        stop = min(start + len(block), rows)
-        u = block[:stop - start][:, columns] @ (v / s)
-        out[start:stop] = np.einsum("ij,ij->i", u, u)
-    return out
+    starts = blocks.starts()
+
+    def over(indices) -> np.ndarray:
+        out = [np.zeros(0)]
+        for i in indices:
+            if starts[i] < rows:
+                u = blocks.computed(i, "the solution")[:rows - starts[i]][:, columns] @ (v / s)
+                out.append(np.einsum("ij,ij->i", u, u))
+        return np.concatenate(out)
+
+    return np.concatenate(_halves(blocks, over))

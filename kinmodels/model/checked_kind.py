@@ -20,6 +20,7 @@ class CheckedKind:
         self.kind = kind
         for attribute in ("name", "rows", "row_units", "orientation", "columns", "scale_free"):
             setattr(self, attribute, getattr(kind, attribute))
+        self.rotation_rates = bool(getattr(kind, "rotation_rates", True))  # unsaid: given them
 
     def _call(self, method: str, *args, convert=None):
         def run():

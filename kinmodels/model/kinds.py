@@ -54,6 +54,9 @@ class ReadingKind(abc.ABC):
     #: and the kind's own unknowns (distances to planes of unknown pose), so calibration
     #: holds the robot's size (:mod:`.constraints`) and runs no pilot restart.
     scale_free: ClassVar[bool] = False
+    #: Whether :meth:`jacobian` reads the rotation rates ``w``: a kind of positions alone sets
+    #: False and is given ``w=None``, sparing a third of the work of each Jacobian.
+    rotation_rates: ClassVar[bool] = True
 
     def prepare(self, meas, p: np.ndarray, rot: np.ndarray) -> "ReadingKind":
         """This kind bound to ``meas``, given the nominal robot's predictions ``p`` ``(N, 3)``
@@ -94,7 +97,7 @@ class MarkerReadings(ReadingKind):
         self.name = "pose" if pose else "point"
         self.rows = ("x", "y", "z", "rx", "ry", "rz")[:6 if pose else 3]
         self.row_units = ("m",) * 3 + ("rad",) * (3 if pose else 0)
-        self.orientation = pose
+        self.orientation = self.rotation_rates = pose
 
     def mask(self, meas) -> np.ndarray:
         pos = meas.position_measured()
@@ -134,6 +137,7 @@ class PlaneContacts(ReadingKind):
     nominal offset at the start, and a small change of the plane is a small change of them."""
 
     name = "plane"
+    rotation_rates = False
     rows = ("distance",)
     row_units = ("m",)
     columns = {"plane": "label"}

@@ -85,9 +85,10 @@ def test_a_start_from_a_subset_ends_at_the_fit_of_all_readings(registry, puma_po
 SAME_SPREAD = 1e-6
 
 
-@pytest.mark.parametrize("block, loss", [(16_384, "linear"), (90, "linear"), (90, "soft_l1")])
+@pytest.mark.parametrize("block, loss, forked", [(16_384, "linear", False),
+                                                 (90, "linear", True), (90, "soft_l1", False)])
 def test_a_tall_jacobian_reduced_to_its_r_factor_steps_and_chooses_alike(
-        registry, puma_points, monkeypatch, block, loss):
+        registry, puma_points, monkeypatch, block, loss, forked):
     robot, meas = puma_points
     if loss != "linear":  # a blunder of 200 sigmas, which the robust fit leaves out
         meas = dataclasses.replace(meas, positions=meas.positions + np.where(
@@ -96,6 +97,8 @@ def test_a_tall_jacobian_reduced_to_its_r_factor_steps_and_chooses_alike(
     monkeypatch.setattr(trust_region, "TALL_RATIO", 2)  # the solver's step and the choice
     monkeypatch.setattr(trust_region, "TALL_MIN_ROWS", 0)
     monkeypatch.setattr(tall, "BLOCK_READINGS", block)  # one block, or five
+    if forked:  # half of the blocks computed by a forked child
+        monkeypatch.setattr(tall, "PARALLEL_ROWS", 0)
     reduced = _fit(registry, robot, meas, loss)
     _same(plain, reduced)
     assert reduced.nfev == plain.nfev
@@ -115,7 +118,7 @@ def test_blocks_stack_to_the_r_factor_of_the_whole_matrix():
     rng = np.random.default_rng(3)
     jac = rng.normal(size=(230, 5)) * [1.0, 1e-6, 3.0, 1e-11, 2.0]
     f, w = rng.normal(size=230), rng.uniform(0.5, 2.0, size=230)
-    blocks = tall.RowBlocks(230, 5, lambda: (jac[a:a + 64] for a in range(0, 230, 64)))
+    blocks = tall.RowBlocks(5, (64, 64, 64, 38), lambda i: jac[64 * i:64 * i + 64])
     r = tall.stacked_r(blocks, f, w)
     whole = np.column_stack([jac * w[:, None], f])
     norms = np.linalg.norm(whole, axis=0)
@@ -127,15 +130,37 @@ def test_blocks_stack_to_the_r_factor_of_the_whole_matrix():
     np.testing.assert_allclose(h, np.sum(u[:200] ** 2, axis=1), rtol=1e-12)
 
 
+def test_two_processes_share_the_blocks_and_stack_alike(monkeypatch):
+    rng = np.random.default_rng(4)
+    jac, f = rng.normal(size=(230, 5)), rng.normal(size=230)
+    asked = []
+
+    def block(i):
+        asked.append(i)  # in this process only: the child's list is its own
+        return jac[64 * i:64 * i + 64]
+
+    blocks = tall.RowBlocks(5, (64, 64, 64, 38), block)
+    alone = tall.stacked_r(blocks, f)
+    assert asked == [0, 1, 2, 3]
+    monkeypatch.setattr(tall, "PARALLEL_ROWS", 0)
+    asked.clear()
+    both = tall.stacked_r(blocks, f)
+    assert asked == [0, 1]  # the child computed blocks 2 and 3
+    np.testing.assert_allclose(np.abs(both), np.abs(alone), rtol=1e-12, atol=1e-13)
+    u, s, vt = np.linalg.svd(jac[:, [1, 3]], full_matrices=False)
+    np.testing.assert_allclose(tall.leverages(blocks, [1, 3], vt.T, s, 230),
+                               np.sum(u ** 2, axis=1), rtol=1e-12)
+
+
 def test_a_block_that_is_not_finite_is_named_by_its_row():
     jac = np.ones((40, 2))
     jac[33, 1] = np.nan
-    blocks = tall.RowBlocks(40, 2, lambda: (jac[a:a + 16] for a in range(0, 40, 16)))
+    blocks = tall.RowBlocks(2, (16, 16, 8), lambda i: jac[16 * i:16 * i + 16])
     with pytest.raises(CalibrationError, match=r"entry \(33, 1\) is nan"):
         tall.stacked_r(blocks, np.zeros(40))
     jac[33, 1] = 1.0
-    short = tall.RowBlocks(41, 2, lambda: (jac[a:a + 16] for a in range(0, 40, 16)))
-    with pytest.raises(CalibrationError, match="hold 40 rows, not 41"):
+    short = tall.RowBlocks(2, (16, 16, 9), lambda i: jac[16 * i:16 * i + 16])
+    with pytest.raises(CalibrationError, match=r"block 2 .* shape \(8, 2\), not \(9, 2\)"):
         tall.stacked_r(short)
 
 

@@ -167,8 +167,9 @@ def test_the_solver_budget_from_the_command_line_to_the_result(puma_job, tmp_pat
 
 def test_a_calibration_larger_than_the_machine_is_refused_before_it_allocates(cli, tmp_path,
                                                                                 monkeypatch):
-    """The memory a job needs (per Jacobian entry, measured) against what the machine has:
-    here a machine of 1 MiB, so that a 40-reading job stands for a million-reading one."""
+    """The memory a job needs (per residual row and Jacobian entry, measured) against what the
+    machine has: here a machine of 1 MiB, so that a 40-reading job stands for a million-reading
+    one."""
     from kinmodels.calibration import planning
 
     job = tmp_path / "job.csv"
@@ -177,7 +178,7 @@ def test_a_calibration_larger_than_the_machine_is_refused_before_it_allocates(cl
     res = cli("calibrate", "dh", "--robot", "puma560", "--measurements", job,
               "--json", tmp_path / "r.json")
     assert res.exit_code == 2, res.output
-    assert "240 residual rows and 48 unknowns would need about 1.41 MiB" in res.output
+    assert "240 residual rows and 48 unknowns would need about 1.52 MiB" in res.output
     assert "more than the 1 MiB available" in res.output
     assert not (tmp_path / "r.json").exists()
 
