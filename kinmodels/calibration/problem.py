@@ -34,6 +34,7 @@ from kinmodels.calibration import tall
 from kinmodels.io.measurements import Measurements
 from kinmodels.kinematics.geometry import rms_spread
 from kinmodels.kinematics.rotations import frame_left_jacobian, frame_rotation, left_jacobian
+from kinmodels.kinematics.screw import hat
 from kinmodels.model.kinds import ReadingKind, kind_for
 
 FRAME_NAMES = ("frame_x", "frame_y", "frame_z", "frame_rx", "frame_ry", "frame_rz")
@@ -372,9 +373,12 @@ class Problem:
         """Fill the model's columns of ``dp`` and ``w`` ``(N, 3, shared)`` (``w`` where not
         None); the method."""
         jm, method = self._model_jacobian(params)
-        dt, wt = jm[:, :3], jm[:, 3:]
         k = self.k
-        np.matmul(r_w, dt + _cross(wt, arm[:, :, None]), out=dp[:, :, :k])
+        # dp = R_W (dt + wt x arm) = [R_W, -R_W hat(arm)] (dt; wt): one (3, 6) per reading
+        carry = np.empty((len(arm), 3, 6))
+        carry[:, :, :3] = r_w
+        np.matmul(-r_w, hat(arm), out=carry[:, :, 3:])
+        np.matmul(carry, jm, out=dp[:, :, :k])
         if w is not None:
-            np.matmul(r_w, wt, out=w[:, :, :k])
+            np.matmul(r_w, jm[:, 3:], out=w[:, :, :k])
         return method
