@@ -202,6 +202,13 @@ def report_blocks(result, *, model=None, measurements=None, validation=None,
     blocks.append(("list", items))
 
     sets = {k: v for k, v in result.reading_errors.items() if len(v[0])}
+    train = None
+    if sets and measurements is not None:
+        # readings that are not this result's are refused before any figure is drawn
+        train = measurements.subset(measurements.sets == "train")
+        if train.count != len(sets["identification"][1]):
+            raise ReportError(f"{measurements.source}: {train.count} training readings, "
+                              f"the result has {len(sets['identification'][1])}")
     blocks.append(("h", 2, "Figures"))
     if sets:
         left_out = unplottable(sets)
@@ -211,12 +218,8 @@ def report_blocks(result, *, model=None, measurements=None, validation=None,
                     "Position error per reading, before (frames only) and after calibration"),
                    ("figure", "errors_by_reading.png", against_reading_png(sets),
                     "Position error against reading (identification readings first)")]
-        if measurements is not None:
-            train = measurements.subset(measurements.sets == "train")
+        if train is not None:
             after = sets["identification"][1]
-            if train.count != len(after):
-                raise ReportError(f"{measurements.source}: {train.count} training readings, "
-                                  f"the result has {len(after)}")
             blocks.append(("figure", "errors_by_joint.png", against_joints_png(train.q, after),
                            "Calibrated position error of the identification readings against "
                            "each joint reading"))

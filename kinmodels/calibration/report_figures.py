@@ -44,11 +44,19 @@ def unplottable(sets: dict) -> list[str]:
 
 # --------------------------------------------------------------------------- figures
 def png(fig) -> bytes:
+    """The figure as PNG at :data:`PNG_DPI`. Every figure is laid out by its constrained
+    layout (which makes room for tick labels, titles, a legend or colorbar outside the axes);
+    the layout runs once here and is then fixed, so that saving draws the figure once: with a
+    layout engine or ``bbox_inches="tight"`` savefig first draws it without output to place
+    things, and each draw of a report's four figures costs ~0.1 s."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     FigureCanvasAgg(fig)
+    fig.set_dpi(PNG_DPI)
+    fig.get_layout_engine().execute(fig)
+    fig.set_layout_engine(None)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=PNG_DPI, bbox_inches="tight")
+    fig.savefig(buf, format="png", dpi=PNG_DPI)
     return buf.getvalue()
 
 
@@ -74,7 +82,7 @@ def histogram_png(sets: dict) -> bytes:
 def against_reading_png(sets: dict) -> bytes:
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(8.4, 3.2))
+    fig = Figure(figsize=(8.4, 3.2), layout="constrained")
     ax = fig.add_subplot(1, 1, 1)
     start = 0
     for label, (before, after) in sets.items():
@@ -116,7 +124,7 @@ def correlation_png(names, corr) -> bytes:
 
     n = len(names)
     size = min(2.5 + 0.22 * n, 12)
-    fig = Figure(figsize=(size + 1, size))
+    fig = Figure(figsize=(size + 1, size), layout="constrained")
     ax = fig.add_subplot(1, 1, 1)
     image = ax.imshow(corr, cmap="RdBu_r", vmin=-1, vmax=1)
     ax.set_xticks(range(n), names, rotation=90, fontsize=7)

@@ -47,16 +47,37 @@ def test_per_reading_errors_reproduce_the_result_statistics(job):
     assert result.train_before == result.levels[0].train
 
 
-def test_markdown_report_has_the_tables_and_figures_beside_it(job, tmp_path):
+@pytest.fixture(scope="module")
+def written(job, tmp_path_factory):
+    """The job's reports as a command writes them, each in a folder of its own: Markdown and
+    HTML, with the readings and a provenance record (the HTML one given it as JSON data)."""
+    from kinmodels.io.provenance import provenance_record
+
     model, meas, result = job
-    path = tmp_path / "puma.md"
-    written = write_report(result, path, model=model, measurements=meas)
+    readings = tmp_path_factory.mktemp("input") / "readings.csv"
+    readings.write_text("q1,q2\n0,1\n")
+    argv = ["kinmodels", "calibrate", "dh", "--measurements", str(readings), "--robot",
+            "puma560", "--report", "puma.md"]
+    prov = provenance_record(argv, {"--measurements": readings, "--validate": None},
+                             robot="puma560", model="dh", date="2026-12-21T03:30:00Z")
+    md = tmp_path_factory.mktemp("md") / "puma.md"
+    html_path = tmp_path_factory.mktemp("html") / "puma.html"
+    return {"readings": readings, "provenance": prov,
+            "md": write_report(result, md, model=model, measurements=meas, provenance=prov),
+            "html": write_report(result, html_path, model=model, measurements=meas,
+                                 provenance=prov.to_dict())}
+
+
+def test_markdown_report_has_the_tables_and_figures_beside_it(job, written):
+    _, _, result = job
+    path, *figures = written["md"]
+    folder = path.parent
     text = path.read_text()
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
-    assert sorted(links) == sorted(f"puma_files/{p.name}" for p in written[1:])
+    assert sorted(links) == sorted(f"puma_files/{p.name}" for p in figures)
     assert len(links) == 4  # histograms, by reading, by joint, correlation
     for rel in links:
-        assert (tmp_path / rel).read_bytes().startswith(PNG_SIGNATURE)
+        assert (folder / rel).read_bytes().startswith(PNG_SIGNATURE)
     # every unknown has its row, with its status; held ones with what is identified instead
     for e in result.estimates:
         assert re.search(rf"^\| {re.escape(e.name)} \|.*\| {e.status} \|", text, re.M), e.name
@@ -65,21 +86,22 @@ def test_markdown_report_has_the_tables_and_figures_beside_it(job, tmp_path):
     rms_after = f"{result.validation_after.position_rms * 1e3:.4g}"
     assert re.search(rf"^\| held out \(set column\) \| 30 \|.*\| {re.escape(rms_after)} \|",
                      text, re.M)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["puma.md", "puma_files"]
+    assert sorted(p.name for p in folder.iterdir()) == ["puma.md", "puma_files"]
 
 
-def test_html_report_stands_alone(job, tmp_path):
-    model, meas, result = job
-    path = tmp_path / "puma.html"
-    assert write_report(result, path, model=model, measurements=meas) == [path]
+def test_html_report_stands_alone(job, written):
+    _, _, result = job
+    (path,) = written["html"]
+    assert path.name == "puma.html"
     text = path.read_text()
     images = re.findall(r'src="data:image/png;base64,([^"]+)"', text)
     assert len(images) == 4
     assert all(base64.b64decode(img).startswith(PNG_SIGNATURE) for img in images)
     assert text.startswith("<!DOCTYPE html>") and text.rstrip().endswith("</html>")
-    # levels, errors, parameters: a header row and a row each
-    assert text.count("<tr>") == (1 + len(result.levels)) + (1 + 2) + (1 + len(result.estimates))
-    assert [p.name for p in tmp_path.iterdir()] == ["puma.html"]
+    # provenance, levels, errors, parameters: a header row and a row each
+    assert text.count("<tr>") == (1 + len(written["provenance"].rows())) + \
+        (1 + len(result.levels)) + (1 + 2) + (1 + len(result.estimates))
+    assert [p.name for p in path.parent.iterdir()] == ["puma.html"]
 
 
 def test_a_report_without_the_readings_says_what_it_lacks(job, tmp_path):
@@ -101,17 +123,24 @@ def test_bad_requests_are_typed_errors(job, tmp_path):
     assert not (tmp_path / "r.md").exists()
 
 
-def _parameter_rows(result, **kwargs):
-    from kinmodels.calibration.report import report_blocks
+def _parameter_rows(text: str) -> dict[str, list[str]]:
+    """The parameter table of a Markdown report, by unknown: its cells as printed."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("| unknown | unit |"))
+    rows = [line.strip("|").split(" | ") for line in lines[start + 2:] if line.startswith("|")
+            and not line.startswith("|---")]
+    table = []
+    for row in rows:
+        if len(row) != 8:  # the next table
+            break
+        table.append([cell.strip() for cell in row])
+    return {row[0]: row for row in table}
 
-    (table,) = [b for b in report_blocks(result, **kwargs) if b[0] == "table"
-                and b[1][0] == "unknown"]
-    return {row[0]: row for row in table[2]}
 
-
-def test_nominal_zeros_blurred_by_round_off_print_as_zero(job):
+def test_nominal_zeros_blurred_by_round_off_print_as_zero(job, written):
     _, _, result = job
-    rows = _parameter_rows(result)
+    rows = _parameter_rows(written["md"][0].read_text())
+    assert len(rows) == len(result.estimates)
     nominal = {e.name: e.nominal for e in result.estimates}
     # the DH nominal of the PUMA 560 has tool angles of -1.9e-16 rad and -0.0 rad
     assert 0 < abs(nominal["tool_rx"]) < 1e-15 and rows["tool_rx"][2] == "0"
@@ -124,31 +153,19 @@ def test_nominal_zeros_blurred_by_round_off_print_as_zero(job):
     assert rows["a2"][2] == f"{nominal['a2'] * 1e3:.5g}" and nominal["a2"] > 0.4
 
 
-def test_reports_state_their_provenance(job, tmp_path):
-    from kinmodels.io.provenance import provenance_record
-
-    model, meas, result = job
-    readings = tmp_path / "readings.csv"
-    readings.write_text("q1,q2\n0,1\n")
-    argv = ["kinmodels", "calibrate", "dh", "--measurements", str(readings), "--robot",
-            "puma560", "--report", "r.md"]
-    prov = provenance_record(argv, {"--measurements": readings, "--validate": None},
-                             robot="puma560", model="dh", date="2026-12-21T03:30:00Z")
+def test_reports_state_their_provenance(written):
     import hashlib
 
+    prov, readings = written["provenance"], written["readings"]
     digest = hashlib.sha256(readings.read_bytes()).hexdigest()
-    md = tmp_path / "r.md"
-    write_report(result, md, provenance=prov)
-    text = md.read_text()
+    text = written["md"][0].read_text()
     assert "## Provenance" in text
     assert f"| command | {prov.command} |" in text
     assert f"| input --measurements | {readings} (sha256 {digest}, 10 bytes) |" in text
     for line in ("| robot | puma560 |", "| model | dh |", "| date (UTC) | 2026-12-21T03:30:00Z |",
                  f"| kinmodels | {prov.version} |"):
         assert line in text
-    html_path = tmp_path / "r.html"
-    write_report(result, html_path, provenance=prov.to_dict())  # the record as JSON data too
-    page = html_path.read_text()
+    page = written["html"][0].read_text()  # the record was given as JSON data
     assert f"<td>input --measurements</td><td>{readings} (sha256 {digest}, 10 bytes)</td>" in page
     assert "<td>date (UTC)</td><td>2026-12-21T03:30:00Z</td>" in page
 

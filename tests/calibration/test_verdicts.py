@@ -74,44 +74,56 @@ def test_without_held_out_readings_few_readings_are_cross_validated(mocap, fit):
     assert any("no readings were held out" in d for d in many.diagnoses)
 
 
-def test_baselines_reach_the_terminal_the_json_and_the_report(camera_job, tmp_path):
+#: The camera job's calibration on the command line: the stated noise is 2 mm.
+CAMERA_ARGS = ["calibrate", "mdh", "--robot", "ur10", "--position-noise", "2mm",
+               "--orientation-noise", "2mrad"]
+
+
+@pytest.fixture(scope="module")
+def camera_file(camera_job, tmp_path_factory):
     _, sim = camera_job()
-    meas = tmp_path / "cam.csv"
+    meas = tmp_path_factory.mktemp("camera") / "cam.csv"
     meas.write_text(measurements_to_csv(sim.measurements))
-    rep, report = tmp_path / "r.json", tmp_path / "r.md"
-    res = CliRunner().invoke(main, ["calibrate", "mdh", "--robot", "ur10", "--measurements",
-                                    str(meas), "--position-noise", "2mm",
-                                    "--orientation-noise", "2mrad", "--json", str(rep),
-                                    "--report", str(report)])
+    return meas
+
+
+@pytest.fixture(scope="module")
+def passed(camera_file, tmp_path_factory):
+    """The camera job calibrated on the command line with gates it meets, writing the
+    calibrated robot, the JSON record and the report: ``(result, folder)``."""
+    folder = tmp_path_factory.mktemp("passed")
+    res = CliRunner().invoke(main, CAMERA_ARGS + [
+        "--measurements", str(camera_file), "-o", str(folder / "cal.json"),
+        "--json", str(folder / "r.json"), "--report", str(folder / "r.md"),
+        "--fail-above", "1.5", "--max-error", "10mm"])
+    return res, folder
+
+
+def test_baselines_reach_the_terminal_the_json_and_the_report(passed):
+    res, folder = passed
     assert res.exit_code == 0, res.output
     assert "frames only" in res.output and "joint offsets" in res.output
-    data = _strict(rep.read_text())
+    data = _strict((folder / "r.json").read_text())
     assert [lv["label"] for lv in data["levels"]] == ["frames only", "joint offsets", "mdh"]
     frames = data["levels"][0]
     assert frames["unknowns"] == 12  # the instrument frame, the camera's offset and turn
     assert data["train"]["before"] == frames["train"]  # "before" is the frames-only fit
     assert any("against frames only" in d for d in data["diagnoses"])
-    text = report.read_text()
+    text = (folder / "r.md").read_text()
     assert "Levels on the same readings" in text and "| frames only |" in text
 
 
-def test_gates_exit_1_and_keep_the_evidence_not_the_robot(camera_job, tmp_path):
-    _, sim = camera_job()
-    meas = tmp_path / "cam.csv"
-    meas.write_text(measurements_to_csv(sim.measurements))
-    out, rep = tmp_path / "cal.json", tmp_path / "r.json"
-    base = ["calibrate", "mdh", "--robot", "ur10", "--measurements", str(meas),
-            "--position-noise", "2mm", "--orientation-noise", "2mrad", "-o", str(out),
-            "--json", str(rep)]
+def test_gates_exit_1_and_keep_the_evidence_not_the_robot(passed, camera_file, tmp_path):
+    ok, folder = passed
+    assert ok.exit_code == 0 and (folder / "cal.json").exists(), ok.output
+    report = (folder / "r.md").read_text()
+    assert "## Gates: passed" in report
+    assert "(--fail-above 1.5, --max-error 10 mm) is met" in report
+    out, rep, report = tmp_path / "cal.json", tmp_path / "r.json", tmp_path / "r.md"
+    base = CAMERA_ARGS + ["--measurements", str(camera_file), "-o", str(out), "--json",
+                          str(rep)]
     runner = CliRunner()
-    report = tmp_path / "r.md"
-    ok = runner.invoke(main, base + ["--fail-above", "1.5", "--max-error", "10mm", "--report",
-                                     str(report)])
-    assert ok.exit_code == 0 and out.exists(), ok.output
-    assert "## Gates: passed" in report.read_text()
-    assert "(--fail-above 1.5, --max-error 10 mm) is met" in report.read_text()
-    out.unlink()
-    # the stated noise is 2 mm; held-out errors of ~1.1 times it fail a gate of 0.5
+    # held-out errors of ~1.1 times the stated noise fail a gate of 0.5
     failed = runner.invoke(main, base + ["--fail-above", "0.5", "--report", str(report)])
     assert failed.exit_code == 1, failed.output
     assert "--fail-above 0.5: the held-out errors" in failed.output
@@ -124,6 +136,7 @@ def test_gates_exit_1_and_keep_the_evidence_not_the_robot(camera_job, tmp_path):
     assert data["gates"]["failed"] and data["gates"]["fail_above"] == 0.5
     small = runner.invoke(main, base + ["--max-error", "0.5mm"])
     assert small.exit_code == 1 and "--max-error 0.5mm" in small.output
+    assert not out.exists()
     for bad in (["--fail-above", "nan"], ["--max-error", "-1mm"], ["--fail-above", "0"]):
         res = runner.invoke(main, base + bad)
         assert res.exit_code == 2, (bad, res.output)
