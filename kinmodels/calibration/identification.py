@@ -120,14 +120,15 @@ def _complex_step_column(model, params, q, structure, direction):
     return pose_rows(poses, np.imag(out) / COMPLEX_STEP, 1.0)
 
 
-def _central_column(model, params, q, structure, direction, step):
+def _central_column(model, params, q, structure, direction, step, poses=None):
     # fourth-order stencil: truncation ~h^4, round-off ~eps/h; at h = 1e-3 both near 1e-13,
     # a thousand times below the second-order stencil's ~eps/1e-6, so that rank decisions on
-    # a model that is not complex-step safe match those of the exact Jacobian
+    # a model that is not complex-step safe match those of the exact Jacobian. ``poses``: the
+    # poses at ``params``, the same for every column
     def at(t):
         return model.forward(params + t * direction, q, structure)
 
-    poses = model.forward(params, q, structure)
+    poses = model.forward(params, q, structure) if poses is None else poses
     return pose_rows(poses, (8 * (at(step) - at(-step)) - (at(2 * step) - at(-2 * step)))
                      / (12 * step), 1.0)
 
@@ -182,12 +183,13 @@ def _raw_columns(model, params, q, structure, method, scales):
     k = params.size
     cols = []
     eye = np.eye(k)
+    poses = model.forward(params, q, structure) if method == "central" else None
     for j in range(k):
         if method == "complex-step":
             cols.append(_complex_step_column(model, params, q, structure, eye[j]))
         else:
             h = CENTRAL_STEP * max(scales[j], abs(params[j]))
-            cols.append(_central_column(model, params, q, structure, eye[j], h))
+            cols.append(_central_column(model, params, q, structure, eye[j], h, poses))
     return np.stack(cols, axis=-1), choice
 
 
