@@ -1,6 +1,6 @@
 """How kinmodels scales with the number of readings: simulate, parse (CSV and JSON) and
 calibrate 10^3 .. 10^6 point readings of the PUMA 560, each step a whole process, timed from
-its start to its end, with its peak resident memory.
+its start to its end, with its peak memory (its own and its forked children's).
 
     python benchmarks/bench_scale.py              # 10^3 .. 10^6
     python benchmarks/bench_scale.py --max 100000 # 10^3 .. 10^5
@@ -9,38 +9,73 @@ its start to its end, with its peak resident memory.
 Prints, per step and size, the wall time and peak memory, and the growth per tenfold (time at
 N over time at N/10: 10 is linear, 100 quadratic). The goals (issue 16, on a 2-core machine):
 calibrate 10^6 readings in <= 60 s and <= 2 GB, parse 10^6 CSV rows in <= 5 s, simulate 10^6
-in <= 10 s. Each step runs in its own process (`python -c` wrapper measuring its child), so
-one step's memory never counts in another's.
+in <= 10 s. Each step runs in its own process, so one step's memory never counts in another's.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
-#: Runs argv in a child and prints its wall time (s) and peak RSS (KiB, Linux's ru_maxrss).
-_MEASURE = ("import resource, subprocess, sys, time\n"
-            "t = time.perf_counter()\n"
-            "rc = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL).returncode\n"
-            "dt = time.perf_counter() - t\n"
-            "print(dt, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, rc)\n")
 PARSE = ("import sys\nfrom kinmodels.io.measurements import load_measurements\n"
          "m = load_measurements(sys.argv[1])\nassert len(m.q) > 0\n")
 KINMODELS = [sys.executable, "-m", "kinmodels"]
+#: How often the memory of a step's processes is sampled (s).
+SAMPLE_EVERY = 0.05
+
+
+def _tree(pid: int) -> list[int]:
+    """``pid`` and its descendants (Linux ``/proc``)."""
+    out = [pid]
+    try:
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{task}/children") as f:
+                for child in f.read().split():
+                    out += _tree(int(child))
+    except OSError:
+        pass
+    return out
+
+
+def _pss_kib(pid: int) -> int:
+    """The proportional set size of ``pid`` (KiB): its private pages and its share of the
+    pages it shares (a forked child's copy-on-write pages are counted once over both)."""
+    try:
+        with open(f"/proc/{pid}/smaps_rollup") as f:
+            for line in f:
+                if line.startswith("Pss:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
 
 
 def measured(argv: list[str]) -> tuple[float, float]:
-    """Wall time (s) and peak memory (MB) of ``argv`` run as a process; exits on a failure."""
-    out = subprocess.run([sys.executable, "-c", _MEASURE, *argv], capture_output=True,
-                         text=True, check=True).stdout.split()
-    seconds, kib, rc = float(out[0]), float(out[1]), int(out[2])
-    if rc != 0:
-        sys.exit(f"failed (exit {rc}): {' '.join(argv)}")
-    return seconds, kib / 1024
+    """Wall time (s) and peak memory (MB) of ``argv`` run as a process, exiting on a failure.
+    Memory: the larger of the process's peak resident set (ru_maxrss, which sees every
+    spike) and the peak of the summed PSS of it and its forked children, sampled every
+    :data:`SAMPLE_EVERY` s (a calibration of many readings forks a second process for half of
+    each Jacobian pass, whose own memory the first figure does not count)."""
+    start = time.perf_counter()
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL)
+    peak = 0
+    while True:
+        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+        if pid:
+            break
+        peak = max(peak, sum(_pss_kib(p) for p in _tree(proc.pid)))
+        time.sleep(SAMPLE_EVERY)
+    seconds = time.perf_counter() - start
+    proc.returncode = code = os.waitstatus_to_exitcode(status)
+    if code != 0:
+        sys.exit(f"failed (exit {code}): {' '.join(argv)}")
+    return seconds, max(peak, usage.ru_maxrss) / 1024  # ru_maxrss: KiB on Linux
 
 
 def steps(n: int, folder: Path) -> dict[str, list[str]]:
