@@ -75,19 +75,15 @@ class RowBlocks:
 
 def _halves(blocks: RowBlocks, work) -> tuple:
     """``work(indices)`` over the first and the second half of the blocks, the second in a
-    forked child where the Jacobian is large (:data:`PARALLEL_ROWS`). Each runs its BLAS on
-    one thread: the QR of a block of 49152 rows by 49 took 99 ms so and 297 ms on two
-    threads (a loaded 2-core machine), the threads waiting on each other."""
-    from kinmodels.calibration.identification import single_threaded
+    forked child where the Jacobian is large (:data:`PARALLEL_ROWS`). A calibration runs its
+    BLAS on one thread (:func:`~.fit.calibrate`), and the child inherits that: two processes
+    on two cores, not four threads (the QR of a block of 49152 rows by 49 took 99 ms on one
+    thread and 297 ms on two, on a loaded 2-core machine)."""
     from kinmodels.io.table_columns import in_two_processes
-
-    def alone(indices):
-        with single_threaded():
-            return work(indices)
 
     count = len(blocks.sizes)
     half = (count + 1) // 2
-    return in_two_processes(alone, range(half), range(half, count),
+    return in_two_processes(work, range(half), range(half, count),
                             parallel=count >= 2 and blocks.rows >= PARALLEL_ROWS)
 
 
