@@ -101,7 +101,7 @@ def _constant(path: str, name: str) -> float:
     return float(re.search(rf"^{name} = ([0-9.e+-]+)", text, re.M).group(1))
 
 
-def _constants():
+def _constants(registry):
     import math
 
     from kinmodels.conformance import higher_pair, proportionality
@@ -112,7 +112,6 @@ def _constants():
     from kinmodels.calibration.planning import plan_configurations
     from kinmodels.io import chain_io
     from kinmodels.kinematics import chain
-    from kinmodels.model.registry import load_registry
 
     example = _load_example()
     plan = {k: p.default for k, p in
@@ -156,7 +155,6 @@ def _constants():
             _constant("tests/io/test_urdf_out.py", "ROUND_TRIP_RAD")), (1e-9, 1e-9))
     yield ("observability.md", "(√3 · 0.05 mm = 0.0866 mm", round(math.sqrt(3) * 0.05, 4),
            0.0866)
-    registry = load_registry()
     yield ("non-geometric.md", "`mdh+harmonic1` has 108 coefficients on a 6R arm",
            len(registry.model("mdh+harmonic1").coefficient_indices("RRRRRR")), 108)
     yield ("non-geometric.md", "where 12 describe its eccentricities",
@@ -184,10 +182,10 @@ def _load_example():
     return sys.modules[name]
 
 
-def test_the_pages_constants_are_the_codes():
+def test_the_pages_constants_are_the_codes(registry):
     """Each figure a page states that is a constant of the code, a test's tolerance, the
     example's input or arithmetic on other figures, is that value."""
-    wrong = [(page, words, actual) for page, words, actual, stated in _constants()
+    wrong = [(page, words, actual) for page, words, actual, stated in _constants(registry)
              if words not in _text(page) or actual != stated]
     assert not wrong
 
@@ -224,12 +222,10 @@ def test_the_higher_pair_table_repeats_the_printed_figures():
     ("higher-pairs.md", "Registered: `mdh+poly2` (eq. 11 on every joint), `mdh+harmonic1` (first "
      "harmonic on every revolute joint), `dh+poly2`.", ("poly", "harmonic")),
 ])
-def test_the_pages_name_the_registered_models(page, words, category):
+def test_the_pages_name_the_registered_models(registry, page, words, category):
     import re
-
-    from kinmodels.model.registry import load_registry
 
     assert words in _text(page)
     named = set(re.findall(r"`([a-z0-9_+]+)`", words))
-    registered = {n for n in load_registry().models if "+" in n and any(c in n for c in category)}
+    registered = {n for n in registry.models if "+" in n and any(c in n for c in category)}
     assert named == registered

@@ -65,7 +65,8 @@ BREAKING_IMPORTS = {
                                  "kinmodels.conformance is not allowed to import "
                                  "kinmodels.plugins"),
     "plugin imports another": ("plugins", "plugins/stone.py", "\nfrom .poe import POE  # noqa\n",
-                               "independent of each other"),
+                               "kinmodels.plugins.stone is not allowed to import "
+                               "kinmodels.plugins.poe"),
     "new core module imports a plugin": ("kinematics", "kinematics/_new_module.py",
                                          "import kinmodels.plugins.dh\n",
                                          "kinmodels.kinematics is not allowed to import "
@@ -85,15 +86,24 @@ BREAKING_IMPORTS = {
 }
 
 
+@pytest.fixture(scope="module")
+def broken_lint(tmp_path_factory) -> subprocess.CompletedProcess:
+    """import-linter on one staged tree carrying every import of :data:`BREAKING_IMPORTS`:
+    each breaks its own contract or layer, and the report lists every broken one with its
+    import, so each case's words appear only if that case is caught."""
+    folders = tuple(sorted({f for f, _, _, _ in BREAKING_IMPORTS.values() if f}))
+    staged = stage(tmp_path_factory.mktemp("broken"), copy=folders)
+    for _, module, line, _ in BREAKING_IMPORTS.values():
+        path = staged / "kinmodels" / module
+        path.write_text((path.read_text() if path.exists() else "") + line)
+    return lint_imports(staged)
+
+
 @pytest.mark.parametrize("case", BREAKING_IMPORTS)
-def test_an_import_against_the_layers_is_caught(tmp_path, case):
-    folder, module, line, report = BREAKING_IMPORTS[case]
-    staged = stage(tmp_path, copy=(folder,) if folder else ())
-    path = staged / "kinmodels" / module
-    path.write_text((path.read_text() if path.exists() else "") + line)
-    proc = lint_imports(staged)
-    assert proc.returncode != 0
-    assert report in proc.stdout, proc.stdout
+def test_an_import_against_the_layers_is_caught(broken_lint, case):
+    report = BREAKING_IMPORTS[case][3]
+    assert broken_lint.returncode != 0
+    assert report in broken_lint.stdout, broken_lint.stdout
 
 
 def test_the_layers_name_every_top_level_part_and_ignore_nothing():

@@ -138,22 +138,32 @@ def test_quantities():
     assert parse_quantity("2", LENGTH_UNITS, "x") == 2.0
 
 
-def test_calibrated_urdf_and_report(job, tmp_path):
+@pytest.fixture(scope="module")
+def hayati_run(job, tmp_path_factory):
+    """One calibration writing every output (chain, URDF, Markdown report with its figures,
+    JSON), read by the tests below and never changed: ``(folder, click result)``."""
+    folder = tmp_path_factory.mktemp("hayati")
+    res = CliRunner().invoke(main, [
+        "calibrate", "hayati", "--robot", "puma560", "--measurements", str(job / "job.csv"),
+        "--marker", "t=0.05,0,0.1", "--position-noise", "0.05mm", "-o", str(folder / "cal.json"),
+        "--urdf-out", str(folder / "cal.urdf"), "--report", str(folder / "rep.md"),
+        "--json", str(folder / "r.json")])
+    return folder, res
+
+
+def test_calibrated_urdf_and_report(hayati_run):
     pytest.importorskip("kinmodels.io.urdf_out")
     pytest.importorskip("kinmodels.calibration.report")
     from kinmodels.io.pinocchio_bridge import chain_from_urdf
     from kinmodels.io.urdf_out import urdf_joint_limits
     from kinmodels.robots import BY_NAME
 
-    out, urdf, report = tmp_path / "cal.json", tmp_path / "cal.urdf", tmp_path / "rep.md"
-    res = CliRunner().invoke(main, [
-        "calibrate", "hayati", "--robot", "puma560", "--measurements", str(job / "job.csv"),
-        "--marker", "t=0.05,0,0.1", "--position-noise", "0.05mm", "-o", str(out),
-        "--urdf-out", str(urdf), "--report", str(report), "--json", str(tmp_path / "r.json")])
+    folder, res = hayati_run
+    out, urdf, report = folder / "cal.json", folder / "cal.urdf", folder / "rep.md"
     assert res.exit_code == 0, res.output
     assert report.exists() and "wrote" in res.output
     # hayati's per-joint structure, as text in the JSON report
-    assert json.loads((tmp_path / "r.json").read_text())["structure"].startswith("RRRRRR")
+    assert json.loads((folder / "r.json").read_text())["structure"].startswith("RRRRRR")
     # the nominal robot's joint limits, not continuous joints
     assert "continuous" not in urdf.read_text()
     np.testing.assert_allclose(urdf_joint_limits(urdf, chain_from_urdf(urdf, "tool").names),
@@ -163,6 +173,22 @@ def test_calibrated_urdf_and_report(job, tmp_path):
     # the URDF's joint origins carry the calibrated geometry (issue: within 1e-9 m)
     np.testing.assert_allclose(forward_kinematics(back, q), forward_kinematics(chain, q),
                                atol=1e-9)
+
+
+def test_the_json_and_the_report_say_where_they_came_from(job, hayati_run):
+    import hashlib
+
+    folder, res = hayati_run
+    meas = job / "job.csv"
+    assert res.exit_code == 0, res.output
+    prov = json.loads((folder / "r.json").read_text())["provenance"]
+    assert prov["argv"][:3] == ["kinmodels", "calibrate", "hayati"]
+    assert prov["robot"] == ["puma560"] and prov["model"] == ["hayati"]
+    (entry,) = prov["inputs"]
+    assert entry["option"] == "--measurements"
+    assert entry["sha256"] == hashlib.sha256(meas.read_bytes()).hexdigest()
+    report = (folder / "rep.md").read_text()
+    assert "## Provenance" in report and entry["sha256"] in report
 
 
 def test_bad_report_suffix_writes_nothing(job, tmp_path):

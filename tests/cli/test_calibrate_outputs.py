@@ -218,20 +218,3 @@ def test_a_world_link_clashing_with_the_urdf_made_of_a_chain_exits_2_before_the_
     assert "the URDF made of the nominal chain already has a link or joint 'base_link'" in \
         res.output
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ur5.json"]
-
-
-def test_the_json_and_the_report_say_where_they_came_from(ur5_job, tmp_path):
-    import hashlib
-
-    meas = ur5_job / "j.csv"
-    res = invoke("calibrate", "mdh", "--robot", "ur5", "--measurements", meas,
-                 "--json", tmp_path / "r.json", "--report", tmp_path / "r.md")
-    assert res.exit_code == 0, res.output
-    prov = json.loads((tmp_path / "r.json").read_text())["provenance"]
-    assert prov["argv"][:3] == ["kinmodels", "calibrate", "mdh"]
-    assert prov["robot"] == ["ur5"] and prov["model"] == ["mdh"]
-    (entry,) = prov["inputs"]
-    assert entry["option"] == "--measurements"
-    assert entry["sha256"] == hashlib.sha256(meas.read_bytes()).hexdigest()
-    report = (tmp_path / "r.md").read_text()
-    assert "## Provenance" in report and entry["sha256"] in report

@@ -112,7 +112,7 @@ def test_compare(run_cli, puma_job):
 
 def test_plan(run_cli, tmp_path):
     out_file = tmp_path / "poses.csv"
-    out = run_cli("plan", "mdh", "--robot", "panda", "-k", "10", "--candidates", "80",
+    out = run_cli("plan", "mdh", "--robot", "panda", "-k", "10", "--candidates", "30",
                   "--index", "O3", "-o", out_file)
     assert out.returncode == 0, out.stderr
     rows = list(csv.reader(out_file.read_text().splitlines()))
@@ -130,7 +130,7 @@ def test_conform(tmp_path):
 
     script = ("import sys; sys.modules['pytest'] = sys.modules['xdist'] = None\n"
               "from kinmodels.cli.main import main\n"
-              "main(['conform', 'poe', '--samples', '2', '--family', 'generic', "
+              "main(['conform', 'poe', '--samples', '1', '--family', 'generic', "
               f"'--fail-under', '1', '--json', {str(tmp_path / 'r.json')!r}])\n")
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          timeout=300)

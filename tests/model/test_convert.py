@@ -41,6 +41,8 @@ def test_round_trips_between_every_pair_of_conventions(registry, robot):
     chain = registry.robot(robot).chain()
     models = lower_pair_models(registry)
     tables = {m.name: Table(m, m.from_screw(chain), m.structure_for(chain)) for m in models}
+    q = check_readings(chain, 4)
+    expected = forward_kinematics(chain, q)
     # a -> b -> a for each unordered pair converts in both directions (b's table of the same
     # robot is a's round trip's middle leg)
     for a, b in itertools.combinations(models, 2):
@@ -50,8 +52,7 @@ def test_round_trips_between_every_pair_of_conventions(registry, robot):
             assert c.position_deviation <= ROUND_TRIP_TOL, (robot, a.name, b.name)
             assert c.rotation_deviation <= ROUND_TRIP_TOL, (robot, a.name, b.name)
         # the round trip returns the source's own extraction of the same robot
-        q = check_readings(chain, 4)
-        assert np.allclose(a.forward(back.params, q, back.structure), forward_kinematics(chain, q),
+        assert np.allclose(a.forward(back.params, q, back.structure), expected,
                            atol=ROUND_TRIP_TOL * chain.characteristic_length())
 
 

@@ -15,7 +15,6 @@ import pytest
 
 from kinmodels.calibration.identification import (
     identification_jacobian,
-    jacobian_method,
     length_scales,
 )
 from kinmodels.errors import ParameterError
@@ -93,14 +92,15 @@ def test_exact_jacobian_equals_complex_step(registry, lower_pair_name, spec):
     kinds = model.joint_kinds(structure)
     q = rng.uniform(-np.pi, np.pi, (5, chain.n))
     q[:, [i for i, k in enumerate(kinds) if k == "P"]] *= length / np.pi
-    choice = jacobian_method(model, p, q, structure)
+    # the method "auto" chooses, and the Jacobian it computes with that method
+    auto, choice = identification_jacobian(model, p, q, structure, length=length,
+                                           return_method=True)
     if lower_pair_name in EXACT:
         assert choice.method == "analytic", choice
     cs = identification_jacobian(model, p, q, structure, length=length, method="complex-step")
     scale = max(1.0, float(np.max(np.abs(cs))))
     if choice.method == "analytic":
-        an = identification_jacobian(model, p, q, structure, length=length, method="analytic")
-        assert np.max(np.abs(an - cs)) <= ANALYTIC_RTOL * scale
+        assert np.max(np.abs(auto - cs)) <= ANALYTIC_RTOL * scale
     else:  # no exact Jacobian: the complex step itself must be right
         fd = identification_jacobian(model, p, q, structure, length=length, method="central")
         assert np.max(np.abs(fd - cs)) <= CENTRAL_RTOL * scale

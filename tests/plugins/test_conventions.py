@@ -50,14 +50,28 @@ def random_chains():
     return chains
 
 
-def check_model_on_chain(model, label, chain, rng):
-    q = rng.uniform(-np.pi, np.pi, size=(CONFIGS, chain.n))
+@functools.cache
+def random_chains_with_reference():
+    """:func:`random_chains`, each with its readings and Pinocchio's poses at them: the same
+    for every model (drawn from one seed in chain order), so computed once."""
+    rng = np.random.default_rng(2)
+    cases = []
+    for label, chain in random_chains():
+        q = rng.uniform(-np.pi, np.pi, size=(CONFIGS, chain.n))
+        q.setflags(write=False)
+        ref = pinocchio_forward(chain, q)
+        ref.setflags(write=False)
+        cases.append((label, chain, q, ref))
+    return cases
+
+
+def check_model_on_chain(model, label, chain, q, ref):
+    """``model`` on ``chain`` at readings ``q`` against Pinocchio's poses ``ref`` there."""
     structure = model.structure_for(chain)
     params = model.from_screw(chain)
     # a model of non-geometric errors is its geometry at neutral inputs ({} for the others)
     ours = model.forward(params, q, structure,
                          inputs=neutral_inputs(model, structure, len(q)))
-    ref = pinocchio_forward(chain, q)
     dp, dr = pose_error(ours, ref)
     length = chain.characteristic_length()
     assert np.max(dp) <= FK_TOL * length and np.max(dr) <= FK_TOL, (
@@ -71,16 +85,17 @@ def test_catalogue_robots(registry, not_higher_pair_name):
     model = registry.model(not_higher_pair_name)
     rng = np.random.default_rng(1)
     for robot_name, robot in sorted(registry.robots.items()):
-        check_model_on_chain(model, f"robot {robot_name}", robot.chain(), rng)
+        chain = robot.chain()
+        q = rng.uniform(-np.pi, np.pi, size=(CONFIGS, chain.n))
+        check_model_on_chain(model, f"robot {robot_name}", chain, q, pinocchio_forward(chain, q))
 
 
 def test_random_chains(registry, not_higher_pair_name):
     model = registry.model(not_higher_pair_name)
-    rng = np.random.default_rng(2)
-    chains = random_chains()
-    assert len(chains) == N_RANDOM_CHAINS
-    for label, chain in chains:
-        check_model_on_chain(model, label, chain, rng)
+    cases = random_chains_with_reference()
+    assert len(cases) == N_RANDOM_CHAINS
+    for label, chain, q, ref in cases:
+        check_model_on_chain(model, label, chain, q, ref)
 
 
 # ----------------------------------------------------------------------------- from_screw checks

@@ -10,7 +10,6 @@ from kinmodels.plugins.mdh import MDH
 from kinmodels.calibration.identification import (
     ZERO_COLUMN_RTOL,
     identification_jacobian,
-    jacobian_method,
     length_scales,
 )
 from kinmodels.kinematics.sampling import random_chain
@@ -53,8 +52,10 @@ def _readings(rng, kinds, length, count=6):
 def assert_exact_jacobian(model, params, q, structure, length):
     """The model's Jacobian is the analytic one and equals complex step within ANALYTIC_RTOL
     of each column's norm."""
-    assert jacobian_method(model, params, q, structure).method == "analytic"
-    an = identification_jacobian(model, params, q, structure, length=length, method="analytic")
+    # the method "auto" chooses, and the Jacobian it computes with that method
+    an, choice = identification_jacobian(model, params, q, structure, length=length,
+                                         return_method=True)
+    assert choice.method == "analytic", choice
     cs = identification_jacobian(model, params, q, structure, length=length,
                                  method="complex-step")
     norms = np.linalg.norm(cs, axis=0)
@@ -126,10 +127,9 @@ class _ScaledCorrection(CorrectedModel):
 def assert_checked_complex_step(model, s, p, q, length):
     """The model offers no exact Jacobian, the identification falls back to complex step, and
     that equals central differences within CENTRAL_RTOL."""
-    choice = jacobian_method(model, p, q, s)
     assert model.pose_jacobian(p, q, s) is None
+    cs, choice = identification_jacobian(model, p, q, s, length=length, return_method=True)
     assert choice.method == "complex-step", choice
-    cs = identification_jacobian(model, p, q, s, length=length)
     fd = identification_jacobian(model, p, q, s, length=length, method="central")
     assert np.max(np.abs(fd - cs)) <= CENTRAL_RTOL * max(1.0, float(np.max(np.abs(cs))))
 
