@@ -85,19 +85,33 @@ def test_a_start_from_a_subset_ends_at_the_fit_of_all_readings(registry, puma_po
 SAME_SPREAD = 1e-6
 
 
-@pytest.mark.parametrize("block, loss, forked", [(16_384, "linear", False),
-                                                 (90, "linear", True), (90, "soft_l1", False)])
-def test_a_tall_jacobian_reduced_to_its_r_factor_steps_and_chooses_alike(
-        registry, puma_points, monkeypatch, block, loss, forked):
+@pytest.fixture(scope="module")
+def plain_fits(registry, puma_points):
+    """The fit of the plain path by loss (computed when first asked for), and the readings:
+    for the robust loss with a blunder of 200 sigmas at reading 37, which it leaves out."""
     robot, meas = puma_points
-    if loss != "linear":  # a blunder of 200 sigmas, which the robust fit leaves out
-        meas = dataclasses.replace(meas, positions=meas.positions + np.where(
-            np.arange(meas.count)[:, None] == 37, [0.01, 0.0, 0.0], 0.0))
-    plain = _fit(registry, robot, meas, loss)
+    blunder = dataclasses.replace(meas, positions=meas.positions + np.where(
+        np.arange(meas.count)[:, None] == 37, [0.01, 0.0, 0.0], 0.0))
+    fits = {}
+
+    def fit(loss):
+        job = meas if loss == "linear" else blunder
+        if loss not in fits:
+            fits[loss] = _fit(registry, robot, job, loss)
+        return fits[loss], job
+    return fit
+
+
+@pytest.mark.parametrize("block, loss, forked", [(16_384, "linear", False),
+                                                 (200, "linear", True), (200, "soft_l1", False)])
+def test_a_tall_jacobian_reduced_to_its_r_factor_steps_and_chooses_alike(
+        registry, puma_points, plain_fits, monkeypatch, block, loss, forked):
+    robot, _ = puma_points
+    plain, meas = plain_fits(loss)
     monkeypatch.setattr(trust_region, "TALL_RATIO", 2)  # the solver's step and the choice
     monkeypatch.setattr(trust_region, "TALL_MIN_ROWS", 0)
-    monkeypatch.setattr(tall, "BLOCK_READINGS", block)  # one block, or five
-    if forked:  # half of the blocks computed by a forked child
+    monkeypatch.setattr(tall, "BLOCK_READINGS", block)  # one block, or two
+    if forked:  # the second block computed by a forked child, at every pass
         monkeypatch.setattr(tall, "PARALLEL_ROWS", 0)
     reduced = _fit(registry, robot, meas, loss)
     _same(plain, reduced)

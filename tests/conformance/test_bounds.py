@@ -67,10 +67,10 @@ def test_the_library_bounds_samples_too():
 
 
 # ----------------------------------------------------------------- partners' code, named
-#: Equivalence of dh against every registered partner on one generic geometry takes well
-#: under a second; 3 s leaves room on a loaded two-core machine before the limit strikes in
-#: the partner that hangs.
-PARTNER_TIMEOUT = 3.0
+#: Equivalence of dh against every registered partner on one generic geometry takes under
+#: 0.1 s, its worker's fork included; 1 s leaves a factor of ten, room on a loaded two-core
+#: machine (3x slower) before the limit strikes in the partner that hangs.
+PARTNER_TIMEOUT = 1.0
 
 PARTNER_PLUGIN = textwrap.dedent('''
     import ctypes, signal, time
@@ -114,7 +114,7 @@ def _judge_dh(tmp_path, body, **settings):
 
 def test_a_partner_that_hangs_is_named_by_the_time_limit(tmp_path):
     cell = _judge_dh(tmp_path, "hangs")
-    assert "partner model 'foo-bar''s code, in a check of dh, ran longer than 3 s" \
+    assert "partner model 'foo-bar''s code, in a check of dh, ran longer than 1 s" \
         in cell["error"]
 
 
@@ -122,7 +122,7 @@ def test_a_partner_deaf_to_the_alarm_is_named_when_its_worker_is_killed(tmp_path
                                                                         monkeypatch):
     from kinmodels.conformance import pool
 
-    monkeypatch.setattr(pool, "KILL_GRACE", 0.5)
+    monkeypatch.setattr(pool, "KILL_GRACE", 0.1)  # its alarm is blocked: nothing to unwind
     cell = _judge_dh(tmp_path, "deaf")
     assert "partner model 'foo-bar''s code, in a check of dh, ran longer" in cell["error"]
     assert "worker was killed" in cell["error"]

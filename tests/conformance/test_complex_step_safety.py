@@ -28,8 +28,10 @@ def dh_pair():
 
 
 #: Geometries per family: enough to meet DH's failures (rank-deficient at parallel axes, not
-#: proportional near them) as well as its passes.
-PER_FAMILY = 5
+#: proportional near them) as well as its passes. At seed 7 the first three already give
+#: both verdicts of each check: completeness fails once on the near-parallel, special and
+#: catalogue draws, proportionality on each family but the generic one.
+PER_FAMILY = 3
 
 
 def drawn(family, registry):

@@ -12,6 +12,19 @@ from pathlib import Path
 import pytest
 
 FAST = ("--samples", "2", "--family", "generic")
+#: DH on special geometries: proportionality fails (a counterexample, shrunk), equivalence holds
+DH_SPECIAL = ("conform", "dh", "--samples", "2", "--family", "special", "--property",
+              "proportionality", "--property", "equivalence")
+
+
+def _invoke(*args):
+    """The command in process as the ``cli`` fixture runs it, for the module's shared runs."""
+    from click.testing import CliRunner
+
+    from kinmodels.cli.main import main
+
+    return CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False,
+                              env={"COLUMNS": "250"})
 
 
 def _junit_cases(path):
@@ -20,46 +33,66 @@ def _junit_cases(path):
                     c.get("name")): c for c in suite.iter("testcase")}
 
 
-def test_scores_and_reports(cli, tmp_path):
-    md = tmp_path / "conformance.md"
+@pytest.fixture(scope="module")
+def two_models(tmp_path_factory):
+    """Two models on two workers, every report: the result and its folder, read by the tests."""
+    folder = tmp_path_factory.mktemp("two_models")
+    md = folder / "conformance.md"
     md.write_text("# Notes kept by hand\n\nA paragraph that must survive.\n")
-    out = cli("conform", "poe", "mdh", *FAST, "--json", tmp_path / "r.json",
-              "--junitxml", tmp_path / "j.xml", "--markdown", md, "--plot", tmp_path / "p.png")
+    out = _invoke("conform", "poe", "mdh", *FAST, "--workers", "2", "--json", folder / "r.json",
+                  "--junitxml", folder / "j.xml", "--markdown", md, "--plot", folder / "p.png")
+    return out, folder
+
+
+def test_scores_and_reports(cli, two_models, tmp_path):
+    out, folder = two_models
     assert out.exit_code == 0, out.output
     assert "conformance, side by side" in out.stdout
-    doc = json.loads((tmp_path / "r.json").read_text())
+    doc = json.loads((folder / "r.json").read_text())
     assert doc["schema"] == "kinmodels.conformance.report" and doc["schema_version"] == 1
     scores = {m["model"]: m for m in doc["models"]}
     assert scores["poe"]["overall"] == 1.0
     assert set(scores["mdh"]["properties"]) == {"completeness", "equivalence", "proportionality"}
-    suite, _ = _junit_cases(tmp_path / "j.xml")
+    suite, _ = _junit_cases(folder / "j.xml")
     assert int(suite.get("tests")) == 6 and int(suite.get("failures")) == 0
-    text = md.read_text()
+    text = (folder / "conformance.md").read_text()
     assert text.startswith("# Notes kept by hand") and "must survive" in text
     assert "| `poe` | 100% | 100% | 100% | 100% |" in text
-    assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"
-    again = cli("conform", "poe", *FAST, "--markdown", md)
+    assert (folder / "p.png").read_bytes()[:4] == b"\x89PNG"
+    # a second run updates its own copy of that file: its section once, the notes kept
+    md = tmp_path / "conformance.md"
+    md.write_text(text)
+    again = cli("conform", "poe", *FAST, "--property", "completeness", "--markdown", md)
     assert again.exit_code == 0 and md.read_text().count("conform --all --markdown: start") == 1
     assert "must survive" in md.read_text()
 
 
-def test_fail_under_and_requirements_exit_1_and_junit_agrees(cli, tmp_path):
-    props = ("--property", "proportionality", "--property", "equivalence")
-    out = cli("conform", "dh", "--samples", "2", "--family", "special", *props,
-              "--fail-under", "0.99", "--junitxml", tmp_path / "j.xml")
+@pytest.fixture(scope="module")
+def dh_special(tmp_path_factory):
+    """:data:`DH_SPECIAL` on one worker, and on two under ``--fail-under 0.99`` (a gate
+    decides the exit code and the JUnit's failures, never a measurement): both results and
+    their folder (r1.json, k.xml; r2.json, j.xml), read by the tests."""
+    folder = tmp_path_factory.mktemp("dh_special")
+    ungated = _invoke(*DH_SPECIAL, "--workers", "1", "--json", folder / "r1.json",
+                      "--junitxml", folder / "k.xml")
+    gated = _invoke(*DH_SPECIAL, "--workers", "2", "--fail-under", "0.99", "--json",
+                    folder / "r2.json", "--junitxml", folder / "j.xml")
+    return ungated, gated, folder
+
+
+def test_fail_under_and_requirements_exit_1_and_junit_agrees(cli, dh_special):
+    ungated, out, folder = dh_special
     assert out.exit_code == 1
     assert "below requirement" in out.stdout and "dh: overall score" in out.stdout
-    suite, cases = _junit_cases(tmp_path / "j.xml")
+    suite, cases = _junit_cases(folder / "j.xml")
     failed = {name for (_, name), c in cases.items() if c.find("failure") is not None}
     # the cells short of a full score are the ones the gate fails, and only those
     short = {name for (_, name), c in cases.items()
              if float(c.find("properties/property[@name='score']").get("value")) < 1}
     assert failed == short and failed and int(suite.get("failures")) == len(failed)
     # without a gate the same run exits 0 and fails no testcase
-    ungated = cli("conform", "dh", "--samples", "2", "--family", "special", *props,
-                  "--junitxml", tmp_path / "k.xml")
     assert ungated.exit_code == 0
-    suite, cases = _junit_cases(tmp_path / "k.xml")
+    suite, cases = _junit_cases(folder / "k.xml")
     assert int(suite.get("failures")) == 0
     case = next(c for c in cases.values() if "failing geometry" in c.find("system-out").text)
     # no chain file was saved: the replay says how to get one, never a literal FILE
@@ -68,7 +101,8 @@ def test_fail_under_and_requirements_exit_1_and_junit_agrees(cli, tmp_path):
             "DIR/dh--proportionality--special.json, then run kinmodels conform dh --chain "
             "DIR/dh--proportionality--special.json --property proportionality") in text
     assert " FILE" not in text
-    req = cli("conform", "poe", *FAST, "--require", "completeness=1")
+    req = cli("conform", "poe", *FAST, "--property", "completeness", "--require",
+              "completeness=1")
     assert req.exit_code == 0
 
 
@@ -114,7 +148,7 @@ def test_an_interrupt_at_import_is_neither_a_pass_nor_a_failed_gate(cli, fixture
 def test_a_file_named_like_a_model_does_not_shadow_it(cli, tmp_path, monkeypatch):
     (tmp_path / "poe").write_text("this is not a plugin\n")
     monkeypatch.chdir(tmp_path)
-    out = cli("conform", "poe", *FAST)
+    out = cli("conform", "poe", *FAST, "--property", "completeness")
     assert out.exit_code == 0, out.output
     assert "poe (lower-pair): overall 100%" in out.stdout
 
@@ -140,22 +174,20 @@ def test_incomplete_and_redundant_fixture_models(cli, fixtures_dir, tmp_path):
     assert redundant["rank_pose"] == 30 and len(redundant["redundant"]) == 7
 
 
-def test_workers_measure_every_cell_once(cli, tmp_path):
-    out = cli("conform", "poe", "cpc", *FAST, "--workers", "2", "--json", tmp_path / "r.json")
+def test_workers_measure_every_cell_once(two_models):
+    out, folder = two_models
     assert out.exit_code == 0, out.output
-    doc = json.loads((tmp_path / "r.json").read_text())
+    doc = json.loads((folder / "r.json").read_text())
     cells = [(m["model"], c["property"]) for m in doc["models"] for c in m["cells"]]
-    assert sorted(cells) == sorted((m, p) for m in ("poe", "cpc")
+    assert sorted(cells) == sorted((m, p) for m in ("poe", "mdh")
                                    for p in ("completeness", "equivalence", "proportionality"))
 
 
-def test_runs_are_deterministic_whatever_the_workers(cli, tmp_path):
-    for k, workers in ((1, "1"), (2, "2")):
-        out = cli("conform", "dh", "--samples", "3", "--family", "special", "--property",
-                  "proportionality", "--property", "completeness", "--workers", workers,
-                  "--json", tmp_path / f"r{k}.json")
-        assert out.exit_code == 0, out.output
-    first, second = (json.loads((tmp_path / f"r{k}.json").read_text()) for k in (1, 2))
+def test_runs_are_deterministic_whatever_the_workers(dh_special):
+    one, two, folder = dh_special  # one worker, then two (and a gate, which measures nothing)
+    assert one.exit_code == 0, one.output
+    assert two.exit_code == 1 and "below requirement" in two.stdout, two.output
+    first, second = (json.loads((folder / f"r{k}.json").read_text()) for k in (1, 2))
     assert first["models"] == second["models"]  # counterexamples included
     assert any(c["counterexample"] for c in first["models"][0]["cells"])
 
@@ -178,7 +210,7 @@ def test_higher_pair_model_reports_its_category_and_dependence(cli, tmp_path):
 
 def test_a_family_the_structure_cannot_draw_is_not_applicable(cli, tmp_path):
     out = cli("conform", "poe", "--structure", "R", "--samples", "2", "--family", "generic",
-              "--family", "special", "--json", tmp_path / "r.json")
+              "--family", "special", "--property", "completeness", "--json", tmp_path / "r.json")
     assert out.exit_code == 0, out.output
     (model,) = json.loads((tmp_path / "r.json").read_text())["models"]
     special = [c for c in model["cells"] if c["family"] == "special"]
@@ -312,11 +344,12 @@ def test_progress_knows_its_total_on_a_terminal():
 
     buffer = io.StringIO()
     console = Console(file=buffer, force_terminal=True, width=150)
-    code = conform(ConformRequest(targets=["poe"], samples=2, families=["generic", "special"]),
-                   console)
+    code = conform(ConformRequest(targets=["poe"], samples=2, families=["generic", "special"],
+                                  properties=["completeness"]), console)
     assert code == 0
-    text = buffer.getvalue()
-    assert "0/6" in text and "6/6" in text and "None" not in text and "left" in text
+    text = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", buffer.getvalue())  # the terminal's colours
+    # (the bar's count, named: the table's scores read "2/2" as well)
+    assert "0/2 cells" in text and "2/2 cells" in text and "None" not in text and "left" in text
 
 
 def test_conform_needs_neither_pytest_nor_xdist():

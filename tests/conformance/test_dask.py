@@ -11,8 +11,10 @@ distributed = pytest.importorskip("distributed")
 
 
 def _request(path, **settings):
+    # a cell per model, one per Dask worker: poe's holds, mdh's fails (1 of 2 special
+    # geometries), so a shrunk counterexample travels back too
     return ConformRequest(targets=["poe", "mdh"], samples=2, families=["special"],
-                          properties=["completeness", "proportionality"], json_path=str(path),
+                          properties=["completeness"], json_path=str(path),
                           argv=["kinmodels", "conform", "poe", "mdh"], **settings)
 
 
@@ -29,14 +31,14 @@ def test_a_dask_sweep_gives_the_same_report(tmp_path):
     dates = [doc["provenance"].pop("date") for doc in (local, remote)]
     assert all(d.endswith("Z") for d in dates)
     assert remote == local
-    assert len(remote["models"][0]["cells"]) == 2
+    assert [len(m["cells"]) for m in remote["models"]] == [1, 1]
     assert any(c["counterexample"] for m in remote["models"] for c in m["cells"])
 
 
 def test_an_unreachable_scheduler_is_an_error_naming_it(tmp_path, monkeypatch):
     from kinmodels.conformance import pool
 
-    monkeypatch.setattr(pool, "SCHEDULER_TIMEOUT", 0.5)
+    monkeypatch.setattr(pool, "SCHEDULER_TIMEOUT", 0.2)  # port 1 refuses at once: no wait
     with pytest.raises(pool.SchedulerError, match="cannot reach a Dask scheduler"):
         conform(_request(tmp_path / "r.json", scheduler="tcp://127.0.0.1:1"),
                 Console(file=io.StringIO()))

@@ -17,6 +17,10 @@ from kinmodels.conformance.strategies import FAMILIES
 SAMPLES, SEED, FAIL_UNDER = "2", "3", "0.9"
 #: A family MDH passes and one where its d runs off (nearly parallel axes): both verdicts.
 DOOR_FAMILIES = ("generic", "near-parallel")
+#: Proportionality, failed on the nearly parallel axes, and equivalence, held on both: each
+#: verdict from the door and from the command (completeness would add a second failing
+#: cell, shrunk twice, with nothing new to compare).
+DOOR_PROPERTIES = ("proportionality", "equivalence")
 _DOOR_CASE = re.compile(r"test_(\w+)\[(.+)-(" + "|".join(map(re.escape, FAMILIES)) + r")\]$")
 
 
@@ -47,8 +51,9 @@ def _door_verdicts(path):
 def test_the_door_fails_the_cells_the_cli_fails(cli, pytester, tmp_path):
     gate = ("--fail-under", FAIL_UNDER)
     families = [a for f in DOOR_FAMILIES for a in ("--family", f)]
+    properties = [a for p in DOOR_PROPERTIES for a in ("--property", p)]
     out = cli("conform", "mdh", "--samples", SAMPLES, "--seed", SEED, *gate, *families,
-              "--junitxml", tmp_path / "cli.xml", "--json", tmp_path / "cli.json")
+              *properties, "--junitxml", tmp_path / "cli.xml", "--json", tmp_path / "cli.json")
     assert out.exit_code == 1, out.output  # below the gate
     cli_suite, cli_verdicts = _cli_verdicts(tmp_path / "cli.xml")
 
@@ -57,17 +62,19 @@ def test_the_door_fails_the_cells_the_cli_fails(cli, pytester, tmp_path):
                                 "--kinmodels-samples", SAMPLES, "--kinmodels-seed", SEED,
                                 "--kinmodels-fail-under", FAIL_UNDER, f"--junitxml={door_xml}",
                                 *[a.replace("--family", "--kinmodels-family") for a in families],
+                                "-k", " or ".join(DOOR_PROPERTIES),
                                 "--kinmodels-report", str(cells), "-p", "no:cacheprovider")
     assert result.ret == pytest.ExitCode.TESTS_FAILED
     door_suite, door_verdicts = _door_verdicts(door_xml)
 
     # every cell, and the same verdict on each
-    assert len(cli_verdicts) == 3 * len(DOOR_FAMILIES)
+    assert len(cli_verdicts) == len(DOOR_PROPERTIES) * len(DOOR_FAMILIES)
     assert door_verdicts == cli_verdicts
     failed = sum(cli_verdicts.values())
     assert failed > 0
     assert int(door_suite.get("failures")) == int(cli_suite.get("failures")) == failed
-    result.assert_outcomes(failed=failed, passed=len(cli_verdicts) - failed)
+    result.assert_outcomes(failed=failed, passed=len(cli_verdicts) - failed,
+                           deselected=(3 - len(DOOR_PROPERTIES)) * len(DOOR_FAMILIES))
     # the same scores behind them
     cli_cells = {(c["model"], c["property"], c["family"]): c["fraction"] for m in
                  json.loads((tmp_path / "cli.json").read_text())["models"] for c in m["cells"]}

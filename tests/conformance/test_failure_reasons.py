@@ -13,6 +13,7 @@ from kinmodels.conformance import strategies as ks
 from kinmodels.conformance.completeness import check_completeness
 from kinmodels.conformance.equivalence import EQUIVALENCE_TOL, check_equivalence
 from kinmodels.conformance.proportionality import check_proportionality
+from kinmodels.conformance.results import Measurement
 from kinmodels.conformance.sample import measure_family
 
 
@@ -24,9 +25,17 @@ def dh(registry):
 def first_failing(strategy, check, seed=0, tries=30):
     """The first drawn geometry that ``check`` fails, with its measurement (drawn through the
     harness's own sampling, so the same geometries whatever modules are loaded)."""
-    run = measure_family(lambda case, rng: check(case), strategy, count=tries, seed=seed,
-                         shrink_evaluations=0)
-    found = [(case, m) for case, m in run.measured if not m.passed]
+    found = []
+
+    def until_found(case, rng):  # the draws after the first failure need no check
+        if found:
+            return Measurement(True, 0.0, 0.0, "")
+        m = check(case)
+        if not m.passed:
+            found.append((case, m))
+        return m
+
+    measure_family(until_found, strategy, count=tries, seed=seed, shrink_evaluations=0)
     assert found, "no failing geometry drawn"
     return found[0]
 

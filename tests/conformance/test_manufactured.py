@@ -34,7 +34,9 @@ def test_manufactured_copies_break_every_designed_relation(registry, robot, seed
     keep two parallel axes exactly parallel: PUMA and UR5 axes 2 and 3 in 2 of 20 copies."""
     cases = []
 
-    @settings(max_examples=20, database=None, deadline=None)
+    # 12 seeds of 10 copies: 120 copies of each robot, all of which a regression to the rate
+    # once seen (a copy in ten keeping a relation) would pass with probability 0.9**120 < 1e-5
+    @settings(max_examples=10, database=None, deadline=None)
     @hypothesis_seed(seed)
     @given(ks.catalogue_cases(robots=robot, registry=registry))
     def draw(case):

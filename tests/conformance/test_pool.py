@@ -9,9 +9,10 @@ import pytest
 from kinmodels.conformance import cells, pool
 from kinmodels.conformance.conform import ConformRequest, conform, workers_for
 
-#: A check limit short enough for a fast test and long enough for a POE check on 2 samples of
-#: a generic chain (milliseconds) on a loaded machine.
-SHORT_TIMEOUT = 1.0
+#: A check limit short enough for a fast test and long enough for a POE check of a generic
+#: chain: some 20 ms, its whole cell (fork included) under 0.1 s; 0.5 s is eight times such a
+#: check made 3x slower on a loaded machine.
+SHORT_TIMEOUT = 0.5
 
 PLUGIN = textwrap.dedent('''
     import ctypes, os, signal, sys, time
@@ -111,7 +112,7 @@ def test_a_hung_check_times_out_charged_to_the_model(plugin, tmp_path):
 
 
 def test_a_check_deaf_to_the_alarm_is_killed(plugin, tmp_path, monkeypatch):
-    monkeypatch.setattr(pool, "KILL_GRACE", 0.5)
+    monkeypatch.setattr(pool, "KILL_GRACE", 0.1)  # its alarm is blocked: nothing to unwind
     code, models = _run(plugin, tmp_path, "hangs-deaf", check_timeout=SHORT_TIMEOUT)
     assert code == 0  # no gate: a verdict of 0, not an error
     (cell,) = models["hangs-deaf"]["cells"]

@@ -34,7 +34,11 @@ PAIR_LENGTH = (0.5, 6.0)
 #: most ||delta||^2 / 2. A coefficient of 1 bounds it with a factor of two.
 SECOND_ORDER = 1.0
 
-FAST = settings(max_examples=60, deadline=None)
+#: Draws per case: the invariants checked hold exactly for every draw. The branches of a
+#: construction are pinned by the cases' parameters (an offset or none, a structure, each
+#: length and relation) or taken by a third of the draws or more (a prismatic pair,
+#: antiparallel axes), which 30 draws all miss with probability below 1e-5.
+FAST = settings(max_examples=30, deadline=None)
 
 
 def line_angle(u1, u2):
