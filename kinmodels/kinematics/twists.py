@@ -122,6 +122,14 @@ def factor_product(factors):
     return acc, np.concatenate(rows, axis=0) if rows else np.zeros((0, 6))
 
 
+#: From this many readings :func:`link_pose_jacobian` works link by link, each link's
+#: parameters only; below it, one product of all frames by all twists (the per-link loop's
+#: Python steps cost more than the product there). Measured on the PUMA 560's MDH Jacobian:
+#: 8 readings 0.24 ms one product, 0.52 ms link by link; 500 1.4 and 2.2 ms; 8192 30-54 and
+#: 17-33 ms (a loaded 2-core machine).
+BY_LINK_FROM = 2048
+
+
 def link_pose_jacobian(consts, kinds: str, q: np.ndarray, derivatives, k: int,
                        signs=None) -> np.ndarray:
     """Tool pose derivatives ``(N, 6, k)``: rows ``(dp_tool, w)`` in the base frame.
@@ -131,8 +139,11 @@ def link_pose_jacobian(consts, kinds: str, q: np.ndarray, derivatives, k: int,
 
     A left twist ``(v, w)`` of ``M_i``, seen from ``G_i = (R_i, o_i)``, moves the tool point by
     ``R_i v + (o_i - p_T) x R_i w`` and turns it at ``R_i w``; a parameter moving several
-    constants gets the sum of their contributions. Computed link by link for the parameters
-    of each, configurations last (contiguous), then laid out ``(N, 6, k)`` once.
+    constants gets the sum of their contributions. Summed over links, both are one matrix
+    product: the frames side by side, ``[R_0 .. R_n, hat(o_0 - p_T) R_0 .. hat(o_n - p_T)
+    R_n]`` ``(N * 3, 6 (n + 1))``, times the twists stacked by link, each in the column of its
+    parameter; from :data:`BY_LINK_FROM` readings the same sums link by link, configurations
+    last (contiguous), laid out ``(N, 6, k)`` once.
     """
     nconf, nl = q.shape[0], len(derivatives)
     # frames G_0 (the base) .. G_n, configurations last: (n + 1, 3, 3, N); levers o_i - p_T
@@ -143,6 +154,7 @@ def link_pose_jacobian(consts, kinds: str, q: np.ndarray, derivatives, k: int,
     tool = link_product(np.asarray(consts, dtype=float), kinds, q, signs=signs,
                         frames=(rot[1:], lever[1:]))
     lever -= tool[:, :3, 3].T
+    # (link, parameter) pairs are unique (indices are unique within a link)
     links = np.repeat(np.arange(nl), [len(i) for i, _ in derivatives])
     idx = np.concatenate([np.asarray(i, dtype=int) for i, _ in derivatives])
     tw = np.concatenate([np.asarray(t, dtype=float).reshape(-1, 6) for _, t in derivatives])
@@ -153,8 +165,35 @@ def link_pose_jacobian(consts, kinds: str, q: np.ndarray, derivatives, k: int,
         raise ModelContractError(f"each link needs unique parameter indices in [0, {k})")
     if tw.shape != (idx.size, 6):
         raise ModelContractError(f"{tw.shape[0]} twists for {idx.size} parameter indices")
-    out = np.zeros((6, k, nconf))
-    for link in range(nl):
+    if nconf >= BY_LINK_FROM:
+        return _by_link(rot, lever, links, idx, tw, k)
+    lin, ang = np.zeros((nl, 3, k)), np.zeros((nl, 3, k))
+    lin[links, :, idx] = tw[:, :3]
+    ang[links, :, idx] = tw[:, 3:]
+    # [R_i, hat(o_i - p_T) R_i] side by side: (N * 3, 2 * 3 (n + 1)), row (n, i), column
+    # (part, l, j); hat(o - p) R column by column: (o - p) x R[:, j]
+    side = np.empty((nconf, 3, 2, nl, 3))
+    side[:, :, 0] = rot.transpose(3, 1, 0, 2)
+    o0, o1, o2 = lever[:, 0, None], lever[:, 1, None], lever[:, 2, None]
+    hor = np.empty_like(rot)
+    hor[:, 0] = o1 * rot[:, 2] - o2 * rot[:, 1]
+    hor[:, 1] = o2 * rot[:, 0] - o0 * rot[:, 2]
+    hor[:, 2] = o0 * rot[:, 1] - o1 * rot[:, 0]
+    side[:, :, 1] = hor.transpose(3, 1, 0, 2)
+    side = side.reshape(nconf * 3, 6 * nl)
+    lin, ang = lin.reshape(nl * 3, k), ang.reshape(nl * 3, k)
+    jac = np.empty((nconf, 6, k))
+    jac[:, :3] = (side @ np.concatenate([lin, ang])).reshape(nconf, 3, k)
+    jac[:, 3:] = (side[:, :3 * nl] @ ang).reshape(nconf, 3, k)
+    return jac
+
+
+def _by_link(rot, lever, links, idx, tw, k) -> np.ndarray:
+    """:func:`link_pose_jacobian`'s sums link by link: ``(N, 6, k)`` from the frames ``rot``
+    ``(n + 1, 3, 3, N)``, the levers ``(n + 1, 3, N)`` and each pair's link, parameter index
+    and twist."""
+    out = np.zeros((6, k, rot.shape[-1]))
+    for link in range(len(rot)):
         mine = links == link
         if not mine.any():
             continue

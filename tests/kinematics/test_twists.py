@@ -146,3 +146,21 @@ def test_a_link_derivative_repeating_an_index_is_a_contract_error():
         link_pose_jacobian(consts, "R", np.zeros((3, 1)), [(np.array([0, 5]), twist),
                                                              (np.zeros(0, int), np.zeros((0, 6)))],
                            2)
+
+
+@pytest.mark.parametrize("model_name", ["mdh", "hayati", "cpc"])
+def test_the_link_by_link_jacobian_is_the_one_product(registry, model_name, monkeypatch):
+    """Many readings take the link-by-link sums (twists.BY_LINK_FROM), few the one product of
+    all frames by all twists: the same derivatives to round-off of the same products."""
+    from kinmodels.kinematics import twists
+
+    model = registry.model(model_name)
+    chain = registry.robot("puma560").chain()
+    structure = model.structure_for(chain)
+    params = model.from_screw(chain)
+    q = np.random.default_rng(3).uniform(-np.pi, np.pi, size=(40, chain.n))
+    product = model.pose_jacobian(params, q, structure)
+    monkeypatch.setattr(twists, "BY_LINK_FROM", 1)
+    by_link = model.pose_jacobian(params, q, structure)
+    scale = np.max(np.abs(product))
+    np.testing.assert_allclose(by_link, product, rtol=0, atol=EXACT_RTOL * scale)
