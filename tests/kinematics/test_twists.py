@@ -1,6 +1,7 @@
-"""kinmodels/kinematics/twists.py and the frames of kinmodels/kinematics/serial.py: the SE(3) left Jacobian and the
-pose Jacobian of a chain whose joints carry corrections on the left of their motions, against
-complex step through the product itself."""
+"""kinmodels/kinematics/twists.py and the frames of kinmodels/kinematics/serial.py: the SE(3)
+left Jacobian and the pose Jacobian of a chain whose joints carry corrections on the left of
+their motions, against complex step through the product itself; the pose Jacobian of many
+readings, link by link, against the one product of few."""
 
 import numpy as np
 import pytest
