@@ -40,10 +40,11 @@ def puma_points(registry):
     return robot, sim.measurements
 
 
-def _fit(registry, robot, meas, loss="linear"):
+def _fit(registry, robot, meas, loss="linear", **options):
     return calibrate(CalibrationProblem.from_measurements(
         registry.model("mdh"), resolve_nominal(robot), meas,
-        FitOptions(sigma_position=SIGMA, markers={"t": [0.05, 0.0, 0.1]}, loss=loss)))
+        FitOptions(sigma_position=SIGMA, markers={"t": [0.05, 0.0, 0.1]}, loss=loss,
+                   **options)))
 
 
 def _same(a, b):
@@ -111,9 +112,10 @@ def test_a_tall_jacobian_reduced_to_its_r_factor_steps_and_chooses_alike(
     monkeypatch.setattr(trust_region, "TALL_RATIO", 2)  # the solver's step and the choice
     monkeypatch.setattr(trust_region, "TALL_MIN_ROWS", 0)
     monkeypatch.setattr(tall, "BLOCK_READINGS", block)  # one block, or two
-    if forked:  # the second block computed by a forked child, at every pass
+    if forked:  # the second block computed by a forked child, at every pass (a fork each:
+        # the lower levels' fits, which change nothing of the model's, are left out)
         monkeypatch.setattr(tall, "PARALLEL_ROWS", 0)
-    reduced = _fit(registry, robot, meas, loss)
+    reduced = _fit(registry, robot, meas, loss, baselines=not forked)
     _same(plain, reduced)
     assert reduced.nfev == plain.nfev
     np.testing.assert_allclose([e.std for e in reduced.estimates],
