@@ -55,7 +55,7 @@ class ReadingKind(abc.ABC):
     #: holds the robot's size (:mod:`.constraints`) and runs no pilot restart.
     scale_free: ClassVar[bool] = False
     #: Whether :meth:`jacobian` reads the rotation rates ``w``: a kind of positions alone sets
-    #: False and is given ``w=None``, sparing a third of the work of each Jacobian.
+    #: False and is given ``w=None``: the rates are then not computed.
     rotation_rates: ClassVar[bool] = True
 
     def prepare(self, meas, p: np.ndarray, rot: np.ndarray) -> "ReadingKind":
