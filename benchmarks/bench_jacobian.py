@@ -18,7 +18,7 @@ coefficients drawn at 1e-3 so that the corrections are not the identity). It sto
 and the complex-step Jacobians differ beyond 1e-12 (relative to max(1, max |J|)).
 
 Then the SVD of a 300 x 36 matrix (a Jacobian's size) with the BLAS threads the machine
-gives against one thread (``kinmodels.calibration.identification.single_threaded``).
+gives against one thread (``kinmodels.calibration.blas.single_threaded``).
 """
 
 from __future__ import annotations
@@ -29,11 +29,11 @@ import numpy as np
 import threadpoolctl
 from _timing import best_time, best_times_interleaved
 
+from kinmodels.calibration.blas import single_threaded
 from kinmodels.calibration.identification import (
     identification_jacobian,
     length_scales,
     pose_rows,
-    single_threaded,
 )
 from kinmodels.model.registry import load_registry
 

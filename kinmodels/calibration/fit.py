@@ -18,7 +18,7 @@ import numpy as np
 
 from kinmodels.calibration import stages
 from kinmodels.calibration.diagnosis import diagnose, verdicts
-from kinmodels.calibration.identification import single_threaded
+from kinmodels.calibration.blas import single_threaded
 from kinmodels.calibration.layout import calibrated_chain
 from kinmodels.calibration.options import LOSSES, MAX_NFEV, FitOptions
 from kinmodels.calibration.result import (

@@ -20,17 +20,17 @@ by moving the parameters, so that no unit choice moves them) are
 :mod:`kinmodels.calibration.rank`'s.
 
 Small dense linear algebra (SVD, QR of a few hundred rows) runs single-threaded: on 2 cores a
-threaded BLAS spends far more time starting threads than computing (:func:`single_threaded`).
+threaded BLAS spends far more time starting threads than computing
+(:func:`~.blas.single_threaded`).
 """
 
 from __future__ import annotations
 
-import contextlib
-import sys
 from typing import NamedTuple
 
 import numpy as np
 
+from kinmodels.calibration.blas import single_threaded
 from kinmodels.calibration.tall import TallJacobian
 from kinmodels.calibration.trust_region import is_tall
 from kinmodels.errors import ParameterError
@@ -64,23 +64,6 @@ CENTRAL_STEP = 1e-3
 #: differences within this fraction of the latter's norm. Central differences err by ~h^2
 #: + eps/h ~ 1e-10 relative at h = 1e-6; a model that mishandles complex input misses by O(1).
 COMPLEX_CHECK_RTOL = 1e-6
-
-_CONTROLLERS: dict = {}
-
-
-def single_threaded():
-    """Context manager limiting BLAS/LAPACK to one thread (threadpoolctl): numpy's, and
-    scipy's once a command has loaded it (its wheels carry their own OpenBLAS, which a
-    controller made before it was loaded would not see)."""
-    try:
-        import threadpoolctl
-    except ImportError:  # pragma: no cover - threadpoolctl is a dependency
-        return contextlib.nullcontext()
-    key = "scipy.linalg" in sys.modules
-    if key not in _CONTROLLERS:
-        _CONTROLLERS[key] = threadpoolctl.ThreadpoolController()
-    return _CONTROLLERS[key].limit(limits=1, user_api="blas")
-
 
 class JacobianChoice(NamedTuple):
     """How an identification Jacobian was computed: ``method`` is ``"analytic"``,

@@ -26,12 +26,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kinmodels.calibration.blas import single_threaded
 from kinmodels.calibration.identification import (
     identification_jacobian,
     independent_columns,
     length_scales,
     numerical_rank,
-    single_threaded,
 )
 from kinmodels.calibration.observability import (
     INDEX_NAMES,
