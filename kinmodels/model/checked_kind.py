@@ -20,7 +20,8 @@ class CheckedKind:
         self.kind = kind
         for attribute in ("name", "rows", "row_units", "orientation", "columns", "scale_free"):
             setattr(self, attribute, getattr(kind, attribute))
-        self.rotation_rates = bool(getattr(kind, "rotation_rates", True))  # unsaid: given them
+        # a kind that does not say whether its jacobian reads the rotation rates is given them
+        self.rotation_rates = bool(getattr(kind, "rotation_rates", True))
 
     def _call(self, method: str, *args, convert=None):
         def run():
