@@ -145,3 +145,30 @@ def test_a_third_party_reading_kind_is_a_plugin(registry, fixtures_dir, tmp_path
     bare = CliRunner().invoke(main, ["calibrate", "cpc", "--robot", "puma560",
                                      "--measurements", str(path)])
     assert bare.exit_code == 2 and "unknown column 'range'" in bare.output
+
+
+def test_a_kind_of_positions_alone_is_spared_the_rotation_rates(registry, monkeypatch):
+    """Point readings' Jacobian needs no rotation rates (ReadingKind.rotation_rates): it is the
+    same computed without them; a third-party kind that does not say is given them."""
+    from kinmodels.calibration import CalibrationProblem, FitOptions
+    from kinmodels.model.checked_kind import CheckedKind
+    from kinmodels.robots import resolve_nominal
+
+    robot = registry.robot("puma560")
+    sim = simulate(robot.chain(), count=30, test_count=0, position_noise=SIGMA, kind="point",
+                   markers={"1": [0.05, 0, 0.1]}, seed=2, limits=robot.joint_limits())
+    setup = CalibrationProblem.from_measurements(
+        registry.model("mdh"), resolve_nominal(robot), sim.measurements,
+        FitOptions(sigma_position=SIGMA, markers={"1": [0.05, 0, 0.1]}))
+    problem = setup.train_problem
+    assert problem.kind.rotation_rates is False
+    spared, _ = problem.jacobian(setup.x0)
+    monkeypatch.setattr(problem.kind, "rotation_rates", True)  # the rates computed, unread
+    given, _ = problem.jacobian(setup.x0)
+    np.testing.assert_array_equal(spared, given)
+
+    class Silent:
+        name, rows, row_units, orientation, columns, scale_free = "s", ("d",), ("m",), False, \
+            {}, False
+
+    assert CheckedKind(Silent()).rotation_rates is True
