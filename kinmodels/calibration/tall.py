@@ -49,10 +49,6 @@ class RowBlocks:
     def rows(self) -> int:
         return int(sum(self.sizes))
 
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self.rows, self.columns
-
     def starts(self) -> np.ndarray:
         """The first row of each block ``(blocks,)``."""
         return np.concatenate([[0], np.cumsum(self.sizes)[:-1]]).astype(int)
@@ -123,10 +119,6 @@ class TallJacobian:
 
     r: np.ndarray
     blocks: RowBlocks
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self.blocks.shape
 
     @classmethod
     def of(cls, blocks: RowBlocks) -> "TallJacobian":

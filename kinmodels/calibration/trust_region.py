@@ -159,6 +159,10 @@ def _model(jac, f, loss, f_scale, where: str) -> _Model:
     """The Gauss-Newton model of ``jac`` (``(m, n)``, or :class:`~.tall.RowBlocks`) and the
     residuals ``f`` ``(m,)`` under ``loss``."""
     w, fw = _row_weights(f, loss, f_scale)
+    if not isinstance(jac, RowBlocks):
+        jac = np.asarray(jac, dtype=float)
+        if jac.ndim == 2 and is_tall(*jac.shape):  # reduced as one block
+            jac = RowBlocks(jac.shape[1], (jac.shape[0],), lambda i, whole=jac: whole)
     if isinstance(jac, RowBlocks):
         n = jac.columns
         r = stacked_r(jac, fw, w, where)
@@ -167,14 +171,8 @@ def _model(jac, f, loss, f_scale, where: str) -> _Model:
     jw = _finite_jacobian(jac, where)
     if w is not None:
         jw = jw * w[:, None]
-    m, n = jw.shape
-    g = jw.T @ fw
-    if not is_tall(m, n):
-        u, s, vt = np.linalg.svd(jw, full_matrices=False)
-        return _Model(g, s, vt.T, u.T @ fw, False, m, jw)
-    r = np.linalg.qr(np.column_stack([jw, fw]), mode="r")
-    u, s, vt = np.linalg.svd(r[:n, :n])
-    return _Model(g, s, vt.T, u.T @ r[:n, n], True, m, None)
+    u, s, vt = np.linalg.svd(jw, full_matrices=False)
+    return _Model(jw.T @ fw, s, vt.T, u.T @ fw, False, jw.shape[0], jw)
 
 
 def _subproblem(uf, s, v, radius, alpha, rows):
