@@ -197,10 +197,12 @@ def identification_jacobian(model, params, q, structure, *, length: float = 1.0,
     q = np.array(q, dtype=float, ndmin=2)
     scales = length_scales(model, structure, length)
     jac, choice = _raw_columns(model, params, q, structure, method, scales)
-    # one pass that also copies: the model's array is never scaled in place
+    # scaled in place: the array is this call's own (the facade returns a copy of the
+    # model's, CheckedModel.pose_jacobian; the differences are stacked here), so the model's
+    # array is never changed, and the largest array of a fit is not copied once more
     factor = np.empty((6, params.size))
     factor[:3], factor[3:] = scales / length, scales
-    jac = jac * factor
+    jac *= factor
     if measurement == "position":
         jac = jac[:, :3]
     jac = jac.reshape(-1, params.size)

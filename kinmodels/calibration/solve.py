@@ -17,7 +17,7 @@ from kinmodels.calibration.rank import (
     perturbed_parameters,
     round_off_columns,
 )
-from kinmodels.calibration.tall import RowBlocks, TallJacobian
+from kinmodels.calibration.tall import RowBlocks, TallJacobian, stacked_r, stacked_values
 from kinmodels.calibration.trust_region import is_tall, least_squares
 
 #: Termination tolerance of the least-squares solver on the relative change of the cost and
@@ -35,7 +35,10 @@ SIGNIFICANCE = 1e-3
 #: axes takes ~60 steps; a few thousand readings already bring the start within a few steps
 #: of the minimum of all of them, which the fit then reaches from there (the same minimum:
 #: only the path to it differs). Measured with benchmarks/bench_scale.py (PUMA, mdh): 10^4
-#: readings 5.0 s from the nominal, 3.4 s from 2000 of them; 10^5 97 s, 26 s from 5000.
+#: readings 5.0 s from the nominal, 3.4 s from 2000 of them; 10^5 97 s, 26 s from 5000. A
+#: larger start does not shorten the fit of all readings: from a tenth of 10^5 readings it
+#: took the same two to four Jacobians of all of them as from 5000 (the steps after the first
+#: are those of the valley's curvature, at any start).
 COARSE_READINGS = 5000
 COARSE_FROM = 4000
 
@@ -58,7 +61,12 @@ class Objective:
 
     def fun(self, z):
         x = self.full(z)
-        res = self.problem.residuals(x)
+        if is_tall(self.rows, self.problem.size):  # block by block, as the Jacobian
+            blocks = self.problem.reading_blocks()
+            res = stacked_values(self.problem.block_equations(),
+                                 lambda i: blocks[i].residuals(x))
+        else:
+            res = self.problem.residuals(x)
         return np.concatenate([res, self.extra.values(x)]) if self.extra.count else res
 
     @property
@@ -91,11 +99,22 @@ class Objective:
         (:class:`~.tall.TallJacobian`), unless ``whole``."""
         columns = self.columns if columns is None else columns
         if not whole and is_tall(self.rows, self.problem.size):
-            return TallJacobian.of(self._blocks(x, columns))
+            return _tall_of(self._blocks(x, columns), self._nonzero(x, columns))
         jac, method = self.problem.jacobian(x, columns)
         if method != "none":
             self.method = method
         return np.vstack([jac, self.extra.jacobian(x)]) if self.extra.count else jac
+
+    def _nonzero(self, x, columns):
+        """The columns :meth:`full_jacobian` may fill at ``x`` when ``columns`` are asked for
+        (``None``: all): those, the kind's own (computed whether asked for or not) and those
+        of the prior and constraint rows."""
+        if columns is None:
+            return None
+        out = set(columns) | set(range(self.problem.shared, self.problem.size))
+        if self.extra.count:
+            out |= set(np.flatnonzero(np.any(self.extra.jacobian(x) != 0, axis=0)).tolist())
+        return sorted(out)
 
     def jac(self, z):
         """The Jacobian of :meth:`fun` ``(rows, chosen)``: the chosen unknowns' columns,
@@ -111,6 +130,21 @@ class Objective:
         """The same objective on other readings."""
         return Objective(self.problem.with_readings(meas), self.x0, self.chosen, self.scales,
                          self.extra, self.columns)
+
+
+def _tall_of(blocks: RowBlocks, columns) -> TallJacobian:
+    """The :class:`~.tall.TallJacobian` of ``blocks`` whose columns not in ``columns`` (all
+    if ``None``) are zero: the R factor of the others alone, in their columns of an
+    ``(n, n)`` one (``R^T R = J^T J`` all the same; nothing needs R triangular), so a fit of
+    the frames alone factors their few columns, not the model's zeros as well."""
+    n = blocks.columns
+    if columns is None or len(columns) == n:
+        return TallJacobian.of(blocks)
+    cols = np.asarray(sorted(columns), dtype=int)
+    asked = RowBlocks(cols.size, blocks.sizes, lambda i: blocks.block(i)[:, cols])
+    r = np.zeros((n, n))
+    r[:cols.size, cols] = stacked_r(asked)
+    return TallJacobian(r, blocks)
 
 
 def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int, start=None, z0=None):

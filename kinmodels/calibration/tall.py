@@ -34,6 +34,11 @@ BLOCK_READINGS = 16_384
 #: (:func:`kinmodels.io.table_columns.in_two_processes`): the blocks' work is independent,
 #: and the two R factors stack into the R of all rows as blocks do.
 PARALLEL_ROWS = 100_000
+#: The residuals of at least this many rows in two blocks or more are computed so too: the
+#: PUMA's 10^6 point readings (3 x 10^6 rows) took 0.66-0.74 s in two processes against
+#: 0.78-1.37 s in one; a fit evaluates them a few dozen times. Below, a fork costs more than
+#: the half it saves.
+PARALLEL_VALUES = 1_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,18 +74,50 @@ class RowBlocks:
         return block
 
 
-def _halves(blocks: RowBlocks, work) -> tuple:
-    """``work(indices)`` over the first and the second half of the blocks, the second in a
-    forked child where the Jacobian is large (:data:`PARALLEL_ROWS`). A calibration runs its
-    BLAS on one thread (:func:`~.fit.calibrate`), and the child inherits that: two processes
-    on two cores, not four threads (the QR of a block of 49152 rows by 49 took 99 ms on one
-    thread and 297 ms on two, on a loaded 2-core machine)."""
+def _halves(count: int, rows: int, work, parallel_rows: int | None = None) -> tuple:
+    """``work(indices)`` over the first and the second half of ``count`` blocks of ``rows`` in
+    all, the second in a forked child where they are many (``parallel_rows``, by default
+    :data:`PARALLEL_ROWS`). A
+    calibration runs its BLAS on one thread (:func:`~.fit.calibrate`), and the child inherits
+    that: two processes on two cores, not four threads (the QR of a block of 49152 rows by 49
+    took 99 ms on one thread and 297 ms on two, on a loaded 2-core machine)."""
     from kinmodels.io.table_columns import in_two_processes
 
-    count = len(blocks.sizes)
     half = (count + 1) // 2
+    least = PARALLEL_ROWS if parallel_rows is None else parallel_rows
     return in_two_processes(work, range(half), range(half, count),
-                            parallel=count >= 2 and blocks.rows >= PARALLEL_ROWS)
+                            parallel=count >= 2 and rows >= least)
+
+
+def stacked_values(sizes: tuple[int, ...], value: Callable[[int], np.ndarray]) -> np.ndarray:
+    """``value(i)`` ``(sizes[i],)`` of every block, end to end ``(sum(sizes),)``: the
+    residuals of many readings, the second half of the blocks computed by a forked child
+    from :data:`PARALLEL_VALUES` rows."""
+    def over(indices) -> np.ndarray:
+        return np.concatenate([np.zeros(0)] + [value(i) for i in indices])
+
+    return np.concatenate(_halves(len(sizes), int(sum(sizes)), over, PARALLEL_VALUES))
+
+
+#: Rows per leaf of :func:`block_r`'s tall-skinny QR (at least four times the columns): a
+#: leaf's Householder QR runs in the cache, where one QR of a whole block of 49152 rows
+#: streams it from memory once per column (measured: 38 ms against 56 ms for 49152 by 46).
+LEAF_ROWS = 256
+
+
+def block_r(a: np.ndarray) -> np.ndarray:
+    """The R factor ``(min(m, n), n)`` of ``a`` ``(m, n)`` by a tall-skinny QR: the R of each
+    leaf of rows (:data:`LEAF_ROWS`, all leaves in one stacked QR), then the R of the leaves'
+    R factors stacked (Demmel, Grigori, Hoemmen and Langou, *Communication-optimal parallel
+    and sequential QR and LU factorizations*, SIAM J. Sci. Comput. 34, 2012: backward stable
+    as Householder QR of the whole)."""
+    m, n = a.shape
+    leaf = max(LEAF_ROWS, 4 * n)
+    leaves = m // leaf
+    if leaves < 2:
+        return np.linalg.qr(a, mode="r")
+    head = np.linalg.qr(a[:leaves * leaf].reshape(leaves, leaf, n), mode="r")
+    return np.linalg.qr(np.concatenate([head.reshape(-1, n), a[leaves * leaf:]]), mode="r")
 
 
 def stacked_r(blocks: RowBlocks, f: np.ndarray | None = None, weights: np.ndarray | None = None,
@@ -101,10 +138,10 @@ def stacked_r(blocks: RowBlocks, f: np.ndarray | None = None, weights: np.ndarra
                 block = block * weights[rows, None]
             if f is not None:
                 block = np.column_stack([block, f[rows]])
-            r = np.linalg.qr(np.vstack([r, block]), mode="r")
+            r = np.linalg.qr(np.vstack([r, block_r(block)]), mode="r")
         return r
 
-    r = np.linalg.qr(np.vstack(_halves(blocks, over)), mode="r")
+    r = np.linalg.qr(np.vstack(_halves(len(blocks.sizes), blocks.rows, over)), mode="r")
     if len(r) < width:
         raise CalibrationError(f"a Jacobian of {blocks.rows} rows has no R factor of "
                                f"{width} columns")
@@ -142,4 +179,4 @@ def leverages(blocks: RowBlocks, columns, v: np.ndarray, s: np.ndarray, rows: in
                 out.append(np.einsum("ij,ij->i", u, u))
         return np.concatenate(out)
 
-    return np.concatenate(_halves(blocks, over))
+    return np.concatenate(_halves(len(blocks.sizes), blocks.rows, over))

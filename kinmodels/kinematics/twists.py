@@ -188,25 +188,48 @@ def link_pose_jacobian(consts, kinds: str, q: np.ndarray, derivatives, k: int,
     return jac
 
 
+#: Readings per chunk of :func:`_by_link`: a chunk's sums, ``(6, k, c)``, stay in the cache
+#: while every link adds to them and while they are turned to readings first (one strided
+#: copy of the whole ``(N, 6, k)`` costs twice the sums themselves).
+BY_LINK_CHUNK = 1024
+
+
+def _run(ind: np.ndarray):
+    """``ind`` ``(m,)`` as a slice where it is a run of consecutive indices."""
+    lo = int(ind[0])
+    return slice(lo, lo + ind.size) if np.array_equal(ind, np.arange(lo, lo + ind.size)) \
+        else ind
+
+
 def _by_link(rot, lever, links, idx, tw, k) -> np.ndarray:
     """:func:`link_pose_jacobian`'s sums link by link: ``(N, 6, k)`` from the frames ``rot``
     ``(n + 1, 3, 3, N)``, the levers ``(n + 1, 3, N)`` and each pair's link, parameter index
-    and twist."""
-    out = np.zeros((6, k, rot.shape[-1]))
-    for link in range(len(rot)):
-        mine = links == link
-        if not mine.any():
-            continue
-        ind, v = idx[mine], tw[mine]
-        lin = np.tensordot(v[:, :3], rot[link], axes=([1], [1]))  # R_i v: (m, 3, N)
-        ang = np.tensordot(v[:, 3:], rot[link], axes=([1], [1]))  # R_i w
-        o0, o1, o2 = lever[link]
-        lin[:, 0] += o1 * ang[:, 2] - o2 * ang[:, 1]
-        lin[:, 1] += o2 * ang[:, 0] - o0 * ang[:, 2]
-        lin[:, 2] += o0 * ang[:, 1] - o1 * ang[:, 0]
-        out[:3, ind] += lin.transpose(1, 0, 2)
-        out[3:, ind] += ang.transpose(1, 0, 2)
-    return np.ascontiguousarray(out.transpose(2, 0, 1))
+    and twist; chunk by chunk of :data:`BY_LINK_CHUNK` readings, each row of a frame times a
+    link's twists one product ``(m, 3) @ (3, c)``."""
+    nconf = rot.shape[-1]
+    out = np.empty((nconf, 6, k))
+    per_link = [(link, idx[links == link], tw[links == link]) for link in range(len(rot))]
+    # a link's parameters in one run are a slice (a view), else an index (a copy per sum)
+    per_link = [(link, _run(ind), ind.size, v[:, :3], v[:, 3:]) for link, ind, v in per_link
+                if ind.size]
+    for start in range(0, nconf, BY_LINK_CHUNK):
+        part = slice(start, min(start + BY_LINK_CHUNK, nconf))
+        width = part.stop - start
+        sums = np.zeros((6, k, width))
+        lin, ang = np.empty((3, k, width)), np.empty((3, k, width))
+        for link, ind, m, v, w in per_link:
+            frame = rot[link, :, :, part]
+            for r in range(3):  # row r of R_i v and of R_i w
+                np.matmul(v, frame[r], out=lin[r, :m])
+                np.matmul(w, frame[r], out=ang[r, :m])
+            o0, o1, o2 = lever[link, :, part]
+            a0, a1, a2 = ang[0, :m], ang[1, :m], ang[2, :m]
+            sums[0, ind] += lin[0, :m] + o1 * a2 - o2 * a1
+            sums[1, ind] += lin[1, :m] + o2 * a0 - o0 * a2
+            sums[2, ind] += lin[2, :m] + o0 * a1 - o1 * a0
+            sums[3:, ind] += ang[:, :m]
+        out[part] = sums.transpose(2, 0, 1)
+    return out
 
 
 def corrected_pose_jacobian(consts, kinds: str, q: np.ndarray, derivatives, k: int,

@@ -113,10 +113,11 @@ class MarkerReadings(ReadingKind):
                                                         @ np.swapaxes(rot, -1, -2))], axis=1)
 
     def jacobian(self, meas, p, rot, dp, w, own, errors):
-        blocks = [-dp]
-        if self.orientation:
-            blocks.append(-np.einsum("nij,njk->nik", inverse_right_jacobian(errors[:, 3:]), w))
-        return np.concatenate(blocks, axis=1), np.zeros((meas.count, len(self.rows), 0))
+        none = np.zeros((meas.count, len(self.rows), 0))
+        if not self.orientation:
+            return np.negative(dp), none
+        rates = np.einsum("nij,njk->nik", inverse_right_jacobian(errors[:, 3:]), w)
+        return -np.concatenate([dp, rates], axis=1), none
 
 
 def _plane_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

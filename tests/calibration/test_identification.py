@@ -1,6 +1,7 @@
-"""The identification machinery of ``kinmodels/calibration/identification.py``: the Jacobian by complex
-step against central differences and an analytic Jacobian, and the choice of method. The
-rank tools are tested in test_identification_rank.py, the fit in test_identification_fit.py.
+"""The identification machinery of ``kinmodels/calibration/identification.py``: the
+Jacobian by complex step against central differences and an analytic Jacobian, and the
+choice of method. The rank tools are tested in test_identification_rank.py, the fit in
+test_identification_fit.py.
 """
 
 from __future__ import annotations
@@ -309,6 +310,30 @@ class MutatingDH(DH):
 
     def link_derivatives(self, params, structure):  # still DH's product: keep its Jacobian
         return super().link_derivatives(params, structure)
+
+
+class CachingDH(DH):
+    """DH that hands out the same Jacobian array at every call (a cache of its own)."""
+
+    name = "dh_caching"
+
+    def pose_jacobian(self, params, q, structure):
+        if not hasattr(self, "kept"):
+            self.kept = super().pose_jacobian(params, q, structure)
+        return self.kept
+
+
+def test_the_jacobian_never_scales_the_model_s_own_array(reg):
+    chain = reg.robot("puma560").chain()
+    model = CachingDH()
+    p = model.from_screw(chain)
+    q = random_configurations("RRRRRR", 4, chain.characteristic_length(),
+                              np.random.default_rng(5))
+    first = identification_jacobian(model, p, q, "RRRRRR", length=0.5, method="analytic")
+    kept = model.kept.copy()
+    second = identification_jacobian(model, p, q, "RRRRRR", length=0.5, method="analytic")
+    assert np.array_equal(model.kept, kept)  # length 0.5 scales the columns: not in place
+    assert np.array_equal(first, second)
 
 
 def test_the_jacobian_never_hands_the_callers_arrays_to_model_code(reg):

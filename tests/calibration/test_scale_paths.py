@@ -146,6 +146,49 @@ def test_blocks_stack_to_the_r_factor_of_the_whole_matrix():
     np.testing.assert_allclose(h, np.sum(u[:200] ** 2, axis=1), rtol=1e-12)
 
 
+def test_a_tall_skinny_qr_keeps_every_column_s_inner_products(monkeypatch):
+    rng = np.random.default_rng(6)
+    a = rng.normal(size=(1000, 5)) * [1.0, 1e-6, 3.0, 1e-11, 2.0]
+    monkeypatch.setattr(tall, "LEAF_ROWS", 8)  # leaves of 4 x 5 = 20 rows: 50 of them
+    r = tall.block_r(a)
+    assert r.shape == (5, 5) and np.allclose(r, np.triu(r))
+    gram, norms = a.T @ a, np.linalg.norm(a, axis=0)
+    # backward stable as one Householder QR: each inner product to round-off of its columns'
+    # norms, the column 1e-11 of the largest included
+    assert np.all(np.abs(r.T @ r - gram) <= 1e-14 * np.outer(norms, norms))
+    np.testing.assert_allclose(np.linalg.norm(r, axis=0), norms, rtol=1e-13)
+    short = a[:30]  # one leaf: the plain QR
+    np.testing.assert_array_equal(tall.block_r(short), np.linalg.qr(short, mode="r"))
+
+
+def test_the_r_factor_of_a_few_columns_asked_for_is_theirs_alone():
+    rng = np.random.default_rng(7)
+    jac = np.zeros((200, 6))
+    jac[:, [1, 4]] = rng.normal(size=(200, 2)) * [1.0, 1e-9]  # the others not asked for
+    blocks = tall.RowBlocks(6, (64, 64, 72), lambda i: jac[64 * i:64 * i + (72 if i == 2 else 64)])
+    r = solve._tall_of(blocks, [1, 4]).r
+    norms = np.linalg.norm(jac, axis=0)
+    assert r.shape == (6, 6) and not r[:, [0, 2, 3, 5]].any()
+    assert np.all(np.abs(r.T @ r - jac.T @ jac) <= 1e-14 * np.outer(norms, norms))
+
+
+def test_residuals_of_many_blocks_are_the_blocks_end_to_end(monkeypatch):
+    sizes = (3, 5, 4, 2)
+    asked = []
+
+    def value(i):
+        asked.append(i)
+        return np.full(sizes[i], float(i))
+
+    expected = np.repeat(np.arange(4.0), sizes)
+    np.testing.assert_array_equal(tall.stacked_values(sizes, value), expected)
+    assert asked == [0, 1, 2, 3]
+    monkeypatch.setattr(tall, "PARALLEL_VALUES", 0)
+    asked.clear()
+    np.testing.assert_array_equal(tall.stacked_values(sizes, value), expected)
+    assert asked == [0, 1]  # the child computed blocks 2 and 3
+
+
 def test_two_processes_share_the_blocks_and_stack_alike(monkeypatch):
     rng = np.random.default_rng(4)
     jac, f = rng.normal(size=(230, 5)), rng.normal(size=230)
