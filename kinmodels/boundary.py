@@ -26,6 +26,7 @@ of the user: a hostile one is out of reach of any check in process.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import sys
 
@@ -56,13 +57,26 @@ def _no_process_exit():
         os._exit = real
 
 
-def _flush_c_stdio() -> None:
-    """Flush the C library's stdio buffers (a plugin's ``printf`` sits there until then)."""
+@functools.lru_cache(maxsize=1)
+def _c_fflush():
+    """The C library's ``fflush``, or ``None`` where there is no C library to reach (then
+    nothing is buffered there); looked up once (a ``dlopen`` per plugin load costs)."""
     try:
         import ctypes
 
-        ctypes.CDLL(None).fflush(None)
-    except (OSError, AttributeError, TypeError):  # no C library to reach: nothing buffered
+        return ctypes.CDLL(None).fflush
+    except (OSError, AttributeError, TypeError):
+        return None
+
+
+def _flush_c_stdio() -> None:
+    """Flush the C library's stdio buffers (a plugin's ``printf`` sits there until then)."""
+    fflush = _c_fflush()
+    if fflush is None:
+        return
+    try:
+        fflush(None)
+    except (OSError, AttributeError, TypeError):
         pass
 
 

@@ -13,7 +13,6 @@ of each robot states its joint count and tip frame.
 from __future__ import annotations
 
 import functools
-import importlib.metadata
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -159,6 +158,8 @@ class Robot:
 
 
 def _robots_dir_from_metadata() -> Path | None:
+    import importlib.metadata  # for a URDF robot's files only (the PUMA's table needs none)
+
     try:
         dist = importlib.metadata.distribution(ROBOT_DATA_DISTRIBUTION)
     except importlib.metadata.PackageNotFoundError:

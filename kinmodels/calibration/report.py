@@ -34,16 +34,9 @@ from kinmodels.calibration.report_figures import (
     histogram_png,
     unplottable,
 )
-from kinmodels.calibration.result import position_mm
+from kinmodels.calibration.result import nominal_roundoff, position_mm
 from kinmodels.errors import ReportError
 from kinmodels.io.chain_io import write_atomic
-
-#: A nominal value within this of zero (times the robot's characteristic length L for a
-#: length, in rad for an angle, as is for a dimensionless entry) is a zero blurred by the
-#: round-off of converting a chain into the model's convention, and prints as 0. That residue
-#: is tens of ulps (PUMA 560, L = 1.2 m: 8.2e-17 m in CPC's l4_y, 1.9e-16 rad in DH's tool_rx);
-#: 1e-12 L is a picometre on a metre-sized arm, below any machined dimension.
-NOMINAL_ROUNDOFF = 1e-12
 
 
 def _value_text(value: float, unit: str, zero_within: float = 0.0) -> str:
@@ -86,17 +79,6 @@ def _level_rows(result) -> list[list[str]]:
         rows.append([lv.label, lv.level, str(lv.unknowns), position_mm(lv.train),
                      position_mm(lv.held_out), scale, f"{lv.chi2:.5g} / {lv.dof}"])
     return rows
-
-
-def _roundoff(result, unit: str) -> float:
-    """How near zero a nominal value in ``unit`` is round-off (:data:`NOMINAL_ROUNDOFF`)."""
-    if unit != "m":
-        return NOMINAL_ROUNDOFF
-    if result.chain is not None:
-        return NOMINAL_ROUNDOFF * result.chain.characteristic_length()
-    lengths = [abs(e.nominal) for e in result.estimates if e.unit == "m"
-               and np.isfinite(e.nominal)]
-    return NOMINAL_ROUNDOFF * max(lengths + [1.0])  # no chain (a joint-error model): 1 m
 
 
 def _provenance_blocks(provenance) -> list[tuple]:
@@ -182,7 +164,7 @@ def report_blocks(result, *, model=None, measurements=None, validation=None,
     for e in result.estimates:
         unit = e.label or _UNIT_SHOWN.get(e.unit, e.unit)
         shown = "1" if e.label else e.unit
-        prow.append([e.name, unit, _value_text(e.nominal, shown, _roundoff(result, shown)),
+        prow.append([e.name, unit, _value_text(e.nominal, shown, nominal_roundoff(result, shown)),
                      _value_text(e.value, shown),
                      _value_text(change(e), shown), _value_text(e.std, shown),
                      e.status, e.note])

@@ -46,6 +46,26 @@ def reading_norms(errors: np.ndarray, mask: np.ndarray, row_units, unit: str = "
     return out
 
 
+#: A nominal value within this of zero (times the robot's characteristic length L for a
+#: length, in rad for an angle, as is for a dimensionless entry) is a zero blurred by the
+#: round-off of converting a chain into the model's convention, and prints as 0. That residue
+#: is tens of ulps (PUMA 560, L = 1.2 m: 8.2e-17 m in CPC's l4_y, 1.9e-16 rad in DH's tool_rx);
+#: 1e-12 L is a picometre on a metre-sized arm, below any machined dimension.
+NOMINAL_ROUNDOFF = 1e-12
+
+
+def nominal_roundoff(result, unit: str) -> float:
+    """How near zero a nominal value of ``result`` in ``unit`` is round-off
+    (:data:`NOMINAL_ROUNDOFF`): shown as 0 in the terminal's table and the reports."""
+    if unit != "m":
+        return NOMINAL_ROUNDOFF
+    if result.chain is not None:
+        return NOMINAL_ROUNDOFF * result.chain.characteristic_length()
+    lengths = [abs(e.nominal) for e in result.estimates if e.unit == "m"
+               and np.isfinite(e.nominal)]
+    return NOMINAL_ROUNDOFF * max(lengths + [1.0])  # no chain (a joint-error model): 1 m
+
+
 def position_mm(stats) -> str:
     """A table cell: the position RMS of ``stats`` in millimetres, ``"-"`` for no stats or no
     positions."""

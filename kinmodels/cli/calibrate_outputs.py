@@ -70,9 +70,6 @@ def calibrate_outputs(result, problem, paths: dict, gates: dict, sources: dict, 
     input ``sources``, the gates and what could not be written; and ``{option: reason}`` of
     the outputs that cannot be made. ``target`` is :func:`urdf_target`'s, with the
     ``world_link`` asked for."""
-    from kinmodels.io.chain_io import chain_to_json, with_names_and_limits
-    from kinmodels.strict_json import strict_dumps
-
     failed = gates["failed"]
     output, urdf_out = paths["-o"], paths["--urdf-out"]
     unwritten: dict[str, str] = {}
@@ -82,12 +79,16 @@ def calibrate_outputs(result, problem, paths: dict, gates: dict, sources: dict, 
             why = _no_chain_reason(result)
             unwritten |= {option: why for option in ("-o", "--urdf-out") if paths[option]}
         else:
+            from kinmodels.io.chain_io import chain_to_json, with_names_and_limits
+
             texts = _chain_texts(result, problem, target, paths, unwritten,
                                  chain_to_json, with_names_and_limits)
     outputs = []
     if output and "-o" in texts:
         outputs.append((output, texts["-o"]))
     if paths["--json"]:
+        from kinmodels.strict_json import strict_dumps
+
         data = result.to_dict() | {**sources, "gates": gates,
                                    "not_written": {paths[k]: v for k, v in unwritten.items()}}
         data["diagnoses"] = list(data.get("diagnoses", [])) + [

@@ -8,8 +8,16 @@ import numpy as np
 from rich.markup import escape
 from rich.table import Table
 
-from kinmodels.calibration.result import position_mm
+from kinmodels.calibration.result import nominal_roundoff, position_mm
 from kinmodels.cli.common import verbosity
+
+
+def nominal_text(value: float, zero_within: float) -> str:
+    """A nominal value as the table prints it: 0 within ``zero_within`` of zero (never
+    ``-0``), else to 6 significant digits."""
+    if np.isfinite(value):
+        value = 0.0 if abs(value) <= zero_within else value + 0.0  # + 0.0: -0.0 becomes 0.0
+    return f"{value:.6g}"
 
 
 def _scale(stats) -> str:
@@ -35,10 +43,13 @@ def print_result(result, console) -> None:
                         f"of {len(result.estimates)})")
     for col in ("unknown", "nominal", "calibrated", "std", "unit"):
         table.add_column(col, justify="right" if col != "unknown" else "left")
+    zero_within = {}  # unit -> round-off of a nominal zero
     for e in result.estimates:
         if e.status == "identified":
-            table.add_row(escape(e.name), f"{e.nominal:.6g}", f"{e.value:.9g}", f"{e.std:.2g}",
-                          escape(e.label or e.unit))
+            if e.unit not in zero_within:
+                zero_within[e.unit] = nominal_roundoff(result, e.unit)
+            table.add_row(escape(e.name), nominal_text(e.nominal, zero_within[e.unit]),
+                          f"{e.value:.9g}", f"{e.std:.2g}", escape(e.label or e.unit))
     console.print(table)
     if result.extra.get("level") == "frames":
         count = sum(e.kind == "model" for e in result.estimates)

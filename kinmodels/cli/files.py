@@ -86,8 +86,6 @@ def checked_outputs(inputs: dict, outputs: dict) -> None:
     cannot be written, is one of the ``inputs`` (``{option: path}``) or another output
     (writing it would lose the input, or one result would replace another), and a
     ``--validate`` file that is the ``--measurements`` file."""
-    from kinmodels.io.chain_io import unwritable_reason
-
     ins = [(k, str(v)) for k, v in inputs.items() if v is not None and str(v) != STDIO]
     outs = [(k, str(v)) for k, v in outputs.items() if v is not None and str(v) != STDIO]
     for kind, table in (("inputs", inputs), ("outputs", outputs)):
@@ -96,6 +94,8 @@ def checked_outputs(inputs: dict, outputs: dict) -> None:
             stream = "input" if kind == "inputs" else "output"
             raise KinmodelsCLIError(f"{' and '.join(dashes)} are all '-': standard {stream} "
                                     f"carries one of them; give the others files")
+    if outs:  # the writers' imports (tempfile's) for a command that writes
+        from kinmodels.io.chain_io import unwritable_reason
     for name, path in outs:  # before the run: nothing written, nothing lost after it
         reason = unwritable_reason(path)
         if reason:

@@ -13,7 +13,6 @@ import hashlib
 import shlex
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
-from importlib import metadata
 from pathlib import Path
 from typing import Iterable, Mapping
 
@@ -116,6 +115,8 @@ def sha256_of(path: str | Path, option: str = "input") -> InputFile:
 
 def kinmodels_version() -> str:
     """The installed distribution's version (the package's own if it is not installed)."""
+    from importlib import metadata  # here: a report's provenance alone needs it
+
     try:
         return metadata.version("kinmodels")
     except metadata.PackageNotFoundError:  # a source tree on sys.path

@@ -10,14 +10,14 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from kinmodels.io.chain_io import _output_error, staged_write
-
 
 def stage_atomic(outputs) -> list[tuple[Path, Path]]:
     """Write each ``(path, text)`` of ``outputs`` to a temporary file beside it (fsynced, the
     mode :func:`write_atomic` gives), none renamed yet; returns ``(temporary, path)`` pairs
     for :func:`commit_staged`. On a failure the temporaries already written are removed and
     the :class:`~kinmodels.errors.OutputFileError` raised: no output is touched."""
+    from kinmodels.io.chain_io import staged_write  # tempfile's imports: when written
+
     staged: list[tuple[Path, Path]] = []
     try:
         for path, text in outputs:
@@ -40,6 +40,8 @@ def commit_staged(staged) -> None:
         for k, (tmp, path) in enumerate(staged):
             os.replace(tmp, path)
     except OSError as exc:
+        from kinmodels.io.chain_io import _output_error
+
         discard_staged(staged[k:])
         raise _output_error(path, exc) from None
 

@@ -16,7 +16,6 @@ Pure numpy over the core; the models come from the caller (the CLI looks them up
 from __future__ import annotations
 
 import re
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,8 +27,6 @@ from kinmodels.errors import (
     ParameterError,
     StructureError,
 )
-from kinmodels.io.chain_io import chain_from_json, chain_to_json
-from kinmodels.io.param_tables import table_text
 from kinmodels.kinematics.chain import SAME_ROBOT_TOLERANCE, Chain, forward_kinematics
 from kinmodels.kinematics.screw import pose_error
 from kinmodels.kinematics.structure import Structure
@@ -155,6 +152,8 @@ def _source_poses(source, chain: Chain, q: np.ndarray) -> np.ndarray:
 
 def _urdf_poses(text: str, chain: Chain, q: np.ndarray) -> np.ndarray:
     """Forward kinematics of the URDF text as Pinocchio loads it (tool frame ``tool``)."""
+    import tempfile
+
     from kinmodels.io.pinocchio_bridge import urdf_forward
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -175,6 +174,11 @@ def convert(source, target, *, fmt: str = "json", urdf_name: str = "robot",
     convention cannot express the robot exactly. The returned deviation is measured, not
     asserted: see :attr:`Conversion.within_tolerance`.
     """
+    # the writers' and readers' imports (tempfile's, difflib's) for a conversion only, not
+    # for every importer of structure_text (the calibration's result)
+    from kinmodels.io.chain_io import chain_from_json, chain_to_json
+    from kinmodels.io.param_tables import table_text
+
     chain = source_chain(source)
     length = chain.characteristic_length()
     q = check_readings(chain, samples, seed)

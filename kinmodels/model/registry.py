@@ -17,10 +17,7 @@ Loading a plugin runs its code: this isolates broken plugins, not hostile ones.
 from __future__ import annotations
 
 import functools
-import hashlib
 import importlib
-import importlib.metadata as md
-import importlib.util
 import os
 import re
 import sys
@@ -187,6 +184,8 @@ class Registry:
     # ------------------------------------------------------------------ loading
     def load_entry_points(self, group: str = ENTRY_POINT_GROUP) -> None:
         """Load every entry point of ``group``, one at a time."""
+        import importlib.metadata as md  # here: a registry of plugin files alone needs none
+
         named: dict[int, tuple] = {id(None): (None, None, None)}  # each metadata parsed once
         for ep in sorted(md.entry_points(group=group), key=lambda e: e.name):
             if id(dist := getattr(ep, "dist", None)) not in named:
@@ -372,6 +371,9 @@ def _import_file(path: Path):
         raise PluginError(f"no such plugin file: {path}")
     # one module per file, told apart by the whole path (foo-x.py and foo_x.py both read as
     # foo_x once made an identifier; the digest keeps them two)
+    import hashlib
+    import importlib.util
+
     resolved = str(path.resolve())
     digest = hashlib.sha256(resolved.encode("utf-8", "surrogatepass")).hexdigest()[:16]
     stem = re.sub(r"\W", "_", path.stem)

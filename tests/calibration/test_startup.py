@@ -1,6 +1,7 @@
 """``kinmodels calibrate`` loads what a fit needs and no more: no scipy (the solver, the
-pivoted QR and the quantiles are numpy's and the standard library's), no matplotlib without a
-report. benchmarks/bench_startup.py times the whole command against ``python -c pass``."""
+pivoted QR and the quantiles are numpy's and the standard library's), no matplotlib or report
+module without a report, no Pinocchio for a robot given by its table.
+benchmarks/bench_startup.py times the whole command against ``python -c pass``."""
 
 from __future__ import annotations
 
@@ -11,8 +12,11 @@ from kinmodels.calibration.simulate import simulate
 from kinmodels.io.measurements import measurements_to_csv
 
 #: Modules a fit without a report has no use for: importing scipy.optimize costs ~0.35 s
-#: (numpy included) of a command whose fits take ~0.2 s; scipy.stats ~0.7 s more.
-UNNEEDED = ("scipy", "scipy.stats", "matplotlib")
+#: (numpy included) of a command whose fits take ~0.2 s; scipy.stats ~0.7 s more; matplotlib
+#: and Pinocchio (a URDF robot's, not a DH table's) hundreds of milliseconds, the report's
+#: own module tens.
+UNNEEDED = ("scipy", "scipy.stats", "matplotlib", "pinocchio", "kinmodels.io.pinocchio_bridge",
+            "kinmodels.calibration.report")
 
 PROBE = """
 import sys
@@ -24,7 +28,7 @@ finally:
 """
 
 
-def test_calibrate_loads_no_scipy_or_plotting(registry, tmp_path):
+def test_calibrate_loads_no_scipy_plotting_or_pinocchio(registry, tmp_path):
     robot = registry.robot("puma560")
     sim = simulate(robot.chain(), count=20, test_count=0, position_noise=5e-5,
                    orientation_noise=5e-5, seed=4, limits=robot.joint_limits())
