@@ -45,6 +45,7 @@ shared by every model that appends parameters to a base's (``plugins/higher_pair
 
 from __future__ import annotations
 
+import functools
 import numbers
 import re
 from dataclasses import dataclass
@@ -229,7 +230,8 @@ class BoundCorrection:
     hi: float
     frequency: float | None  # harmonic angle t = frequency * q (None: t = q)
 
-    @property
+    # computed once per joint: the Jacobians ask for them on every evaluation
+    @functools.cached_property
     def coefficient_names(self) -> tuple[str, ...]:
         s = self.spec
         if s.family == "polynomial":
@@ -240,7 +242,7 @@ class BoundCorrection:
         return tuple(f"p{p}_c{k}" for p in range(len(s.breakpoints) + 1)
                      for k in range(s.degree + 1))
 
-    @property
+    @functools.cached_property
     def size(self) -> int:
         """Coefficients per term."""
         return len(self.coefficient_names)

@@ -236,14 +236,25 @@ class CorrectedModel(BaseExtension, JointErrorModel):
         dtype = np.result_type(params, float)
         out = np.zeros((q.shape[0], len(plan.kinds), 6), dtype=dtype)
         for i, jp in plan.joints.items():
+            basis, size = bases[i], jp.bound.size
             for col, start in jp.starts:
-                out[:, i, col] = bases[i] @ params[start:start + jp.bound.size]
+                out[:, i, col] = basis @ params[start:start + size]
         return out
 
-    @staticmethod
-    def _bases(q, plan: _Plan) -> dict:
-        """Basis values ``(N, size)`` of each corrected joint (0-based) at readings ``q``."""
-        return {i: jp.bound.basis(q[:, i]) for i, jp in plan.joints.items()}
+    def _bases(self, q, plan: _Plan) -> dict:
+        """Basis values ``(N, size)`` of each corrected joint (0-based) at readings ``q``
+        (read-only). Those of the last readings are kept: a fit evaluates the model again and
+        again at the same readings, and so does a complex step over the parameters."""
+        q = np.asarray(q)
+        key = (q.dtype.str, q.shape, q.tobytes())
+        last = getattr(self, "_last_bases", None)
+        if last is not None and last[0] is plan and last[1] == key:
+            return last[2]
+        bases = {i: jp.bound.basis(q[:, i]) for i, jp in plan.joints.items()}
+        for values in bases.values():
+            values.setflags(write=False)
+        self._last_bases = (plan, key, bases)
+        return bases
 
     def correction_twists(self, params, q, structure: str) -> np.ndarray:
         """The correction twists ``(d, delta)`` of every joint in its joint frame: ``(n, 6)``

@@ -324,11 +324,11 @@ def _plane_contacts(chain, true_chain, offsets, markers, lim, count, test_count,
         for _ in range(100):  # a random configuration moved onto the plane
             qi = rng.uniform(lim_lo, lim_hi)
             for _ in range(30):
-                gap = normal @ tip(qi) - target
+                p = tip(qi)
+                gap = normal @ p - target
                 if abs(gap) <= CONTACT_TOL * max(noise, length * 1e-9):
                     break
                 jac = spatial_jacobian(true_chain, qi)
-                p = tip(qi)
                 rates = normal @ (jac[:3] + np.cross(jac[3:].T, p).T)
                 j = int(np.argmax(np.abs(rates)))
                 qi[j] -= gap / rates[j]

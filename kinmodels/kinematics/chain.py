@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kinmodels.errors import ChainError, ShapeError
+from kinmodels.kinematics.geometry import cross_last
 from kinmodels.kinematics.screw import adjoint, pose_error, twist_of_line
 from kinmodels.kinematics.structure import check_structure
 
@@ -210,7 +211,30 @@ class Chain:
 
     def twists(self) -> np.ndarray:
         """Joint twists ``(v, w)`` at the zero position, shape ``(n, 6)``."""
-        return np.array([j.twist for j in self.joints])
+        return self._twists.copy()
+
+    @functools.cached_property
+    def _twists(self) -> np.ndarray:
+        """:meth:`twists`, computed once: the chain is immutable, and Jacobians ask for them
+        at every evaluation."""
+        out = np.array([j.twist for j in self.joints])
+        out.setflags(write=False)
+        return out
+
+    @functools.cached_property
+    def _revolute_constants(self) -> tuple:
+        """Per joint, what :func:`_accumulate` multiplies the running product by: ``None`` for
+        a prismatic joint; for a revolute one ``(K r, K^2 r, [K, K^2]^T)`` with ``K = hat(u)``,
+        constants of the chain computed once instead of at every evaluation."""
+        out = []
+        for j in self.joints:
+            if j.kind == "P":
+                out.append(None)
+                continue
+            u, r = j.axis, j.point
+            k = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
+            out.append((k @ r, k @ (k @ r), np.concatenate([k, k @ k], axis=1).T))
+        return tuple(out)
 
     def characteristic_length(self) -> float:
         """A length scale L of the chain: the largest distance among the axis points and the
@@ -279,19 +303,18 @@ def _accumulate(chain: Chain, qq: np.ndarray, frames: list | None = None):
     rot = np.zeros((3, 3, nconf), dtype=np.result_type(qq, float))
     rot[0, 0] = rot[1, 1] = rot[2, 2] = 1
     pos = np.zeros((3, nconf), dtype=rot.dtype)
-    for i, j in enumerate(chain.joints):
+    for i, (j, consts) in enumerate(zip(chain.joints, chain._revolute_constants)):
         if frames is not None:
             frames.append((rot.copy(), pos.copy()))
         qi = qq[:, i]
         if j.kind == "P":
             pos += (rot[:, 0] * j.axis[0] + rot[:, 1] * j.axis[1] + rot[:, 2] * j.axis[2]) * qi
             continue
-        u, r = j.axis, j.point
-        k = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
+        kr, kkr, kk_t = consts  # K r, K^2 r, [K, K^2]^T
         s, v = np.sin(qi), 1 - np.cos(qi)
-        t = -(np.multiply.outer(k @ r, s) + np.multiply.outer(k @ (k @ r), v))  # (3, N)
+        t = -(np.multiply.outer(kr, s) + np.multiply.outer(kkr, v))  # (3, N)
         pos += rot[:, 0] * t[0] + rot[:, 1] * t[1] + rot[:, 2] * t[2]
-        m = np.concatenate([k, k @ k], axis=1).T @ rot  # (3, 6, N): [Rot_acc K, Rot_acc K^2]
+        m = kk_t @ rot  # (3, 6, N): [Rot_acc K, Rot_acc K^2]
         m[:, :3] *= s
         m[:, 3:] *= v
         rot += m[:, :3]
@@ -325,10 +348,10 @@ def spatial_jacobian(chain: Chain, q) -> np.ndarray:
     frames: list = []
     _accumulate(chain, qq, frames)
     cols = []
-    for (rot, pos), xi in zip(frames, chain.twists()):
-        rot_n = np.moveaxis(rot, -1, 0)
+    for (rot, pos), xi in zip(frames, chain._twists):
+        rot_n = rot.transpose(2, 0, 1)  # configurations first
         w = rot_n @ xi[3:]
-        v = rot_n @ xi[:3] + np.cross(pos.T, w)
+        v = rot_n @ xi[:3] + cross_last(pos.T, w)
         cols.append(np.concatenate([v, w], axis=-1))
     jac = np.stack(cols, axis=-1)
     return jac[0] if single else jac

@@ -16,15 +16,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinmodels.kinematics.geometry import cross3
+
 
 def hat(w: np.ndarray) -> np.ndarray:
     """Skew matrix of a 3-vector: ``hat(w) @ x == cross(w, x)``. ``(..., 3) -> (..., 3, 3)``."""
     w = np.asarray(w)
-    out = np.zeros(w.shape[:-1] + (3, 3), dtype=w.dtype)
-    out[..., 0, 1], out[..., 0, 2] = -w[..., 2], w[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = w[..., 2], -w[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -w[..., 1], w[..., 0]
-    return out
+    lead = w.shape[:-1]
+    out = np.zeros(lead + (9,), dtype=w.dtype)  # row-major entries: few indexing calls
+    w0, w1, w2 = w[..., 0], w[..., 1], w[..., 2]
+    out[..., 1], out[..., 2] = -w2, w1
+    out[..., 3], out[..., 5] = w2, -w0
+    out[..., 6], out[..., 7] = -w1, w0
+    return out.reshape(lead + (3, 3))
 
 
 def vee(m: np.ndarray) -> np.ndarray:
@@ -34,6 +38,11 @@ def vee(m: np.ndarray) -> np.ndarray:
         [m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]],
         axis=-1,
     )
+
+
+#: The identity, shared (read-only) rather than built at every call.
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
 
 
 def _rodrigues_coefficients(theta_sq: np.ndarray):
@@ -55,7 +64,8 @@ def _rodrigues_coefficients(theta_sq: np.ndarray):
     safe = np.where(small, 1.0, x) if any_small else x
     t = np.sqrt(safe)
     sin_t = np.sin(t)
-    half = np.sin(t / 2) / (t / 2)
+    t_half = t / 2
+    half = np.sin(t_half) / t_half
     a, b, c = sin_t / t, 0.5 * half * half, (t - sin_t) / (safe * t)
     if any_small:
         a, b, c = np.where(small, sa, a), np.where(small, sb, b), np.where(small, sc, c)
@@ -82,8 +92,8 @@ def rotation_from_vector(rv: np.ndarray) -> np.ndarray:
     """
     rv = np.asarray(rv)
     k = hat(rv)
-    a, b, _ = _rodrigues_coefficients(np.sum(rv * rv, axis=-1))
-    return np.eye(3) + a[..., None, None] * k + b[..., None, None] * (k @ k)
+    a, b, _ = _rodrigues_coefficients(np.add.reduce(rv * rv, axis=-1))
+    return _EYE3 + a[..., None, None] * k + b[..., None, None] * (k @ k)
 
 
 def vector_from_rotation(r: np.ndarray) -> np.ndarray:
@@ -115,7 +125,9 @@ def transform(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
     """Homogeneous transform from ``(..., 3, 3)`` and ``(..., 3)``. Returns ``(..., 4, 4)``."""
     rotation = np.asarray(rotation)
     translation = np.asarray(translation)
-    shape = np.broadcast_shapes(rotation.shape[:-2], translation.shape[:-1])
+    shape = rotation.shape[:-2]
+    if shape != translation.shape[:-1]:
+        shape = np.broadcast_shapes(shape, translation.shape[:-1])
     dtype = np.result_type(rotation, translation)
     out = np.zeros(shape + (4, 4), dtype=dtype)
     out[..., :3, :3] = rotation
@@ -154,14 +166,15 @@ def exp_twist(xi: np.ndarray, theta: np.ndarray) -> np.ndarray:
     (eq. 4) with ``s = (w . v) theta`` and ``phi = theta``.
     """
     xi = np.asarray(xi)
-    theta = np.asarray(theta)
-    v = xi[..., :3] * theta[..., None]
-    w = xi[..., 3:] * theta[..., None]
+    theta = np.asarray(theta)[..., None]
+    v = xi[..., :3] * theta
+    w = xi[..., 3:] * theta
     k = hat(w)
     k2 = k @ k
-    a, b, c = _rodrigues_coefficients(np.sum(w * w, axis=-1))
-    rot = np.eye(3) + a[..., None, None] * k + b[..., None, None] * k2
-    jac = np.eye(3) + b[..., None, None] * k + c[..., None, None] * k2
+    a, b, c = _rodrigues_coefficients(np.add.reduce(w * w, axis=-1))
+    a, b, c = a[..., None, None], b[..., None, None], c[..., None, None]
+    rot = _EYE3 + a * k + b * k2
+    jac = _EYE3 + b * k + c * k2
     return transform(rot, np.einsum("...ij,...j->...i", jac, v))
 
 
@@ -202,7 +215,7 @@ def twist_of_line(kind: str, axis: np.ndarray, point: np.ndarray | None = None) 
     u = np.asarray(axis, dtype=float)
     if kind == "P":
         return np.concatenate([u, np.zeros(3)])
-    return np.concatenate([np.cross(np.asarray(point, dtype=float), u), u])
+    return np.concatenate([cross3(np.asarray(point, dtype=float), u), u])
 
 
 def screw_matrix(u: np.ndarray, r: np.ndarray, phi: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -217,8 +230,9 @@ def screw_matrix(u: np.ndarray, r: np.ndarray, phi: np.ndarray, s: np.ndarray) -
 
 def _elementary(axis: int, kind: str, value: np.ndarray) -> np.ndarray:
     value = np.asarray(value)
-    out = np.zeros(value.shape + (4, 4), dtype=np.result_type(value, float))
-    out[..., range(4), range(4)] = 1
+    out = np.zeros(value.shape + (16,), dtype=np.result_type(value, float))
+    out[..., ::5] = 1  # the diagonal of the row-major 4x4
+    out = out.reshape(value.shape + (4, 4))
     if kind == "t":
         out[..., axis, 3] = value
         return out
@@ -230,7 +244,8 @@ def _elementary(axis: int, kind: str, value: np.ndarray) -> np.ndarray:
 
 
 def rot_x(a):
-    """Rotation about x by ``a``: ``(...) -> (..., 4, 4)``. Complex-step safe (so are the others)."""
+    """Rotation about x by ``a``: ``(...) -> (..., 4, 4)``. Complex-step safe (so are the
+    others)."""
     return _elementary(0, "r", a)
 
 

@@ -17,6 +17,7 @@ products (fewest numpy calls).
 from __future__ import annotations
 
 import cmath
+import functools
 import math
 
 import numpy as np
@@ -321,20 +322,29 @@ def link_frames(consts, kinds: str, q: np.ndarray, corrections: dict | None = No
     return before, before @ motions, acc
 
 
+@functools.lru_cache(maxsize=256)
+def _revolute_mask(kinds) -> tuple[np.ndarray, bool]:
+    """Which joints of ``kinds`` are revolute (read-only), and whether all are: the same few
+    structures are evaluated many times."""
+    revolute = np.array([k == "R" for k in kinds])
+    revolute.setflags(write=False)
+    return revolute, bool(revolute.all())
+
+
 def _joint_motions(kinds, q, corrections):
     """Joint motions ``(N, n, 4, 4)`` (rotation about or translation along z), each
     corrected joint's transforms ``(N, 4, 4)`` of ``corrections`` on its left."""
     nconf, n = q.shape
-    revolute = np.array([k == "R" for k in kinds])
+    revolute, all_revolute = _revolute_mask(kinds if isinstance(kinds, str) else tuple(kinds))
     c, s = np.cos(q), np.sin(q)
-    if not revolute.all():
+    if not all_revolute:
         c, s = np.where(revolute, c, 1.0), np.where(revolute, s, 0.0)
     motions = np.zeros((nconf, n, 4, 4), dtype=np.result_type(q, float))
     motions[..., 0, 0] = motions[..., 1, 1] = c
     motions[..., 1, 0] = s
     motions[..., 0, 1] = -s
     motions[..., 2, 2] = motions[..., 3, 3] = 1
-    if not revolute.all():
+    if not all_revolute:
         motions[..., 2, 3] = np.where(revolute, 0.0, q)
     if corrections:
         motions = motions.astype(np.result_type(motions, *corrections.values()))

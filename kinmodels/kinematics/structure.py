@@ -24,8 +24,16 @@ from kinmodels.errors import ParameterError, StructureError, quoted
 MAX_JOINTS = 32
 
 
+#: Structures already found valid: models check theirs at every evaluation, and a model has
+#: a handful. Bounded, so that a stream of distinct structures cannot grow it without end.
+_VALID: set[str] = set()
+_VALID_MAX = 4096
+
+
 def check_structure(structure: str) -> str:
     """Return ``structure`` if it is a non-empty string of ``R`` and ``P``; raise otherwise."""
+    if type(structure) is str and structure in _VALID:
+        return structure
     if not isinstance(structure, str):
         raise StructureError(f"a joint structure is a string such as 'RRPRRR', not {structure!r}")
     if not structure:
@@ -40,6 +48,8 @@ def check_structure(structure: str) -> str:
         )
     if len(structure) > MAX_JOINTS:
         raise StructureError(f"joint structure has {len(structure)} joints; at most {MAX_JOINTS}")
+    if type(structure) is str and len(_VALID) < _VALID_MAX:
+        _VALID.add(structure)
     return structure
 
 
