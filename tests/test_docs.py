@@ -31,7 +31,23 @@ def run_console(block: str, cwd: Path, env: dict) -> list[subprocess.CompletedPr
     return results
 
 
-def test_writing_a_model_page_runs_as_written(tmp_path):
+def run_in_process(block: str, cli) -> list:
+    """The block's ``kinmodels`` commands through the command's own entry point in this
+    process (the working folder is the page's): a loose plugin file is loaded by the command
+    itself, so a fresh interpreter would only add its start-up."""
+    results = []
+    for line in block.splitlines():
+        if not line.startswith("$ "):
+            continue
+        program, *args = shlex.split(line[2:])
+        assert program == "kinmodels", line
+        result = cli(*args, columns=200)
+        assert result.exit_code == 0, f"{line!r} failed:\n{result.output}"
+        results.append(result)
+    return results
+
+
+def test_writing_a_model_page_runs_as_written(tmp_path, cli, monkeypatch):
     # A child venv that sees this environment's packages (kinmodels included), so that the
     # page's `pip install .` installs only the example and leaves this environment untouched.
     env_dir = tmp_path / "venv"
@@ -53,12 +69,16 @@ def test_writing_a_model_page_runs_as_written(tmp_path):
     env.pop("PYTHONPATH", None)
     work = tmp_path / "urdf-style-model"
     work.mkdir()
+    monkeypatch.chdir(work)
     outputs = []
     for lang, name, text in blocks():
         if name:
             (work / name).write_text(text)
-        elif lang == "console":
+        elif lang == "console" and "pip install" in text:
+            # installing changes what a new interpreter finds: these run as a user runs them
             outputs.append(run_console(text, work, env))
+        elif lang == "console":
+            outputs.append(run_in_process(text, cli))
     assert {p.name for p in work.iterdir()} >= {"urdf_style.py", "pyproject.toml"}
     loose, judged, packaged = outputs
     assert "urdf_style (lower-pair)" in judged[0].stdout, judged[0].stdout

@@ -12,6 +12,8 @@ import ast
 import builtins
 import importlib
 import pkgutil
+import re
+import unicodedata
 from pathlib import Path
 
 from kinmodels.errors import KinmodelsError
@@ -104,11 +106,21 @@ def _builtin_raises(tree: ast.AST) -> list[tuple[int, str]]:
     return sorted(found)
 
 
+#: A word that names a built-in error. A raise that :func:`_raised_name` reads names its class
+#: as an identifier, so a file without such a word (after the NFKC normalisation Python applies
+#: to identifiers) cannot hold one, and it is not parsed.
+_MENTIONS_BUILTIN_ERROR = re.compile(r"\b(?:" + "|".join(sorted(BUILTIN_ERRORS)) + r")\b")
+
+
+def _may_raise_builtin(text: str) -> bool:
+    return _MENTIONS_BUILTIN_ERROR.search(unicodedata.normalize("NFKC", text)) is not None
+
+
 def test_library_code_raises_no_builtin_error():
+    texts = [(shown, path, path.read_text(encoding="utf-8")) for shown, path in _source_files()]
     offences = [f"{shown}:{line}: raise {name}"
-                for shown, path in _source_files()
-                for line, name in _builtin_raises(ast.parse(path.read_text(encoding="utf-8"),
-                                                            filename=str(path)))]
+                for shown, path, text in texts if _may_raise_builtin(text)
+                for line, name in _builtin_raises(ast.parse(text, filename=str(path)))]
     assert not offences, ("raise the fitting KinmodelsError subclass of kinmodels/errors.py "
                           "(it derives from the built-in too) instead of a built-in error:\n"
                           + "\n".join(offences))
@@ -152,3 +164,6 @@ def test_the_walk_sees_the_whole_library():
         assert expected in shown
     code = "def f():\n    raise ValueError('x')\n\ndef g():\n    raise NotImplementedError\n"
     assert _builtin_raises(ast.parse(code)) == [(2, "ValueError")]
+    # the files left unparsed are those that cannot name a built-in error
+    assert _may_raise_builtin(code) and _may_raise_builtin("raise builtins.\uff36alueError\n")
+    assert not _may_raise_builtin("raise ValueErrorish('x')  # KinmodelsError\n")

@@ -34,12 +34,20 @@ def dh_pair():
 PER_FAMILY = 3
 
 
+_DRAWN: dict = {}
+
+
 def drawn(family, registry):
-    """Seeded geometries of ``family``, drawn through the harness's own sampling."""
-    strategy = ks.cases(family, registry=registry) if family == "catalogue" else ks.cases(family)
-    run = measure_family(lambda case, rng: Measurement(True, 0.0, 0.0, ""), strategy,
-                         count=PER_FAMILY, seed=7)
-    return [case for case, _ in run.measured]
+    """Seeded geometries of ``family``, drawn through the harness's own sampling (once per
+    family: both checks are measured on the same draws, which no check changes)."""
+    key = (family, id(registry))  # the session's registry: alive, so its id stays its own
+    if key not in _DRAWN:
+        strategy = (ks.cases(family, registry=registry) if family == "catalogue"
+                    else ks.cases(family))
+        run = measure_family(lambda case, rng: Measurement(True, 0.0, 0.0, ""), strategy,
+                             count=PER_FAMILY, seed=7)
+        _DRAWN[key] = tuple(case for case, _ in run.measured)
+    return _DRAWN[key]
 
 
 @pytest.mark.parametrize("family", ks.FAMILIES)

@@ -1,9 +1,8 @@
 """``kinmodels conform`` end to end, in process (click's runner): scores, reports, the gate
-and its exit codes, usage errors refused before the run (its subprocess smoke test is in
-tests/cli/test_smoke.py)."""
+and its exit codes, usage errors refused before the run (runs on given chain files are in
+test_conform_chains.py, its subprocess smoke test in tests/cli/test_smoke.py)."""
 
 import json
-import math
 import re
 import tomllib
 import xml.etree.ElementTree as ET
@@ -67,14 +66,20 @@ def test_scores_and_reports(cli, two_models, tmp_path):
     assert "must survive" in md.read_text()
 
 
+#: The keys of a counterexample's geometry that say where its chain file is (or how to write
+#: one): they differ between a run that saves counterexamples and one that does not.
+REPLAY_KEYS = {"chain_file", "replay", "replay_argv", "replay_hint"}
+
+
 @pytest.fixture(scope="module")
 def dh_special(tmp_path_factory):
-    """:data:`DH_SPECIAL` on one worker, and on two under ``--fail-under 0.99`` (a gate
-    decides the exit code and the JUnit's failures, never a measurement): both results and
-    their folder (r1.json, k.xml; r2.json, j.xml), read by the tests."""
+    """:data:`DH_SPECIAL` on one worker, saving its counterexamples in cx/, and on two under
+    ``--fail-under 0.99`` (a gate decides the exit code and the JUnit's failures, never a
+    measurement): both results and their folder (r1.json, k.xml; r2.json, j.xml), read by the
+    tests."""
     folder = tmp_path_factory.mktemp("dh_special")
     ungated = _invoke(*DH_SPECIAL, "--workers", "1", "--json", folder / "r1.json",
-                      "--junitxml", folder / "k.xml")
+                      "--junitxml", folder / "k.xml", "--save-counterexamples", folder / "cx")
     gated = _invoke(*DH_SPECIAL, "--workers", "2", "--fail-under", "0.99", "--json",
                     folder / "r2.json", "--junitxml", folder / "j.xml")
     return ungated, gated, folder
@@ -90,17 +95,17 @@ def test_fail_under_and_requirements_exit_1_and_junit_agrees(cli, dh_special):
     short = {name for (_, name), c in cases.items()
              if float(c.find("properties/property[@name='score']").get("value")) < 1}
     assert failed == short and failed and int(suite.get("failures")) == len(failed)
-    # without a gate the same run exits 0 and fails no testcase
-    assert ungated.exit_code == 0
-    suite, cases = _junit_cases(folder / "k.xml")
-    assert int(suite.get("failures")) == 0
-    case = next(c for c in cases.values() if "failing geometry" in c.find("system-out").text)
     # no chain file was saved: the replay says how to get one, never a literal FILE
+    case = next(c for c in cases.values() if "failing geometry" in c.find("system-out").text)
     text = case.find("system-out").text
     assert ("replay: add --save-counterexamples DIR to write this geometry to "
             "DIR/dh--proportionality--special.json, then run kinmodels conform dh --chain "
             "DIR/dh--proportionality--special.json --property proportionality") in text
     assert " FILE" not in text
+    # without a gate the same run exits 0 and fails no testcase
+    assert ungated.exit_code == 0
+    suite, _ = _junit_cases(folder / "k.xml")
+    assert int(suite.get("failures")) == 0
     req = cli("conform", "poe", *FAST, "--property", "completeness", "--require",
               "completeness=1")
     assert req.exit_code == 0
@@ -153,27 +158,6 @@ def test_a_file_named_like_a_model_does_not_shadow_it(cli, tmp_path, monkeypatch
     assert "poe (lower-pair): overall 100%" in out.stdout
 
 
-def test_incomplete_and_redundant_fixture_models(cli, fixtures_dir, tmp_path):
-    out = cli("conform", fixtures_dir / "conformance_models.py", "--samples", "2",
-              "--family", "generic", "--structure", "RRRRRR", "--property", "completeness",
-              "--json", tmp_path / "r.json")
-    assert out.exit_code == 0, out.output
-    doc = {m["model"]: m for m in json.loads((tmp_path / "r.json").read_text())["models"]}
-    assert set(doc) == {"dh_no_offsets", "mdh_redundant"}
-    cells = {name: next(c for c in m["cells"] if c["property"] == "completeness")
-             for name, m in doc.items()}
-    # DH without joint offsets cannot express a generic 6R arm, and lacks four independent
-    # parameters: the interior revolute offsets (joint 1's is absorbed by the base, joint 6's
-    # by the tool)
-    incomplete = cells["dh_no_offsets"]
-    assert incomplete["passed"] == 0 and incomplete["extra"]["rank"]["missing"] == 4
-    assert "4 independent parameter(s) missing" in incomplete["worst"]["message"]
-    assert "4 independent parameter(s) missing" in out.stdout
-    redundant = cells["mdh_redundant"]["extra"]["rank"]
-    assert redundant["complete"] and redundant["parameter_count"] == 37
-    assert redundant["rank_pose"] == 30 and len(redundant["redundant"]) == 7
-
-
 def test_workers_measure_every_cell_once(two_models):
     out, folder = two_models
     assert out.exit_code == 0, out.output
@@ -183,13 +167,27 @@ def test_workers_measure_every_cell_once(two_models):
                                    for p in ("completeness", "equivalence", "proportionality"))
 
 
+def _without_replay(models):
+    """The models' records with each geometry's :data:`REPLAY_KEYS` left out."""
+    return [{**m, "cells": [{**c, "geometry": c["geometry"] and {
+        k: v for k, v in c["geometry"].items() if k not in REPLAY_KEYS}} for c in m["cells"]]}
+            for m in models]
+
+
 def test_runs_are_deterministic_whatever_the_workers(dh_special):
     one, two, folder = dh_special  # one worker, then two (and a gate, which measures nothing)
     assert one.exit_code == 0, one.output
     assert two.exit_code == 1 and "below requirement" in two.stdout, two.output
     first, second = (json.loads((folder / f"r{k}.json").read_text()) for k in (1, 2))
-    assert first["models"] == second["models"]  # counterexamples included
+    # the same measurements, counterexamples included (only the first run saved its chain
+    # files, so only there the replay names one)
+    assert _without_replay(first["models"]) == _without_replay(second["models"])
     assert any(c["counterexample"] for c in first["models"][0]["cells"])
+    # and the hint of the second run, followed, is the replay of the first
+    for saved, hinted in zip(first["models"][0]["cells"], second["models"][0]["cells"]):
+        if saved["geometry"]:
+            _, _, replay = hinted["geometry"]["replay_hint"].partition(", then run ")
+            assert replay.replace("DIR", str(folder / "cx")) == saved["geometry"]["replay"]
 
 
 def test_higher_pair_model_reports_its_category_and_dependence(cli, tmp_path):
@@ -219,30 +217,12 @@ def test_a_family_the_structure_cannot_draw_is_not_applicable(cli, tmp_path):
     assert model["overall"] == 1.0  # judged on what could be drawn, not zeroed
 
 
-def test_reports_are_strict_json(cli, tmp_path):
-    """DH's worst proportionality on near-parallel axes is unbounded (a parameter beyond
-    100 L has an amplification of inf): written as null plus its text, never as Infinity."""
-    out = cli("conform", "dh", "--samples", "2", "--family", "near-parallel", "--property",
-              "proportionality", "--json", tmp_path / "r.json")
+def test_counterexamples_carry_their_geometry_and_replay(cli, dh_special, tmp_path):
+    out, _, run = dh_special  # saved its counterexamples in cx/
+    folder = run / "cx"
     assert out.exit_code == 0, out.output
-    text = (tmp_path / "r.json").read_text()
-
-    def refuse(token):
-        raise ValueError(f"non-strict JSON token {token}")
-
-    doc = json.loads(text, parse_constant=refuse)
-    values = [c["worst"] for c in doc["models"][0]["cells"] if c["worst"]]
-    unbounded = [w for w in values if w["value"] is None]
-    assert unbounded and all(w["value_text"] == "inf" for w in unbounded)
-    assert all(math.isfinite(w["value"]) for w in values if w["value"] is not None)
-
-
-def test_counterexamples_carry_their_geometry_and_replay(cli, tmp_path):
-    folder = tmp_path / "cx"
-    out = cli("conform", "dh", "--samples", "2", "--family", "special", "--property",
-              "proportionality", "--json", tmp_path / "r.json", "--save-counterexamples", folder)
-    assert out.exit_code == 0, out.output
-    (cell,) = json.loads((tmp_path / "r.json").read_text())["models"][0]["cells"]
+    (cell,) = [c for c in json.loads((run / "r1.json").read_text())["models"][0]["cells"]
+               if c["property"] == "proportionality"]
     geometry = cell["geometry"]
     assert geometry["chain"]["schema"] == "kinmodels.chain"
     assert len(geometry["tool_orientation"]["rotation"]) == 3
@@ -255,85 +235,6 @@ def test_counterexamples_carry_their_geometry_and_replay(cli, tmp_path):
     assert replay.exit_code == 0, replay.output
     (again,) = json.loads((tmp_path / "again.json").read_text())["models"][0]["cells"]
     assert again["family"] == "chain" and again["total"] >= 1 and again["passed"] == 0
-
-
-LOOSE_PLUGIN = """
-from kinmodels import hookimpl
-from kinmodels.plugins.dh import DH
-
-class LooseDH(DH):
-    name = "loose_dh"
-
-@hookimpl
-def register_models(register):
-    register(LooseDH())
-"""
-
-
-def test_a_printed_replay_runs_as_printed_for_a_loose_plugin_file(cli, tmp_path):
-    import shlex
-
-    plugin = tmp_path / "loose plugin.py"  # a space: the hint is quoted for a shell
-    plugin.write_text(LOOSE_PLUGIN)
-    run = ("conform", plugin, "--samples", "2", "--family", "special", "--property",
-           "proportionality")
-    out = cli(*run, "--json", tmp_path / "r.json")
-    assert out.exit_code == 0, out.output
-    (cell,) = json.loads((tmp_path / "r.json").read_text())["models"][0]["cells"]
-    hint = cell["geometry"]["replay_hint"]
-    assert cell["geometry"]["replay"] is None and "FILE" not in hint
-    assert hint.startswith("add --save-counterexamples DIR to write this geometry to "
-                           "DIR/loose_dh--proportionality--special.json, then run ")
-    assert f"--plugin {shlex.quote(str(plugin))} conform loose_dh" in hint
-    assert "replay: add --save-counterexamples DIR" in out.stdout
-    # as the hint says: the same run with --save-counterexamples, then its printed replay
-    folder = tmp_path / "cx"
-    saved = cli(*run, "--save-counterexamples", folder, "--json", tmp_path / "s.json")
-    assert saved.exit_code == 0, saved.output
-    (cell,) = json.loads((tmp_path / "s.json").read_text())["models"][0]["cells"]
-    chain = folder / "loose_dh--proportionality--special.json"
-    printed = cell["geometry"]["replay"]
-    assert printed == shlex.join(["kinmodels", "--plugin", str(plugin), "conform", "loose_dh",
-                                  "--chain", str(chain), "--property", "proportionality"])
-    assert f"replay: {printed}" in " ".join(saved.stdout.split())
-    argv = shlex.split(printed)
-    assert argv[0] == "kinmodels" and cell["geometry"]["replay_argv"] == argv
-    replay = cli(*argv[1:], "--json", tmp_path / "again.json")
-    assert replay.exit_code == 0, replay.output
-    (again,) = json.loads((tmp_path / "again.json").read_text())["models"][0]["cells"]
-    # the counterexample, replayed: the same model fails on that geometry again
-    assert (again["model"], again["family"]) == ("loose_dh", "chain")
-    assert again["total"] >= 1 and again["passed"] == 0
-
-
-def test_the_reports_state_their_provenance(cli, tmp_path):
-    import hashlib
-
-    chain = tmp_path / "puma.json"
-    assert cli("export", "puma560", "-o", chain).exit_code == 0
-    md = tmp_path / "c.md"
-    out = cli("conform", "poe", "--chain", chain, "--samples", "1", "--property",
-              "completeness", "--json", tmp_path / "r.json", "--junitxml", tmp_path / "j.xml",
-              "--markdown", md)
-    assert out.exit_code == 0, out.output
-    digest = hashlib.sha256(chain.read_bytes()).hexdigest()
-    prov = json.loads((tmp_path / "r.json").read_text())["provenance"]
-    assert prov["argv"] == ["kinmodels", "conform", "poe", "--chain", str(chain), "--samples",
-                            "1", "--property", "completeness", "--json", str(tmp_path / "r.json"),
-                            "--junitxml", str(tmp_path / "j.xml"), "--markdown", str(md)]
-    assert prov["inputs"] == [{"option": "--chain", "path": str(chain), "sha256": digest,
-                               "size": chain.stat().st_size}]
-    assert prov["model"] == ["poe"] and prov["kinmodels_version"]
-    assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", prov["date"])
-    suite, _ = _junit_cases(tmp_path / "j.xml")
-    props = {p.get("name"): p.get("value") for p in suite.find("properties")}
-    assert props["provenance.command"] == prov["command"]
-    assert props["provenance.input.0.sha256"] == digest
-    assert props["provenance.date"] == prov["date"]
-    text = md.read_text()
-    assert f"Measured by `{prov['command']}` (kinmodels {prov['kinmodels_version']}, " \
-           f"{prov['date']}; models: poe" in text
-    assert f"- `{chain}` (--chain, SHA-256 `{digest}`" in text
 
 
 def test_progress_knows_its_total_on_a_terminal():

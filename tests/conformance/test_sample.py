@@ -87,7 +87,11 @@ def test_a_cell_shrinks_to_the_same_counterexample_twice(registry):
     from kinmodels.conformance.cells import Options, measure_cell
 
     model = registry.model("dh")
-    a, b = (measure_cell(model, "completeness", "special", Options(samples=8), registry)
+    # budgets below what this shrink spends at the defaults (5 checks, 119 draws), so that
+    # both run out: where it ends is the budgets' doing, which a bound in seconds would make
+    # depend on the machine
+    options = Options(samples=8, shrink_evaluations=2, shrink_draws=60)
+    a, b = (measure_cell(model, "completeness", "special", options, registry)
             for _ in range(2))
     assert a.passed < a.total and a.counterexample.startswith("minimal failing geometry")
     assert a.counterexample == b.counterexample and a.geometry == b.geometry

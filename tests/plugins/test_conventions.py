@@ -81,13 +81,32 @@ def check_model_on_chain(model, label, chain, q, ref):
     assert same_robot(back, chain, SAME_TOL), f"{model.name} on {label}: to_screw differs"
 
 
+_CATALOGUE_REFERENCES: dict = {}
+
+
+def catalogue_with_reference(registry):
+    """Each catalogue robot's chain, readings and Pinocchio's poses there: the same for every
+    model (drawn from one seed in robot order), so computed once per registry."""
+    key = id(registry)
+    if key not in _CATALOGUE_REFERENCES:
+        rng = np.random.default_rng(1)
+        cases = []
+        for robot_name, robot in sorted(registry.robots.items()):
+            chain = robot.chain()
+            q = rng.uniform(-np.pi, np.pi, size=(CONFIGS, chain.n))
+            q.setflags(write=False)
+            ref = pinocchio_forward(chain, q)
+            ref.setflags(write=False)
+            cases.append((f"robot {robot_name}", chain, q, ref))
+        # the registry kept with them, so that no other object takes its id
+        _CATALOGUE_REFERENCES[key] = (registry, cases)
+    return _CATALOGUE_REFERENCES[key][1]
+
+
 def test_catalogue_robots(registry, not_higher_pair_name):
     model = registry.model(not_higher_pair_name)
-    rng = np.random.default_rng(1)
-    for robot_name, robot in sorted(registry.robots.items()):
-        chain = robot.chain()
-        q = rng.uniform(-np.pi, np.pi, size=(CONFIGS, chain.n))
-        check_model_on_chain(model, f"robot {robot_name}", chain, q, pinocchio_forward(chain, q))
+    for label, chain, q, ref in catalogue_with_reference(registry):
+        check_model_on_chain(model, label, chain, q, ref)
 
 
 def test_random_chains(registry, not_higher_pair_name):
