@@ -115,14 +115,14 @@ def sha256_of(path: str | Path, option: str = "input") -> InputFile:
 
 def kinmodels_version() -> str:
     """The installed distribution's version (the package's own if it is not installed)."""
-    from importlib import metadata  # here: a report's provenance alone needs it
+    from kinmodels.io.entry_points import version
 
-    try:
-        return metadata.version("kinmodels")
-    except metadata.PackageNotFoundError:  # a source tree on sys.path
+    found = version("kinmodels")
+    if found is None:  # a source tree on sys.path
         from kinmodels import __version__
 
         return __version__
+    return found
 
 
 def utc_now() -> str:

@@ -40,6 +40,7 @@ from kinmodels.errors import (
 )
 from kinmodels.model.checked import CheckedModel, checked_model
 from kinmodels.model.contract import Model
+from kinmodels.io.entry_points import entry_points as installed_entry_points
 
 ENTRY_POINT_GROUP = "kinmodels"
 STRICT_ENV = "KINMODELS_STRICT_PLUGINS"
@@ -184,10 +185,8 @@ class Registry:
     # ------------------------------------------------------------------ loading
     def load_entry_points(self, group: str = ENTRY_POINT_GROUP) -> None:
         """Load every entry point of ``group``, one at a time."""
-        import importlib.metadata as md  # here: a registry of plugin files alone needs none
-
         named: dict[int, tuple] = {id(None): (None, None, None)}  # each metadata parsed once
-        for ep in sorted(md.entry_points(group=group), key=lambda e: e.name):
+        for ep in sorted(installed_entry_points(group), key=lambda e: e.name):
             if id(dist := getattr(ep, "dist", None)) not in named:
                 named[id(dist)] = (dist, dist.name, dist.version)
             info = PluginInfo(ep.name, *named[id(dist)][1:], "entry point", ep.value)
