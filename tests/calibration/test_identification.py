@@ -323,12 +323,16 @@ class CachingDH(DH):
         return self.kept
 
 
-def test_the_jacobian_never_scales_the_model_s_own_array(reg):
+def _puma_job(reg, model):
+    """``model``'s parameters of the PUMA 560 and 4 readings."""
     chain = reg.robot("puma560").chain()
+    return model.from_screw(chain), random_configurations(
+        "RRRRRR", 4, chain.characteristic_length(), np.random.default_rng(5))
+
+
+def test_the_jacobian_never_scales_the_model_s_own_array(reg):
     model = CachingDH()
-    p = model.from_screw(chain)
-    q = random_configurations("RRRRRR", 4, chain.characteristic_length(),
-                              np.random.default_rng(5))
+    p, q = _puma_job(reg, model)
     first = identification_jacobian(model, p, q, "RRRRRR", length=0.5, method="analytic")
     kept = model.kept.copy()
     second = identification_jacobian(model, p, q, "RRRRRR", length=0.5, method="analytic")
@@ -337,11 +341,8 @@ def test_the_jacobian_never_scales_the_model_s_own_array(reg):
 
 
 def test_the_jacobian_never_hands_the_callers_arrays_to_model_code(reg):
-    chain = reg.robot("puma560").chain()
     model = MutatingDH()
-    p = model.from_screw(chain)
-    q = random_configurations("RRRRRR", 4, chain.characteristic_length(),
-                              np.random.default_rng(5))
+    p, q = _puma_job(reg, model)
     p_before, q_before = p.copy(), q.copy()
     for method in ("analytic", "complex-step", "central"):
         identification_jacobian(model, p, q, "RRRRRR", method=method)
