@@ -51,6 +51,10 @@ def test_the_installed_version_is_importlib_metadata_s():
 
 def test_made_up_distributions_read_alike(made_up, monkeypatch):
     with monkeypatch.context() as patched:  # read here, without importlib.metadata
+        # the interpreter's own finders only: a test may have left another finder of
+        # distributions on sys.meta_path, which hands the question to importlib.metadata
+        patched.setattr(sys, "meta_path", [f for f in sys.meta_path if f.__module__ in (
+            "_frozen_importlib", "_frozen_importlib_external")])
         patched.setattr(md, "entry_points", None)
         patched.setattr(md, "version", None)
         ours = _listed(ep.entry_points("kinmodels"))
