@@ -74,19 +74,17 @@ class RowBlocks:
         return block
 
 
-def _halves(count: int, rows: int, work, parallel_rows: int | None = None) -> tuple:
+def _halves(count: int, rows: int, work, parallel_rows: int) -> tuple:
     """``work(indices)`` over the first and the second half of ``count`` blocks of ``rows`` in
-    all, the second in a forked child where they are many (``parallel_rows``, by default
-    :data:`PARALLEL_ROWS`). A
-    calibration runs its BLAS on one thread (:func:`~.fit.calibrate`), and the child inherits
-    that: two processes on two cores, not four threads (the QR of a block of 49152 rows by 49
-    took 99 ms on one thread and 297 ms on two, on a loaded 2-core machine)."""
+    all, the second in a forked child from ``parallel_rows`` rows. A calibration runs its BLAS
+    on one thread (:func:`~.fit.calibrate`), and the child inherits that: two processes on two
+    cores, not four threads (the QR of a block of 49152 rows by 49 took 99 ms on one thread and
+    297 ms on two, on a loaded 2-core machine)."""
     from kinmodels.io.table_columns import in_two_processes
 
     half = (count + 1) // 2
-    least = PARALLEL_ROWS if parallel_rows is None else parallel_rows
     return in_two_processes(work, range(half), range(half, count),
-                            parallel=count >= 2 and rows >= least)
+                            parallel=count >= 2 and rows >= parallel_rows)
 
 
 def stacked_values(sizes: tuple[int, ...], value: Callable[[int], np.ndarray]) -> np.ndarray:
@@ -141,7 +139,8 @@ def stacked_r(blocks: RowBlocks, f: np.ndarray | None = None, weights: np.ndarra
             r = np.linalg.qr(np.vstack([r, block_r(block)]), mode="r")
         return r
 
-    r = np.linalg.qr(np.vstack(_halves(len(blocks.sizes), blocks.rows, over)), mode="r")
+    halves = _halves(len(blocks.sizes), blocks.rows, over, PARALLEL_ROWS)
+    r = np.linalg.qr(np.vstack(halves), mode="r")
     if len(r) < width:
         raise CalibrationError(f"a Jacobian of {blocks.rows} rows has no R factor of "
                                f"{width} columns")
@@ -179,4 +178,4 @@ def leverages(blocks: RowBlocks, columns, v: np.ndarray, s: np.ndarray, rows: in
                 out.append(np.einsum("ij,ij->i", u, u))
         return np.concatenate(out)
 
-    return np.concatenate(_halves(len(blocks.sizes), blocks.rows, over))
+    return np.concatenate(_halves(len(blocks.sizes), blocks.rows, over, PARALLEL_ROWS))

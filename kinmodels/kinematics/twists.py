@@ -189,16 +189,10 @@ def link_pose_jacobian(consts, kinds: str, q: np.ndarray, derivatives, k: int,
 
 
 #: Readings per chunk of :func:`_by_link`: a chunk's sums, ``(6, k, c)``, stay in the cache
-#: while every link adds to them and while they are turned to readings first (one strided
-#: copy of the whole ``(N, 6, k)`` costs twice the sums themselves).
+#: while every link adds to them and while they are turned to readings first (measured, 16384
+#: readings of 45 parameters: the sums laid out ``(6, k, N)`` 9 ms, one transposed copy of
+#: them to ``(N, 6, k)`` 40 ms; chunk by chunk, both 37 ms).
 BY_LINK_CHUNK = 1024
-
-
-def _run(ind: np.ndarray):
-    """``ind`` ``(m,)`` as a slice where it is a run of consecutive indices."""
-    lo = int(ind[0])
-    return slice(lo, lo + ind.size) if np.array_equal(ind, np.arange(lo, lo + ind.size)) \
-        else ind
 
 
 def _by_link(rot, lever, links, idx, tw, k) -> np.ndarray:
@@ -209,8 +203,7 @@ def _by_link(rot, lever, links, idx, tw, k) -> np.ndarray:
     nconf = rot.shape[-1]
     out = np.empty((nconf, 6, k))
     per_link = [(link, idx[links == link], tw[links == link]) for link in range(len(rot))]
-    # a link's parameters in one run are a slice (a view), else an index (a copy per sum)
-    per_link = [(link, _run(ind), ind.size, v[:, :3], v[:, 3:]) for link, ind, v in per_link
+    per_link = [(link, ind, ind.size, v[:, :3], v[:, 3:]) for link, ind, v in per_link
                 if ind.size]
     for start in range(0, nconf, BY_LINK_CHUNK):
         part = slice(start, min(start + BY_LINK_CHUNK, nconf))
