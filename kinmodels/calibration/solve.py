@@ -133,10 +133,11 @@ class Objective:
 
 
 def _tall_of(blocks: RowBlocks, columns) -> TallJacobian:
-    """The :class:`~.tall.TallJacobian` of ``blocks`` whose columns not in ``columns`` (all
-    if ``None``) are zero: the R factor of the others alone, in their columns of an
-    ``(n, n)`` one (``R^T R = J^T J`` all the same; nothing needs R triangular), so a fit of
-    the frames alone factors their few columns, not the model's zeros as well."""
+    """The :class:`~.tall.TallJacobian` of ``blocks`` over ``columns`` (all if ``None``): the
+    R factor of those columns alone, in their places of an ``(n, n)`` one, the others zero
+    (``R^T R = J^T J`` on those columns; nothing needs R triangular), so a fit of the frames
+    alone factors their few columns, not the model's as well. The blocks may fill other
+    columns (a group of unknowns is computed whole): the fit reads only those asked for."""
     n = blocks.columns
     if columns is None or len(columns) == n:
         return TallJacobian.of(blocks)

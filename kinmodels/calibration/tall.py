@@ -112,7 +112,7 @@ def block_r(a: np.ndarray) -> np.ndarray:
     m, n = a.shape
     leaf = max(LEAF_ROWS, 4 * n)
     leaves = m // leaf
-    if leaves < 2:
+    if leaves < 2 or n == 0:
         return np.linalg.qr(a, mode="r")
     head = np.linalg.qr(a[:leaves * leaf].reshape(leaves, leaf, n), mode="r")
     return np.linalg.qr(np.concatenate([head.reshape(-1, n), a[leaves * leaf:]]), mode="r")

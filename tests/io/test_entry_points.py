@@ -81,6 +81,52 @@ def test_anything_unusual_is_importlib_metadata_s_to_answer(made_up, monkeypatch
     assert {"legacy", "zipped"} <= {name for name, *_ in ours}
 
 
+def _odd_case(root, case):
+    """A folder on the path laid out as ``case``: legal, but not as the plain reading takes."""
+    plain = ("Metadata-Version: 2.1\nName: foo\nVersion: 1.0\n\n", "[kinmodels]\na = b\n")
+    metadata, entry = {
+        "section with spaces": (plain[0], "[ kinmodels ]\na = b\n[kinmodels]\nc = d\n"),
+        "semicolon line": (plain[0], "[kinmodels]\n;x = y\na = b\n"),
+        "no metadata": (None, plain[1]),
+        "blank first line": ("\n" + plain[0], plain[1]),
+        "folded version": ("Name: foo\nVersion: 1.0\n .post1\n\n", plain[1]),
+        "spaced header": ("Name : foo\nVersion: 1.0\n\n", plain[1]),
+        "upper-case suffix": plain,
+    }[case]
+    info = root / ("foo-1.0.DIST-INFO" if case == "upper-case suffix" else "foo-1.0.dist-info")
+    info.mkdir(parents=True)
+    if metadata is not None:
+        (info / "METADATA").write_text(metadata)
+    (info / "entry_points.txt").write_text(entry)
+
+
+@pytest.mark.parametrize("case", ["section with spaces", "semicolon line", "no metadata",
+                                  "blank first line", "folded version", "spaced header",
+                                  "upper-case suffix"])
+def test_odd_but_legal_folders_read_as_importlib_metadata_reads_them(tmp_path, monkeypatch,
+                                                                      case):
+    _odd_case(tmp_path, case)
+    monkeypatch.setattr(sys, "path", [str(tmp_path)])
+    monkeypatch.setattr(sys, "meta_path", [f for f in sys.meta_path if f.__module__ in (
+        "_frozen_importlib", "_frozen_importlib_external")])
+    assert _listed(ep.entry_points("kinmodels")) == _listed(md.entry_points(group="kinmodels"))
+    try:
+        expected = md.version("foo")
+    except md.PackageNotFoundError:
+        expected = None
+    assert ep.version("foo") == expected
+
+
+def test_an_egg_s_own_folder_is_importlib_metadata_s_to_read(tmp_path, monkeypatch):
+    egg = tmp_path / "foo-1.0-py3.11.egg"
+    (egg / "EGG-INFO").mkdir(parents=True)
+    (egg / "EGG-INFO" / "PKG-INFO").write_text("Metadata-Version: 1.1\nName: foo\nVersion: 1.0\n")
+    (egg / "EGG-INFO" / "entry_points.txt").write_text("[kinmodels]\na = b\n")
+    monkeypatch.setattr(sys, "path", [str(egg)])
+    found = _listed(ep.entry_points("kinmodels"))
+    assert found == _listed(md.entry_points(group="kinmodels")) and found
+
+
 def test_an_entry_point_loads_its_attribute():
     found = ep.EntryPoint("x", "kinmodels.io.entry_points:EntryPoint.load [extra]",
                           "kinmodels", ep.Distribution("kinmodels", "0"))
