@@ -7,10 +7,24 @@ from __future__ import annotations
 import importlib.metadata as md
 import sys
 import zipfile
+from importlib.machinery import BuiltinImporter, FrozenImporter, PathFinder
 
 import pytest
 
 from kinmodels.io import entry_points as ep
+
+
+@pytest.fixture
+def standard_finders(monkeypatch):
+    """``sys.meta_path`` as a bare interpreter has it, for both readings: another test may have
+    imported the importlib_metadata backport (dask does), which adds its own finder of
+    distributions there (this reading then asks importlib.metadata) and takes
+    ``find_distributions`` off the standard PathFinder (put back here as the standard
+    library defines it)."""
+    monkeypatch.setattr(sys, "meta_path", [BuiltinImporter, FrozenImporter, PathFinder])
+    if not hasattr(PathFinder, "find_distributions"):
+        monkeypatch.setattr(PathFinder, "find_distributions", staticmethod(
+            lambda *a, **k: md.MetadataPathFinder.find_distributions(*a, **k)), raising=False)
 
 
 def _listed(found):
@@ -49,12 +63,8 @@ def test_the_installed_version_is_importlib_metadata_s():
     assert ep.version("no-such-distribution") is None
 
 
-def test_made_up_distributions_read_alike(made_up, monkeypatch):
+def test_made_up_distributions_read_alike(made_up, standard_finders, monkeypatch):
     with monkeypatch.context() as patched:  # read here, without importlib.metadata
-        # the interpreter's own finders only: a test may have left another finder of
-        # distributions on sys.meta_path, which hands the question to importlib.metadata
-        patched.setattr(sys, "meta_path", [f for f in sys.meta_path if f.__module__ in (
-            "_frozen_importlib", "_frozen_importlib_external")])
         patched.setattr(md, "entry_points", None)
         patched.setattr(md, "version", None)
         ours = _listed(ep.entry_points("kinmodels"))
@@ -103,12 +113,10 @@ def _odd_case(root, case):
 @pytest.mark.parametrize("case", ["section with spaces", "semicolon line", "no metadata",
                                   "blank first line", "folded version", "spaced header",
                                   "upper-case suffix"])
-def test_odd_but_legal_folders_read_as_importlib_metadata_reads_them(tmp_path, monkeypatch,
-                                                                      case):
+def test_odd_but_legal_folders_read_as_importlib_metadata_reads_them(
+        tmp_path, monkeypatch, standard_finders, case):
     _odd_case(tmp_path, case)
     monkeypatch.setattr(sys, "path", [str(tmp_path)])
-    monkeypatch.setattr(sys, "meta_path", [f for f in sys.meta_path if f.__module__ in (
-        "_frozen_importlib", "_frozen_importlib_external")])
     assert _listed(ep.entry_points("kinmodels")) == _listed(md.entry_points(group="kinmodels"))
     try:
         expected = md.version("foo")
