@@ -235,13 +235,15 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
     problem = CalibrationProblem.from_measurements(model, nominal, meas, options, start=start,
                                                    validation=validation,
                                                    kind=registry.reading_kinds.get(meas.kind))
-    from kinmodels.io.provenance import provenance_record
+    provenance = None
+    if json_path or report_path:  # the inputs' digests, as read, for the records that keep them
+        from kinmodels.io.provenance import provenance_record
 
-    inputs = {"--measurements": meas_file, "--validate": validate_file,
-              "--chain": opts["chain_file"], "--urdf": opts["urdf"],
-              "--params": opts["params_file"]}
-    provenance = provenance_record(invocation_argv(ctx), inputs, robot=opts["robot"],
-                                   model=model_name)
+        inputs = {"--measurements": meas_file, "--validate": validate_file,
+                  "--chain": opts["chain_file"], "--urdf": opts["urdf"],
+                  "--params": opts["params_file"]}
+        provenance = provenance_record(invocation_argv(ctx), inputs, robot=opts["robot"],
+                                       model=model_name)
     check_prior_units(problem, opts.get("priors") or ())
     target = urdf_target(registry, opts, nominal) if urdf_out else {}
     if world_link is not None and (clash := world_link_clash(world_link, target, model_name)):
@@ -258,8 +260,8 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
     paths = {"-o": output, "--json": json_path, "--urdf-out": urdf_out}
     outputs, unwritten = calibrate_outputs(result, problem, paths, gates,
                                            {"measurements": meas_file, "validate": validate_file,
-                                            "provenance": provenance.to_dict(),
-                                            "command": provenance.command},
+                                            "provenance": provenance and provenance.to_dict(),
+                                            "command": provenance and provenance.command},
                                            target | {"world_link": world_link})
     if unwritten:
         result = dataclasses.replace(result, diagnoses=list(result.diagnoses) + [

@@ -16,6 +16,8 @@ def stage_atomic(outputs) -> list[tuple[Path, Path]]:
     mode :func:`write_atomic` gives), none renamed yet; returns ``(temporary, path)`` pairs
     for :func:`commit_staged`. On a failure the temporaries already written are removed and
     the :class:`~kinmodels.errors.OutputFileError` raised: no output is touched."""
+    if not outputs:
+        return []
     from kinmodels.io.chain_io import staged_write  # tempfile's imports: when written
 
     staged: list[tuple[Path, Path]] = []
