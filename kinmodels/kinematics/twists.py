@@ -124,10 +124,10 @@ def factor_product(factors):
 
 #: From this many readings :func:`link_pose_jacobian` works link by link, each link's
 #: parameters only; below it, one product of all frames by all twists (the per-link loop's
-#: Python steps cost more than the product there). Measured on the PUMA 560's MDH Jacobian:
-#: 8 readings 0.24 ms one product, 0.52 ms link by link; 500 1.4 and 2.2 ms; 8192 30-54 and
-#: 17-33 ms (a loaded 2-core machine).
-BY_LINK_FROM = 2048
+#: Python steps cost more than the product there). Measured on the PUMA 560's MDH pose
+#: Jacobian, one thread, process time (one product against link by link): 512 readings 3.9
+#: and 7.1 ms, 2048 14.4 and 19.0 ms, 8192 38-39 and 38-40 ms, 16384 82-89 and 74-77 ms.
+BY_LINK_FROM = 8192
 
 
 def link_pose_jacobian(consts, kinds: str, q: np.ndarray, derivatives, k: int,
