@@ -4,12 +4,13 @@ without the whole matrix in memory.
 A least-squares step, the choice of unknowns, the combinations held unknowns are identified
 as, the covariance and the condition number depend on a Jacobian ``J`` ``(m, n)`` only through
 ``J^T J`` and ``J^T f``, that is through the R factor of ``[J | f]``, ``(n + 1, n + 1)``.
-That factor is accumulated over blocks of rows, ``R <- R of [R; B]`` per block ``B``
-(Golub and Van Loan, *Matrix computations*, 4th ed., sec. 5.2 and 6.5.3, updating a QR
-factorisation by rows); Householder QR is columnwise backward stable (Higham, *Accuracy and
-stability of numerical algorithms*, thm. 19.4), so a column 1e-11 of the largest keeps its
-relative accuracy, as in one QR of the whole matrix. Only the readings' leverages need the
-rows one by one, and they are streamed again.
+That factor is accumulated over blocks of rows, ``R <- R of [R; R_B]`` per block ``B``, its
+own R factor ``R_B`` by a tall-skinny QR (:func:`block_r`) (Golub and Van Loan, *Matrix
+computations*, 4th ed., sec. 5.2 and 6.5.3, updating a QR factorisation by rows);
+Householder QR is columnwise backward stable (Higham, *Accuracy and stability of numerical
+algorithms*, thm. 19.4), so a column 1e-11 of the largest keeps its relative accuracy, as in
+one QR of the whole matrix. Only the readings' leverages need the rows one by one, and they
+are streamed again.
 
 Memory: one block of rows, ``BLOCK_READINGS`` readings at a time, instead of the ~90 bytes per
 Jacobian entry of a dense fit (12.6 GB for 10^6 point readings of a 6-joint arm).

@@ -113,11 +113,11 @@ class MarkerReadings(ReadingKind):
                                                         @ np.swapaxes(rot, -1, -2))], axis=1)
 
     def jacobian(self, meas, p, rot, dp, w, own, errors):
-        none = np.zeros((meas.count, len(self.rows), 0))
+        no_own = np.zeros((meas.count, len(self.rows), 0))  # a marker kind has no unknowns
         if not self.orientation:
-            return np.negative(dp), none
+            return np.negative(dp), no_own
         rates = np.einsum("nij,njk->nik", inverse_right_jacobian(errors[:, 3:]), w)
-        return -np.concatenate([dp, rates], axis=1), none
+        return -np.concatenate([dp, rates], axis=1), no_own
 
 
 def _plane_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
