@@ -30,7 +30,8 @@ SOLVER_TOL = 1e-7
 #: chi-square beyond the quantile of one degree of freedom.
 SIGNIFICANCE = 1e-3
 #: A fit of more than COARSE_FROM readings starts where a fifth of them, evenly spread, are
-#: fitted (at least half and at most all of COARSE_READINGS). Far from the solution each step
+#: fitted (at least half and at most all of COARSE_READINGS), with the unknowns chosen on
+#: them (:func:`fit_from`). Far from the solution each step
 #: costs a Jacobian of every reading, and DH or MDH walking its valley across nearly parallel
 #: axes takes ~60 steps; a few thousand readings already bring the start within a few steps
 #: of the minimum of all of them, which the fit then reaches from there (the same minimum:
@@ -176,19 +177,6 @@ def spread_readings(count: int) -> np.ndarray:
     return np.linspace(0, count - 1, size).round().astype(int)  # distinct
 
 
-def solve_all(obj: Objective, loss: str, f_scale: float, max_nfev: int):
-    """:func:`solve` of ``obj``; with more than :data:`COARSE_FROM` readings, started where
-    a subset of them, evenly spread through the file, is fitted. Its ``nfev`` counts both
-    fits' evaluations, which ``max_nfev`` bounds together."""
-    count = obj.problem.meas.count
-    if count <= COARSE_FROM or not obj.chosen:
-        return solve(obj, loss, f_scale, max_nfev)
-    few = obj.on_readings(obj.problem.meas.subset(spread_readings(count)))
-    first = solve(few, loss, f_scale, max_nfev)
-    sol = solve(obj, loss, f_scale, max(max_nfev - first.nfev, 1), z0=first.x)
-    return dataclasses.replace(sol, nfev=sol.nfev + first.nfev)
-
-
 @dataclass
 class Fit:
     """One fit: the unknowns ``x`` at the solution and the ``start`` it began from, the
@@ -228,6 +216,18 @@ def _choose(obj, x, jac, stages, scales):
     return choose_unknowns(jac, stages, weak=round_off_columns(jac_probe, moved))
 
 
+def _grown(obj, x, jac, stages, chosen, rank, scales):
+    """The unknowns chosen again at ``x`` from ``jac`` (the unknowns ``chosen`` first, so a
+    new rank only adds unknowns), and their rank, where the rank grew past ``rank``; ``None``
+    otherwise."""
+    first = [[i for i in stage if i in chosen] for stage in stages]
+    rest = [[i for i in stage if i not in chosen] for stage in stages]
+    again, rank_again = _choose(obj, x, jac, first + rest, scales)
+    if rank_again <= rank or not [i for i in again if i not in chosen]:
+        return None
+    return again, rank_again
+
+
 def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_nfev) -> Fit:
     """Choose the unknowns at ``start`` (the others held at their values there), solve, and
     choose again at the solution: if the rank grew there (a nominal robot with exactly
@@ -235,26 +235,43 @@ def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_nfev) -> 
     only where they lower the chi-square significantly: complete conventions describe the
     same robots, and they reach the same chi-square only if each fits every direction of the
     robot its parameters reach there (which of them the data support is the levels' and the
-    cross-validation's question, :mod:`.validate`)."""
-    x = start.copy()
+    cross-validation's question, :mod:`.validate`).
+
+    With more than :data:`COARSE_FROM` readings, the first choice and the solves are of
+    evenly spread readings (:func:`spread_readings`), the second choice at their solution on
+    all readings; the one solve of all readings starts at the end (the few readings walk a
+    valley of DH across nearly parallel axes, dozens of steps, at a small part of the cost).
+    Its ``nfev`` counts every solve's evaluations, which ``max_nfev`` bounds together."""
+    count = problem.meas.count
+    few = problem.with_readings(problem.meas.subset(spread_readings(count))) \
+        if count > COARSE_FROM else problem
     columns = sorted(i for stage in stages for i in stage)
-    obj = Objective(problem, x, [], scales[[]], extra, columns)
+    x, spent = start.copy(), 0
+    obj = Objective(few, x, [], scales[[]], extra, columns)
     chosen, rank = _choose(obj, x, obj.full_jacobian(x), stages, scales)
+    for attempt in range(2 if few is not problem and chosen else 0):
+        obj = Objective(few, x, chosen, scales[chosen], extra, columns)
+        sol = solve(obj, loss, f_scale, max(max_nfev - spent, 1))
+        x, spent = obj.full(sol.x), spent + sol.nfev
+        if attempt:
+            break
+        obj = Objective(problem, x, chosen, scales[chosen], extra, columns)
+        grown = _grown(obj, x, obj.full_jacobian(x), stages, chosen, rank, scales)
+        if not grown:
+            break
+        chosen, rank = grown  # solved again on the few: their steps are the cheap ones
     for attempt in range(2):
         obj = Objective(problem, x, chosen, scales[chosen], extra, columns)
-        sol = solve_all(obj, loss, f_scale, max_nfev)
+        sol = solve(obj, loss, f_scale, max(max_nfev - spent, 1))
         x = obj.full(sol.x)
         jac_end = obj.full_jacobian(x)
-        if attempt == 1:
+        grown = None if attempt or spent else _grown(obj, x, jac_end, stages, chosen, rank,
+                                                     scales)
+        if not grown:
             break
-        # the unknowns chosen first are kept first, so a new rank only adds unknowns
-        first = [[i for i in stage if i in chosen] for stage in stages]
-        rest = [[i for i in stage if i not in chosen] for stage in stages]
-        again, rank_again = _choose(obj, x, jac_end, first + rest, scales)
-        if rank_again <= rank or not [i for i in again if i not in chosen]:
-            break
-        chosen, rank = again, rank_again
+        chosen, rank = grown
         x = np.where(np.isin(np.arange(x.size), chosen), x, start)  # newly held: at start
+    sol = dataclasses.replace(sol, nfev=sol.nfev + spent)
     return Fit(x, sol, obj, chosen, rank, jac_end, start)
 
 

@@ -23,6 +23,7 @@ from kinmodels.calibration import (
 )
 from kinmodels.calibration.simulate import simulate
 from kinmodels.errors import CalibrationError
+from kinmodels.kinematics.chain import forward_kinematics
 from kinmodels.robots import resolve_nominal
 
 SIGMA = 5e-5
@@ -55,6 +56,12 @@ def _same(a, b):
     assert b.residual_scale == pytest.approx(a.residual_scale, rel=1e-9)
 
 
+def _predicted(result, meas) -> np.ndarray:
+    """The positions ``(N, 3)`` of the fitted robot's marker at the readings' joints."""
+    poses = result.frame @ forward_kinematics(result.chain, meas.q)
+    return poses[:, :3, :3] @ result.markers["t"] + poses[:, :3, 3]
+
+
 def test_a_start_from_a_subset_ends_at_the_fit_of_all_readings(registry, puma_points,
                                                                monkeypatch):
     robot, meas = puma_points
@@ -72,7 +79,12 @@ def test_a_start_from_a_subset_ends_at_the_fit_of_all_readings(registry, puma_po
     monkeypatch.setattr(solve, "solve", counting)
     coarse = _fit(registry, robot, meas)
     assert 60 in {count for count, _ in seen}  # the subsets were fitted first
-    _same(plain, coarse)
+    # the same robot, to a thousandth of the noise at every reading, with as many unknowns
+    # identified; where two unknowns move the readings only together (a6 and tool_x here),
+    # which of them is held is the pivoting's near-tie at the point where it is chosen
+    assert coarse.rank == plain.rank and len(coarse.identified) == len(plain.identified)
+    assert np.max(np.abs(_predicted(coarse, meas) - _predicted(plain, meas))) < SAME_FIT * SIGMA
+    assert coarse.residual_scale == pytest.approx(plain.residual_scale, rel=1e-9)
     # the fits of all readings (frames, levels and the model) started near their ends, and
     # took fewer evaluations together than the model's fit alone from the nominal; the
     # result counts the subset's evaluations too
