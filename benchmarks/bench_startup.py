@@ -9,7 +9,8 @@ by ``dh`` at that noise. Each round runs every process once in turn (interleaved
 spell of a shared machine lands on all of them); the figures are medians over the rounds of
 wall time from ``subprocess.run`` to its return. Printed: the median of each process, the
 command's minus the interpreter's (what kinmodels costs), and their ratio. The import costs
-behind a figure come from ``python -X importtime -m kinmodels.cli.main calibrate ...``.
+behind a figure come from ``python -X importtime -m kinmodels calibrate ...`` (the
+executable's own start, :func:`kinmodels.cli.run`).
 
 ``--tree DIR`` (repeatable): time the commands of each ``DIR/kinmodels`` too (a copy of a
 revision with ``plugins`` and ``conformance`` copied in as its subpackages), in the same
@@ -49,7 +50,7 @@ def make_job(folder: Path) -> Path:
 def commands(job: Path, tree: Path | None) -> dict[str, list[str]]:
     """The processes timed, by name: the bare interpreter, then kinmodels' commands."""
     python = [sys.executable] + (["-S"] if tree is not None else [])
-    cli = python + ["-m", "kinmodels.cli.main"]
+    cli = python + ["-m", "kinmodels"]
     return {
         "python -c pass": python + ["-c", "pass"],
         "calibrate": cli + ["calibrate", "dh", "--robot", "puma560", "--measurements", str(job),

@@ -1,5 +1,5 @@
-"""``python -m kinmodels`` runs the command-line interface."""
+"""``python -m kinmodels`` runs the command-line interface (:func:`kinmodels.cli.run`)."""
 
-from kinmodels.cli.main import main
+from kinmodels.cli import run
 
-main()
+run()

@@ -36,14 +36,17 @@ _EXECUTABLE = False
 
 
 def command(name: str) -> click.Command:
-    """The click command ``name`` of :data:`COMMANDS`, imported. In the executable, what the
-    imports made is then frozen out of the garbage collector: those objects live until the
-    process ends, and neither the collections during the command nor the one at exit need
-    to walk them again (tens of milliseconds of a command's half second)."""
+    """The click command ``name`` of :data:`COMMANDS`, imported. In the executable
+    (:func:`kinmodels.cli.run`), what the imports made is then frozen out of the garbage
+    collector, which the executable kept off while they ran, and the collector is turned
+    on for the command: those objects live until the process ends, and neither a collection
+    during the imports, nor during the command, nor the one at exit need walk them (tens of
+    milliseconds of a command's half second)."""
     module, _, attribute = COMMANDS[name].partition(":")
     found = getattr(importlib.import_module(f"kinmodels.cli.{module}"), attribute)
     if _EXECUTABLE:
         gc.freeze()
+        gc.enable()
     return found
 
 
@@ -86,7 +89,7 @@ def main(ctx: click.Context, plugins: tuple[str, ...], quiet: bool, verbose: boo
 
 
 def run() -> None:
-    """The ``kinmodels`` executable: :func:`main`, as a process of its own."""
+    """:func:`main` as a process of its own (:func:`kinmodels.cli.run`, the executable)."""
     global _EXECUTABLE
     _EXECUTABLE = True
     main()
