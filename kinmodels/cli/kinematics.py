@@ -1,5 +1,6 @@
 """The ``fk`` and ``export`` commands: a model's forward kinematics against a reference, and a
-catalogue robot's canonical chain written to a file. Registered on :func:`kinmodels.cli.main.main`."""
+catalogue robot's canonical chain written to a file. Registered on
+:func:`kinmodels.cli.main.main`."""
 
 from __future__ import annotations
 
