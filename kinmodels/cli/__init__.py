@@ -6,8 +6,9 @@ def run() -> None:
     """The ``kinmodels`` executable (and ``python -m kinmodels``): the command group of
     :mod:`kinmodels.cli.main` as a process of its own. The garbage collector is off while
     the command's modules are imported: they make some 10^5 objects that live as long as the
-    process, and each collection would walk them all again (measured: importing the
-    ``calibrate`` command took 0.30 s with it on, 0.22 s off). The command turns it on
+    process, and each collection would walk them all again (measured on the PUMA job of
+    benchmarks/bench_startup.py, medians of 9 interleaved rounds: the whole ``calibrate``
+    process 0.393 s against 0.413 s). The command turns it on
     (:func:`kinmodels.cli.main.command`)."""
     import gc
 
