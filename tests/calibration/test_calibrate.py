@@ -155,14 +155,21 @@ def _errors_at(result, registry, chain, meas):
     return prob.errors(x)[:, :3]  # the position rows
 
 
+#: Cross-validated RMS of the three-marker job (45 point readings of 3 markers, 3-fold: each
+#: fit on 30 readings, 270 equations for 33 unknowns) within 20% of sqrt(3) sigma: predicting
+#: unseen readings adds sqrt(1 + 33/270) ~ 1.06, and 405 held-out coordinates scatter the RMS
+#: by ~3.5% (measured 1.06).
+KFOLD_MARGIN = 1.2
+
+
 def test_three_markers_kfold_and_correlations(registry, puma):
     markers = {"a": [0.1, 0, 0.05], "b": [-0.05, 0.087, 0.05], "c": [-0.05, -0.087, 0.05]}
-    sim = simulate(puma, count=60, kind="point", markers=markers, position_noise=SIGMA_P,
+    sim = simulate(puma, count=45, kind="point", markers=markers, position_noise=SIGMA_P,
                    seed=6)
     result = _calibrated(registry.model("mdh"), puma, sim.measurements,
                          sigma_position=SIGMA_P, markers=markers, kfold=3)
     assert result.validation_source == "3-fold"
-    assert result.validation_after.position_rms < 1.2 * np.sqrt(3) * SIGMA_P
+    assert result.validation_after.position_rms < KFOLD_MARGIN * np.sqrt(3) * SIGMA_P
     assert result.validation_before.position_rms > 10 * result.validation_after.position_rms
     assert result.correlation.shape == (len(result.identified),) * 2
     np.testing.assert_allclose(np.diag(result.correlation), 1.0)
@@ -233,7 +240,10 @@ def test_bent_bar_and_eccentric_gear_need_the_higher_pair_model():
     kw = dict(sigma_position=noise[0], sigma_orientation=noise[1])
     lower = _calibrated(mdh, None, meas, start=(nominal, structure), **kw)
     model = ex.higher_pair_model()
-    p0 = np.concatenate([nominal, np.zeros(len(model.coefficient_indices(structure)))])
+    # the higher-pair model nests the lower-pair one (its corrections at zero): it starts from
+    # the best lower-pair robot, as a lab would; from the nominal the solver walks a long
+    # valley (~700 evaluations, not ~60) to held-out errors within 2% of these
+    p0 = np.concatenate([lower.params, np.zeros(len(model.coefficient_indices(structure)))])
     higher = _calibrated(model, None, meas, start=(p0, structure), **kw)
     # 34 unknowns from 360 equations add ~5% to the RMS; 40 held-out poses scatter it by ~6%
     assert higher.validation_after.position_rms < (1 + 2 * FLOOR_MARGIN) * drawn

@@ -1,8 +1,9 @@
-"""Rank decisions of ``kinmodels/calibration/rank.py``: on matrices whose answer is known by construction,
-on the Kinova's Mooring Jacobian (where unit-column scaling once turned round-off into a 31st
-direction), and over every built-in model and catalogue robot, where the decision must not
-move under a permutation of the columns, a rescaling of each parameter's unit, the Jacobian's
-method (analytic, complex step, central differences) or a 1e-15 move of the parameters.
+"""Rank decisions of ``kinmodels/calibration/rank.py``: on matrices whose answer is known by
+construction, on the Kinova's Mooring Jacobian (where unit-column scaling once turned round-off
+into a 31st direction), and over every built-in model and catalogue robot, where the decision
+must not move under a permutation of the columns, a rescaling of each parameter's unit, the
+Jacobian's method (analytic, complex step, central differences) or a 1e-15 move of the
+parameters.
 The default run checks each model on two of the robots (a higher-pair model, 144 parameters,
 on one); ``pytest -m slow`` checks every model on every robot.
 """
@@ -169,13 +170,30 @@ def _jacobians(model, chain, method, seed=0, params=None):
             for x in (p, moved)]
 
 
+@pytest.fixture(scope="module")
+def kinova_mooring(registry):
+    """Mooring, the Kinova's chain and ``pair(method)``: :func:`_jacobians` there, computed
+    once per method for the module's tests; read-only, as the tests share them."""
+    model, chain = registry.model("mooring"), registry.robot("kinova").chain()
+    pairs = {}
+
+    def pair(method):
+        if method not in pairs:
+            pairs[method] = _jacobians(model, chain, method)
+            for array in pairs[method]:
+                array.setflags(write=False)
+        return pairs[method]
+
+    return model, chain, pair
+
+
 @pytest.mark.parametrize("method", ["analytic", "complex-step", "central"])
-def test_kinova_mooring_is_rank_30_by_every_jacobian(registry, method):
+def test_kinova_mooring_is_rank_30_by_every_jacobian(kinova_mooring, method):
     """Mooring on the Kinova: r6_z and u6_z are structural zeros left at ~1e-11 by the axes'
     1e-12-level components. Scaled to unit norm by the old rule (zero below 1e-11 only),
     their round-off posed as a 31st direction; as weak columns they do not."""
-    model, chain = registry.model("mooring"), registry.robot("kinova").chain()
-    jac, moved = _jacobians(model, chain, method)
+    model, chain, pair = kinova_mooring
+    jac, moved = pair(method)
     d = rank_decision(jac, moved)
     assert (d.rank, d.ambiguous) == (30, False) == (complete_parameter_count("RRRRRR"), False)
     names = model.parameter_names(model.structure_for(chain))
@@ -184,14 +202,13 @@ def test_kinova_mooring_is_rank_30_by_every_jacobian(registry, method):
     assert d.singular_values[29] > 1e-2 and d.singular_values[30] < 1e-12
 
 
-def test_kinova_mooring_old_rule_was_the_amplification(registry):
+def test_kinova_mooring_old_rule_was_the_amplification(kinova_mooring):
     """The mechanism, shown: with columns zeroed only below 1e-11 of the largest, one of the
     ~1.1e-11 structural zeros is scaled up and its round-off counts as a direction (rank 31
     for one Jacobian at least); with the noisy columns zeroed, no Jacobian exceeds 30."""
-    model, chain = registry.model("mooring"), registry.robot("kinova").chain()
     old = []
     for method in ("analytic", "complex-step"):
-        jac, moved = _jacobians(model, chain, method)
+        jac, moved = kinova_mooring[2](method)
         old.append(numerical_rank(jac)[0])  # by norms alone: ZERO_COLUMN_RTOL
         assert numerical_rank(jac, weak=round_off_columns(jac, moved))[0] == 30
     assert max(old) > 30

@@ -104,10 +104,10 @@ def test_html_report_stands_alone(job, written):
     assert [p.name for p in path.parent.iterdir()] == ["puma.html"]
 
 
-def test_a_report_without_the_readings_says_what_it_lacks(job, tmp_path):
-    _, _, result = job
-    path = tmp_path / "summary.md"
-    write_report(result, path)
+def test_a_report_without_the_readings_says_what_it_lacks(broken_reports):
+    # the result's unplottable readings are left out of its figures, not out of this note
+    path, written = broken_reports[".md"]
+    assert path in written
     text = path.read_text()
     assert "The errors against each joint reading need the readings" in text
     assert text.count("![") == 3  # histograms, by reading (the result's own errors), correlation
@@ -174,8 +174,11 @@ def test_reports_state_their_provenance(written):
 OVERFLOWING_ERROR = 1e306
 
 
-@pytest.mark.parametrize("suffix", [".html", ".md"])
-def test_a_report_with_an_infinite_residual_is_written_naming_it(job, tmp_path, suffix):
+@pytest.fixture(scope="module")
+def broken_reports(job, tmp_path_factory):
+    """The job's result with readings no figure can plot (infinite errors, one overflowing in
+    mm), by suffix ``(path, files written)``: the HTML report written with the readings, the
+    Markdown one without them (the result alone)."""
     import dataclasses
 
     model, measurements, result = job
@@ -183,8 +186,16 @@ def test_a_report_with_an_infinite_residual_is_written_naming_it(job, tmp_path, 
     before[2], after[4], after[6] = np.inf, np.inf, OVERFLOWING_ERROR
     broken = dataclasses.replace(result, reading_errors={**result.reading_errors,
                                                          "identification": (before, after)})
-    path = tmp_path / f"report{suffix}"
-    written = write_report(broken, path, model=model, measurements=measurements)
+    html_path = tmp_path_factory.mktemp("broken") / "report.html"
+    md = tmp_path_factory.mktemp("broken") / "report.md"
+    return {".html": (html_path, write_report(broken, html_path, model=model,
+                                              measurements=measurements)),
+            ".md": (md, write_report(broken, md))}
+
+
+@pytest.mark.parametrize("suffix", [".html", ".md"])
+def test_a_report_with_an_infinite_residual_is_written_naming_it(broken_reports, suffix):
+    path, written = broken_reports[suffix]
     assert path in written
     text = path.read_text()
     assert "identification, before: 1 reading(s) with a non-finite position error " \

@@ -92,10 +92,21 @@ def test_calibrated_urdf_replaces_the_nominal_one(ur5_job, tmp_path, reference):
         np.testing.assert_allclose(data.oMf[fid].homogeneous, expected, rtol=0, atol=1e-9)
 
 
-def test_poe_without_lower_pair_says_why_and_keeps_json(ur5_job, tmp_path):
-    out, rep = tmp_path / "c.json", tmp_path / "r.json"
-    res = CliRunner().invoke(main, ["calibrate", "poe", "--robot", "ur5", "--measurements",
-                                    str(ur5_job / "j.csv"), "-o", str(out), "--json", str(rep)])
+@pytest.fixture(scope="module")
+def poe_run(ur5_job, tmp_path_factory):
+    """POE without --lower-pair asked for every output, read by the tests below and never
+    changed: ``(folder, click result)``."""
+    folder = tmp_path_factory.mktemp("poe")
+    res = CliRunner().invoke(main, [
+        "calibrate", "poe", "--robot", "ur5", "--measurements", str(ur5_job / "j.csv"), "-o",
+        str(folder / "c.json"), "--json", str(folder / "r.json"), "--urdf-out",
+        str(folder / "c.urdf"), "--report", str(folder / "r.md")])
+    return folder, res
+
+
+def test_poe_without_lower_pair_says_why_and_keeps_json(poe_run):
+    folder, res = poe_run
+    out, rep = folder / "c.json", folder / "r.json"
     assert res.exit_code == 1
     assert "--lower-pair" in res.output and "unconstrained twists" in res.output
     assert not out.exists()
@@ -177,13 +188,11 @@ def test_a_chain_files_names_and_limits_reach_the_outputs(ur5_job, tmp_path):
             for el in joints} == {("150.0", "3.15")}
 
 
-def test_the_report_says_why_an_output_is_missing(ur5_job, tmp_path):
-    report = tmp_path / "r.md"
-    res = CliRunner().invoke(main, ["calibrate", "poe", "--robot", "ur5", "--measurements",
-                                    str(ur5_job / "j.csv"), "--urdf-out",
-                                    str(tmp_path / "c.urdf"), "--report", str(report)])
+def test_the_report_says_why_an_output_is_missing(poe_run):
+    folder, res = poe_run
     assert res.exit_code == 1
-    text = report.read_text()
+    assert not (folder / "c.urdf").exists()
+    text = (folder / "r.md").read_text()
     assert "not written: --urdf-out" in text and "--lower-pair" in text
 
 

@@ -67,10 +67,10 @@ def test_the_library_bounds_samples_too():
 
 
 # ----------------------------------------------------------------- partners' code, named
-#: Equivalence of dh against every registered partner on one generic geometry takes under
-#: 0.1 s, its worker's fork included; 1 s leaves a factor of ten, room on a loaded two-core
-#: machine (3x slower) before the limit strikes in the partner that hangs.
-PARTNER_TIMEOUT = 1.0
+#: The limit must strike in the partner's code, not in dh's own before it: a check of dh
+#: reaches the partner's from_screw some 15 ms after its alarm is armed (measured on this
+#: two-core machine), so 0.5 s leaves a factor of ten on a loaded machine (3x slower).
+PARTNER_TIMEOUT = 0.5
 
 PARTNER_PLUGIN = textwrap.dedent('''
     import ctypes, signal, time
@@ -114,7 +114,7 @@ def _judge_dh(tmp_path, body, **settings):
 
 def test_a_partner_that_hangs_is_named_by_the_time_limit(tmp_path):
     cell = _judge_dh(tmp_path, "hangs")
-    assert "partner model 'foo-bar''s code, in a check of dh, ran longer than 1 s" \
+    assert "partner model 'foo-bar''s code, in a check of dh, ran longer than 0.5 s" \
         in cell["error"]
 
 

@@ -48,19 +48,49 @@ def test_failing_property_fails_the_test_with_a_counterexample(pytester):
     assert cell["passed"] < cell["total"] and "failing geometry" in cell["counterexample"]
 
 
-@pytest.mark.parametrize("model,text", [
-    ("faulty_raises", "raised RuntimeError"),
-    ("faulty_nan", "non-finite"),
-    ("faulty_shapes", "shape"),
-])
-def test_broken_models_fail_with_the_reason_and_do_not_crash(pytester, fixtures_dir, model, text):
-    result, doc = run_suite(pytester, "--kinmodels-model", model, "--kinmodels-plugin",
-                            str(fixtures_dir / "faulty_models.py"))
-    assert len(doc["cells"]) == 3 and not doc["errors"]  # measured, none crashed
-    assert all(c["status"] == "measured" for c in doc["cells"])
-    failing = [c for c in doc["cells"] if c["passed"] < c["total"]]
-    result.assert_outcomes(failed=len(failing), passed=3 - len(failing))
-    for cell in doc["cells"]:
+BROKEN = {"faulty_raises": "raised RuntimeError", "faulty_nan": "non-finite",
+          "faulty_shapes": "shape"}
+
+
+@pytest.fixture(scope="module")
+def _broken_runs():
+    return {}
+
+
+@pytest.fixture
+def broken_run(_broken_runs, request, fixtures_dir):
+    """The suite on every :data:`BROKEN` model in one run (each model's cells are measured
+    on their own, as in a run of that model alone): made through the first test's pytester,
+    then read by the others."""
+    if not _broken_runs:
+        models = [a for m in BROKEN for a in ("--kinmodels-model", m)]
+        _broken_runs["run"] = run_suite(request.getfixturevalue("pytester"), *models,
+                                        "--kinmodels-plugin",
+                                        str(fixtures_dir / "faulty_models.py"))
+    return _broken_runs["run"]
+
+
+def _outcomes_of(result, model):
+    """``{"passed": n, "failed": m}`` of the tests of ``model`` in an in-process run."""
+    counts = {"passed": 0, "failed": 0}
+    for report in result.reprec.getreports("pytest_runtest_logreport"):
+        if f"[{model}-" in report.nodeid and report.when == "call":
+            counts[report.outcome] += 1
+    return counts
+
+
+@pytest.mark.parametrize("model,text", BROKEN.items())
+def test_broken_models_fail_with_the_reason_and_do_not_crash(broken_run, model, text):
+    result, doc = broken_run
+    assert not doc["errors"]  # measured, none crashed
+    cells = [c for c in doc["cells"] if c["model"] == model]
+    assert len(cells) == 3 and all(c["status"] == "measured" for c in cells)
+    failing = [c for c in cells if c["passed"] < c["total"]]
+    assert _outcomes_of(result, model) == {"failed": len(failing), "passed": 3 - len(failing)}
+    outcomes = result.parseoutcomes()  # and nothing else: no errors, no other tests
+    assert outcomes.get("failed", 0) + outcomes.get("passed", 0) == 3 * len(BROKEN)
+    assert set(outcomes) <= {"failed", "passed"}
+    for cell in cells:
         if cell["property"] != "proportionality":  # it may judge the (intact) extraction
             assert cell["passed"] == 0
             assert "broken model" in cell["worst"]["message"]

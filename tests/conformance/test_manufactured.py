@@ -47,9 +47,10 @@ def test_manufactured_copies_break_every_designed_relation(registry, robot, seed
     need = {"rad": BROKEN_FRACTION * ks.DEFAULT_ANGLE_ERROR,
             "L": BROKEN_FRACTION * ks.DEFAULT_LENGTH_ERROR}
     tol = {"rad": ANGLE_TOL, "L": LENGTH_TOL}
+    designed = len(designed_relations(nominal))  # of the nominal robot: the same for each copy
     for case in cases:
         breaks = relation_breaks(nominal, case.chain.axes, case.chain.points)
-        assert len(breaks) == len(designed_relations(nominal))
+        assert len(breaks) == designed
         for joint, relation, broken_by, unit in breaks:
             assert broken_by >= need[unit] - tol[unit], (joint, relation, broken_by)
 

@@ -73,13 +73,28 @@ def _run(plugin, tmp_path, *models, **settings):
                              json_path=str(tmp_path / "r.json"), **settings)
     from rich.console import Console
 
-    code = conform(request, Console(file=open(tmp_path / "out.txt", "w"), width=200))
+    with open(tmp_path / "out.txt", "w") as out:
+        code = conform(request, Console(file=out, width=200))
     doc = json.loads((tmp_path / "r.json").read_text())
     return code, {m["model"]: m for m in doc["models"]}
 
 
-def test_crashes_are_charged_to_their_own_model_exactly(plugin, tmp_path):
-    code, models = _run(plugin, tmp_path, "foo", "foo-bar", fail_under=0.5)
+#: The models whose checks crash, exit or interrupt, and one that passes: each fault is
+#: charged to its own cell while the others are measured beside it in the same pool.
+CRASHING = ("foo", "foo-bar", "exits", "os-exits", "interrupts")
+
+
+@pytest.fixture(scope="module")
+def crashed_run(tmp_path_factory):
+    """One gated run (``--fail-under 0.5``) of :data:`CRASHING`: its exit code and models."""
+    folder = tmp_path_factory.mktemp("crashed_run")
+    path = folder / "crashing_models.py"
+    path.write_text(PLUGIN)
+    return _run(str(path), folder, *CRASHING, fail_under=0.5)
+
+
+def test_crashes_are_charged_to_their_own_model_exactly(crashed_run):
+    code, models = crashed_run
     assert code == 1  # the gate process survived the crash, and the gate holds
     (foo,), (foo_bar,) = models["foo"]["cells"], models["foo-bar"]["cells"]
     assert foo["status"] == "measured" and foo["passed"] == foo["total"] == 2
@@ -93,13 +108,13 @@ def test_crashes_are_charged_to_their_own_model_exactly(plugin, tmp_path):
 
 @pytest.mark.parametrize("model,text", [("exits", "SystemExit"), ("os-exits", "os._exit(3)"),
                                         ("interrupts", "KeyboardInterrupt")])
-def test_exit_and_interrupt_in_a_check_fail_the_model_not_the_gate(plugin, tmp_path, model,
-                                                                   text):
-    code, models = _run(plugin, tmp_path, model, fail_under=0.5)
-    assert code == 1
+def test_exit_and_interrupt_in_a_check_fail_the_model_not_the_gate(crashed_run, model, text):
+    code, models = crashed_run
+    assert code == 1  # the gate's verdict (an interrupt that escaped would make it 130)
     (cell,) = models[model]["cells"]
     assert cell["passed"] == 0 and models[model]["overall"] == 0.0
     assert text in json.dumps(cell)
+    assert [e["model"] for e in models[model]["errors"]] in ([], [model])  # its own, if any
 
 
 def test_a_hung_check_times_out_charged_to_the_model(plugin, tmp_path):

@@ -41,6 +41,20 @@ SECOND_ORDER = 1.0
 FAST = settings(max_examples=30, deadline=None)
 
 
+_BUILT: dict = {}
+
+
+def built(factory, **options):
+    """``factory(**options)``, built once per arguments and then drawn from again: every call
+    of a factory defines an ``@st.composite`` (Hypothesis reads its source each time, more
+    than a draw costs), and the same arguments build the same strategy."""
+    key = (factory, tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
+                                 for k, v in options.items())))
+    if key not in _BUILT:
+        _BUILT[key] = factory(**options)
+    return _BUILT[key]
+
+
 def line_angle(u1, u2):
     """Angle between two lines (undirected), in [0, pi/2]."""
     return math.atan2(np.linalg.norm(np.cross(u1, u2)), abs(np.dot(u1, u2)))
@@ -78,7 +92,7 @@ def check_valid(case, family, length, bounds):
 @FAST
 @given(data=st.data())
 def test_generic_cases_are_valid_chains_of_length_about_L(length, data):
-    case = data.draw(ks.generic_cases(min_joints=2, max_joints=5, length=length))
+    case = data.draw(built(ks.generic_cases, min_joints=2, max_joints=5, length=length))
     check_valid(case, "generic", length, GENERIC_LENGTH)
     assert 2 <= case.chain.n <= 5
     assert np.all(np.linalg.norm(case.chain.points, axis=1) <= math.sqrt(3) * length * (1 + 1e-12))
@@ -92,7 +106,7 @@ def test_generic_cases_are_valid_chains_of_length_about_L(length, data):
 @FAST
 @given(data=st.data())
 def test_near_parallel_cases_have_the_stated_misalignment_and_offset(options, data):
-    case = data.draw(ks.near_parallel_cases(**options))
+    case = data.draw(built(ks.near_parallel_cases, **options))
     length = options.get("length", 1.0)
     check_valid(case, "near-parallel", length, PAIR_LENGTH)
     a, b = pair(case)
@@ -129,7 +143,7 @@ def test_near_parallel_cases_have_the_stated_misalignment_and_offset(options, da
 @FAST
 @given(data=st.data())
 def test_near_intersecting_cases_pass_at_the_stated_distance(options, data):
-    case = data.draw(ks.near_intersecting_cases(**options))
+    case = data.draw(built(ks.near_intersecting_cases, **options))
     length = options.get("length", 1.0)
     check_valid(case, "near-intersecting", length, PAIR_LENGTH)
     a, b = pair(case)
@@ -148,7 +162,7 @@ def test_near_intersecting_cases_pass_at_the_stated_distance(options, data):
 @FAST
 @given(data=st.data())
 def test_special_cases_hold_exactly(relation, data):
-    case = data.draw(ks.special_cases(relations=[relation], length=2.0))
+    case = data.draw(built(ks.special_cases, relations=[relation], length=2.0))
     check_valid(case, "special", 2.0, PAIR_LENGTH)
     assert case.details["relation"] == relation
     a, b = pair(case)
@@ -177,7 +191,7 @@ def test_special_cases_keep_only_the_relations_a_structure_allows(case):
 @settings(max_examples=40, deadline=None)
 @given(data=st.data())
 def test_catalogue_cases_are_within_the_stated_errors(registry, data):
-    case = data.draw(ks.catalogue_cases(registry=registry))
+    case = data.draw(built(ks.catalogue_cases, registry=registry))
     nominal = registry.robot(case.details["robot"]).chain()
     assert case.details["nominal"] is nominal and case.length == nominal.characteristic_length()
     assert case.chain.structure == nominal.structure and case.family == "catalogue"
@@ -212,8 +226,8 @@ def test_catalogue_errors_reach_their_stated_size(registry):
 @settings(max_examples=10, deadline=None)
 @given(data=st.data())
 def test_catalogue_without_errors_is_the_nominal_robot(registry, data):
-    case = data.draw(ks.catalogue_cases(robots=["ur5", "so100"], angle_error=0,
-                                        length_error=0, registry=registry))
+    case = data.draw(built(ks.catalogue_cases, robots=["ur5", "so100"], angle_error=0,
+                           length_error=0, registry=registry))
     assert case.details["robot"] in ("ur5", "so100")
     assert same_robot(case.details["nominal"], case.chain, tol=1e-15)
 
@@ -240,7 +254,7 @@ def measured_delta(before: Chain, after: Chain) -> np.ndarray:
 @given(data=st.data())
 def test_perturb_chain_moves_the_geometry_by_delta_to_first_order(data):
     length = data.draw(st.sampled_from([0.2, 5.0]))
-    chain = data.draw(ks.generic_cases(max_joints=6, length=length)).chain
+    chain = data.draw(built(ks.generic_cases, max_joints=6, length=length)).chain
     k = ks.perturbation_dimension(chain.structure)
     assert k == 4 * chain.structure.count("R") + 2 * chain.structure.count("P") + 6
     assert len(ks.perturbation_components(chain.structure)) == k
@@ -259,7 +273,7 @@ def test_perturb_chain_moves_the_geometry_by_delta_to_first_order(data):
 @FAST
 @given(data=st.data())
 def test_perturbed_chains_stay_within_size(data):
-    chain = data.draw(ks.special_cases()).chain
+    chain = data.draw(built(ks.special_cases)).chain
     size = data.draw(st.sampled_from([1e-7, 1e-3]))
     moved = data.draw(ks.perturbed_chains(chain, size=size))
     L = chain.characteristic_length()
@@ -318,7 +332,7 @@ def test_generic_chains_avoid_special_relations(case):
 @settings(max_examples=5, deadline=None)
 @given(data=st.data())
 def test_cases_dispatches_on_the_family(family, data):
-    assert data.draw(ks.cases(family)).family == family
+    assert data.draw(built(ks.cases, family=family)).family == family
 
 
 @pytest.mark.parametrize("build, name, value", [
