@@ -17,7 +17,13 @@ from kinmodels.calibration.rank import (
     perturbed_parameters,
     round_off_columns,
 )
-from kinmodels.calibration.tall import RowBlocks, TallJacobian, stacked_r, stacked_values
+from kinmodels.calibration.tall import (
+    ReducedRows,
+    RowBlocks,
+    TallJacobian,
+    stacked_r,
+    stacked_values,
+)
 from kinmodels.calibration.trust_region import is_tall, least_squares
 
 #: Termination tolerance of the least-squares solver on the relative change of the cost and
@@ -116,6 +122,25 @@ class Objective:
         if self.extra.count:
             out |= set(np.flatnonzero(np.any(self.extra.jacobian(x) != 0, axis=0)).tolist())
         return sorted(out)
+
+    def jacobian_and_start(self, x, loss: str):
+        """:meth:`full_jacobian` at ``x`` (the objective's start) and, for the plain loss of
+        a tall one, the solver's start there from the same pass over the readings: the
+        residuals and the :class:`~.tall.ReducedRows` of the chosen unknowns' scaled columns
+        with them (``None`` otherwise: the solver evaluates them itself)."""
+        if loss != "linear" or not is_tall(self.rows, self.problem.size):
+            return self.full_jacobian(x), None
+        f = self.fun(np.zeros(len(self.chosen)))
+        blocks = self._blocks(x, self.columns)
+        n = blocks.columns
+        cols = self._nonzero(x, self.columns) or list(range(n))
+        asked = RowBlocks(len(cols), blocks.sizes, lambda i: blocks.block(i)[:, cols])
+        r_f = stacked_r(asked, f)  # R of [J | f]: its first columns are R of J
+        r = np.zeros((n, n))
+        r[:len(cols), cols] = r_f[:len(cols), :len(cols)]
+        at = [cols.index(i) for i in self.chosen]
+        own = np.linalg.qr(np.column_stack([r_f[:, at] * self.scales, r_f[:, -1]]), mode="r")
+        return TallJacobian(r, blocks), (f, ReducedRows(own, self.rows))
 
     def jac(self, z):
         """The Jacobian of :meth:`fun` ``(rows, chosen)``: the chosen unknowns' columns,
@@ -246,23 +271,26 @@ def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_nfev) -> 
     few = problem.with_readings(problem.meas.subset(spread_readings(count))) \
         if count > COARSE_FROM else problem
     columns = sorted(i for stage in stages for i in stage)
-    x, spent = start.copy(), 0
+    x, spent, at_x = start.copy(), 0, None
     obj = Objective(few, x, [], scales[[]], extra, columns)
     chosen, rank = _choose(obj, x, obj.full_jacobian(x), stages, scales)
     for attempt in range(2 if few is not problem and chosen else 0):
         obj = Objective(few, x, chosen, scales[chosen], extra, columns)
         sol = solve(obj, loss, f_scale, max(max_nfev - spent, 1))
-        x, spent = obj.full(sol.x), spent + sol.nfev
+        x, spent, at_x = obj.full(sol.x), spent + sol.nfev, None
         if attempt:
             break
         obj = Objective(problem, x, chosen, scales[chosen], extra, columns)
-        grown = _grown(obj, x, obj.full_jacobian(x), stages, chosen, rank, scales)
+        # the same pass starts the solve of all readings where the unknowns stay
+        jac, at_x = obj.jacobian_and_start(x, loss)
+        grown = _grown(obj, x, jac, stages, chosen, rank, scales)
         if not grown:
             break
         chosen, rank = grown  # solved again on the few: their steps are the cheap ones
     for attempt in range(2):
         obj = Objective(problem, x, chosen, scales[chosen], extra, columns)
-        sol = solve(obj, loss, f_scale, max(max_nfev - spent, 1))
+        sol = solve(obj, loss, f_scale, max(max_nfev - spent, 1), start=at_x)
+        at_x = None
         x = obj.full(sol.x)
         jac_end = obj.full_jacobian(x)
         grown = None if attempt or spent else _grown(obj, x, jac_end, stages, chosen, rank,

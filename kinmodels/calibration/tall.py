@@ -162,6 +162,16 @@ class TallJacobian:
         return cls(stacked_r(blocks), blocks)
 
 
+@dataclass(frozen=True, eq=False)
+class ReducedRows:
+    """A Jacobian ``J`` ``(rows, n)`` and the residuals ``f`` ``(rows,)`` at one point, by the
+    R factor ``r`` ``(n + 1, n + 1)`` of ``[J | f]``: all a step of the plain loss needs there
+    (``J^T J``, ``J^T f``), from a pass over the readings made for something else."""
+
+    r: np.ndarray
+    rows: int
+
+
 def leverages(blocks: RowBlocks, columns, v: np.ndarray, s: np.ndarray, rows: int
               ) -> np.ndarray:
     """The leverage ``(rows,)`` of each of the first ``rows`` rows of ``J[:, columns]``, the

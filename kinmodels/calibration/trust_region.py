@@ -22,7 +22,7 @@ from typing import Callable
 
 import numpy as np
 
-from kinmodels.calibration.tall import RowBlocks, stacked_r
+from kinmodels.calibration.tall import ReducedRows, RowBlocks, stacked_r
 from kinmodels.errors import CalibrationError
 
 EPS = np.finfo(float).eps
@@ -156,18 +156,24 @@ class _Model:
 
 
 def _model(jac, f, loss, f_scale, where: str) -> _Model:
-    """The Gauss-Newton model of ``jac`` (``(m, n)``, or :class:`~.tall.RowBlocks`) and the
-    residuals ``f`` ``(m,)`` under ``loss``."""
+    """The Gauss-Newton model of ``jac`` (``(m, n)``, :class:`~.tall.RowBlocks`, or for the
+    plain loss :class:`~.tall.ReducedRows` of ``jac`` and ``f``) and the residuals ``f``
+    ``(m,)`` under ``loss``."""
+    if isinstance(jac, ReducedRows):
+        if loss != "linear":
+            raise CalibrationError("a Jacobian reduced with its residuals weighs every row "
+                                   f"alike: it is no start for the {loss} loss")
+        r, n = jac.r, jac.r.shape[1] - 1
+        u, s, vt = np.linalg.svd(r[:n, :n])
+        return _Model(r[:n, :n].T @ r[:n, n], s, vt.T, u.T @ r[:n, n], True, jac.rows, None)
     w, fw = _row_weights(f, loss, f_scale)
     if not isinstance(jac, RowBlocks):
         jac = np.asarray(jac, dtype=float)
         if jac.ndim == 2 and is_tall(*jac.shape):  # reduced as one block
             jac = RowBlocks(jac.shape[1], (jac.shape[0],), lambda i, whole=jac: whole)
     if isinstance(jac, RowBlocks):
-        n = jac.columns
-        r = stacked_r(jac, fw, w, where)
-        u, s, vt = np.linalg.svd(r[:n, :n])
-        return _Model(r[:n, :n].T @ r[:n, n], s, vt.T, u.T @ r[:n, n], True, jac.rows, None)
+        return _model(ReducedRows(stacked_r(jac, fw, w, where), jac.rows), f, "linear",
+                      f_scale, where)
     jw = _finite_jacobian(jac, where)
     if w is not None:
         jw = jw * w[:, None]

@@ -9,6 +9,7 @@ import pytest
 import scipy.optimize
 
 from kinmodels.calibration.options import LOSSES
+from kinmodels.calibration.tall import ReducedRows
 from kinmodels.calibration.trust_region import least_squares
 from kinmodels.errors import CalibrationError
 
@@ -57,6 +58,22 @@ def test_a_given_start_is_the_same_fit():
     np.testing.assert_array_equal(given.x, plain.x)
     assert (given.nfev, given.njev) == (plain.nfev, plain.njev)
     np.testing.assert_allclose(plain.x, [2.5, 1.3, 0.5, 2.0, 0.3], atol=1e-8)
+
+
+def test_a_start_reduced_with_its_residuals_is_the_same_fit():
+    # the R factor of [J | f] at the start (tall.ReducedRows) is all a step of the plain loss
+    # needs there: the same steps as from J and f themselves, to round-off
+    fun, jac = _curve(np.zeros(T.size))
+    x0 = np.array([1.0, 1.0, 1.0, 1.8, 0.0])
+    tol = dict(max_nfev=100, xtol=1e-9, ftol=1e-9, gtol=1e-12)
+    plain = least_squares(fun, x0, jac, **tol)
+    r = np.linalg.qr(np.column_stack([jac(x0), fun(x0)]), mode="r")
+    reduced = least_squares(fun, x0, jac, f0=fun(x0), j0=ReducedRows(r, T.size), **tol)
+    np.testing.assert_allclose(reduced.x, plain.x, rtol=AGREE, atol=0)
+    assert (reduced.nfev, reduced.njev) == (plain.nfev, plain.njev)
+    with pytest.raises(CalibrationError, match="no start for the soft_l1 loss"):
+        least_squares(fun, x0, jac, f0=fun(x0), j0=ReducedRows(r, T.size), loss="soft_l1",
+                      **tol)
 
 
 def test_rosenbrock_and_the_budget():
