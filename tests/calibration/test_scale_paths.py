@@ -62,10 +62,27 @@ def _predicted(result, meas) -> np.ndarray:
     return poses[:, :3, :3] @ result.markers["t"] + poses[:, :3, 3]
 
 
-def test_a_start_from_a_subset_ends_at_the_fit_of_all_readings(registry, puma_points,
-                                                               monkeypatch):
+@pytest.fixture(scope="module")
+def plain_fits(registry, puma_points):
+    """The fit of the plain path by loss (computed when first asked for), and the readings:
+    for the robust loss with a blunder of 200 sigmas at reading 37, which it leaves out."""
     robot, meas = puma_points
-    plain = _fit(registry, robot, meas)
+    blunder = dataclasses.replace(meas, positions=meas.positions + np.where(
+        np.arange(meas.count)[:, None] == 37, [0.01, 0.0, 0.0], 0.0))
+    fits = {}
+
+    def fit(loss):
+        job = meas if loss == "linear" else blunder
+        if loss not in fits:
+            fits[loss] = _fit(registry, robot, job, loss)
+        return fits[loss], job
+    return fit
+
+
+def test_a_start_from_a_subset_ends_at_the_fit_of_all_readings(registry, puma_points,
+                                                               plain_fits, monkeypatch):
+    robot, meas = puma_points
+    plain, _ = plain_fits("linear")
     seen = []
     real = solve.solve
 
@@ -98,21 +115,49 @@ def test_a_start_from_a_subset_ends_at_the_fit_of_all_readings(registry, puma_po
 SAME_SPREAD = 1e-6
 
 
-@pytest.fixture(scope="module")
-def plain_fits(registry, puma_points):
-    """The fit of the plain path by loss (computed when first asked for), and the readings:
-    for the robust loss with a blunder of 200 sigmas at reading 37, which it leaves out."""
-    robot, meas = puma_points
-    blunder = dataclasses.replace(meas, positions=meas.positions + np.where(
-        np.arange(meas.count)[:, None] == 37, [0.01, 0.0, 0.0], 0.0))
-    fits = {}
+#: The solver's steps that fork (one in this many, from the first): a fork costs ~20 ms and
+#: a fit takes ~110 steps. A child computes its half of the blocks with the same code on the
+#: same numbers, so a step it took part in is bit for bit the step without it, and a wrong
+#: half at any forked step moves the fit; the choice of unknowns, the covariance, the restart
+#: test and the leverages fork at every pass.
+FORK_STEPS = 8
 
-    def fit(loss):
-        job = meas if loss == "linear" else blunder
-        if loss not in fits:
-            fits[loss] = _fit(registry, robot, job, loss)
-        return fits[loss], job
-    return fit
+
+def _forks_at_some_steps(monkeypatch) -> dict:
+    """Fork at every pass of a fit of two blocks except the solver's steps, of which one in
+    :data:`FORK_STEPS`; each fork checked to be the child's (this process computed only the
+    first half: no fall-back to computing the second itself). Returns the forks counted."""
+    from kinmodels.io import table_columns
+
+    real, real_step = table_columns.in_two_processes, trust_region.stacked_r
+    forks = {"steps": 0, "other": 0}
+    step = {"n": 0, "in": False}
+
+    def in_two_processes(func, first, second, parallel=True):
+        fork = parallel and (not step["in"] or step["n"] % FORK_STEPS == 1)
+        asked = []
+
+        def traced(indices):
+            asked.append(indices)  # in this process only: the child's list is its own
+            return func(indices)
+
+        out = real(traced, first, second, parallel=fork)
+        if fork:
+            assert asked == [first], "the forked child did not answer"
+            forks["steps" if step["in"] else "other"] += 1
+        return out
+
+    def stacked_r(*args, **kw):
+        step["n"] += 1
+        step["in"] = True
+        try:
+            return real_step(*args, **kw)
+        finally:
+            step["in"] = False
+
+    monkeypatch.setattr(table_columns, "in_two_processes", in_two_processes)
+    monkeypatch.setattr(trust_region, "stacked_r", stacked_r)
+    return forks
 
 
 @pytest.mark.parametrize("block, loss, forked", [(16_384, "linear", False),
@@ -124,10 +169,13 @@ def test_a_tall_jacobian_reduced_to_its_r_factor_steps_and_chooses_alike(
     monkeypatch.setattr(trust_region, "TALL_RATIO", 2)  # the solver's step and the choice
     monkeypatch.setattr(trust_region, "TALL_MIN_ROWS", 0)
     monkeypatch.setattr(tall, "BLOCK_READINGS", block)  # one block, or two
-    if forked:  # the second block computed by a forked child, at every pass (a fork each:
-        # the lower levels' fits, which change nothing of the model's, are left out)
+    if forked:  # the second block computed by a forked child (the lower levels' fits,
+        # which change nothing of the model's, are left out)
         monkeypatch.setattr(tall, "PARALLEL_ROWS", 0)
+        forks = _forks_at_some_steps(monkeypatch)
     reduced = _fit(registry, robot, meas, loss, baselines=not forked)
+    if forked:  # every pass but the solver's steps forked, and a step every FORK_STEPS
+        assert forks["other"] >= 4 and forks["steps"] >= 8, forks
     _same(plain, reduced)
     assert reduced.nfev == plain.nfev
     np.testing.assert_allclose([e.std for e in reduced.estimates],

@@ -58,9 +58,11 @@ def test_two_complete_conventions_that_disagree_are_named(registry, camera_job, 
     robot, sim = camera_job(count=23, test_count=0, seed=2)
     monkeypatch.setattr(stages_module, "restart",
                         lambda problem, unknowns, fitted: (fitted, None))
+    # the note compares the two fits of all training readings (their chi-squares), not the
+    # folds' scores: the fewest folds a split allows
     sel = select(_problems(registry, robot, ["hayati", "cpc"], sim.measurements,
                            sigma_position=2e-3, sigma_orientation=2e-3, fix=["frame"],
-                           accept=("misfit",)))
+                           accept=("misfit",)), folds=2)
     assert any("cpc and hayati are complete conventions of the same robots" in n
                for n in sel.notes), sel.notes
 
