@@ -15,6 +15,8 @@ from kinmodels.kinematics.screw import rotation_about_axis
 
 #: Misalignment angles of the sweep (rad).
 MISALIGNMENTS = np.logspace(-10, -2, 33)
+#: Resolution of a raster plot (dots per inch).
+PLOT_DPI = 120
 
 
 def near_parallel_chain(angle: float, *, offset: float = 0.3, length: float = 1.0) -> Chain:
@@ -51,13 +53,16 @@ def proportionality_curves(models: dict, angles=MISALIGNMENTS) -> dict[str, np.n
 def write_plot(path, models: dict, angles=MISALIGNMENTS) -> dict[str, np.ndarray]:
     """Plot the curves of ``models`` (name -> Model) to ``path`` (format from its suffix),
     atomically; returns the curves."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     curves = proportionality_curves(models, angles)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    # a figure of its own (not pyplot's: no backend to switch, no figure manager), at the dpi
+    # it is saved with, so that the layout measures the texts the drawing draws: matplotlib
+    # keeps the parsed tick labels (mathtext of the log axis) by dpi
+    fig = Figure(figsize=(7, 4.5), dpi=PLOT_DPI)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
     styles = [("-", "o"), ("--", "s"), (":", "^"), ("-.", "v"), ("-", "x"), ("--", "+"),
               (":", "d"), ("-.", "*"), ("-", "."), ("--", "1")]
     for k, (name, values) in enumerate(curves.items()):
@@ -72,9 +77,6 @@ def write_plot(path, models: dict, angles=MISALIGNMENTS) -> dict[str, np.ndarray
     ax.legend(fontsize=8, ncol=2)
     fig.tight_layout()
     picture = io.BytesIO()
-    try:
-        fig.savefig(picture, dpi=120, format=Path(path).suffix.lstrip(".").lower())
-    finally:
-        plt.close(fig)
+    fig.savefig(picture, dpi=PLOT_DPI, format=Path(path).suffix.lstrip(".").lower())
     write_atomic(path, picture.getvalue())
     return curves

@@ -70,7 +70,9 @@ def histogram_png(sets: dict) -> bytes:
         for j, (when, errors) in enumerate(zip(("before", "after"), pair)):
             mm = finite(in_mm(errors))
             ax = fig.add_subplot(len(sets), 2, 2 * i + j + 1)
-            ax.hist(mm, bins=30, color="C1" if j else "C0")
+            # one filled outline, not 30 bars: the same picture (the bars have no edges),
+            # 120 patches fewer to lay out and draw
+            ax.hist(mm, bins=30, color="C1" if j else "C0", histtype="stepfilled")
             ax.set_xlabel("position error (mm)")
             ax.set_ylabel("readings")
             with np.errstate(over="ignore"):
@@ -108,10 +110,10 @@ def against_joints_png(q: np.ndarray, after: np.ndarray) -> bytes:
     cols = min(n, 4)
     rows = -(-n // cols)
     fig = Figure(figsize=(2.3 * cols, 2.1 * rows), layout="constrained")
+    mm = in_mm(after)
+    ok = np.isfinite(mm)
     for i in range(n):
         ax = fig.add_subplot(rows, cols, i + 1)
-        mm = in_mm(after)
-        ok = np.isfinite(mm)
         ax.plot(q[ok, i], mm[ok], ".", markersize=3)
         ax.set_xlabel(f"q{i + 1}")
         if i % cols == 0:
