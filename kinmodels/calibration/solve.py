@@ -174,7 +174,7 @@ def _tall_of(blocks: RowBlocks, columns) -> TallJacobian:
     return TallJacobian(r, blocks)
 
 
-def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int, start=None, z0=None):
+def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int, start=None):
     """The least squares of ``obj`` from its start (at most ``max_nfev`` residual
     evaluations, ``loss`` and ``f_scale`` as scipy names them): the trust-region method with
     an exact subproblem (an SVD of the small Jacobian per step, :mod:`.trust_region`), the
@@ -185,14 +185,13 @@ def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int, start=None, 
     long curved valley (DH's ``d`` across nearly parallel axes: metres from the start)
     creeps. Measured on the PUMA 560 point job of ``benchmarks/calibration_figures.py``
     (``dh``, 27 unknowns): 19 evaluations for MINPACK with its Jacobian scaling, 15 with
-    none, 7 here, to the same chi-square. ``z0``: the scaled unknowns to start from
-    (default 0, the objective's ``x0``); ``start``: the residuals and Jacobian there, when
-    the caller has them."""
-    z0 = np.zeros(len(obj.chosen)) if z0 is None else z0
+    none, 7 here, to the same chi-square. It starts at the objective's ``x0``; ``start``:
+    the residuals and Jacobian there (or :class:`~.tall.ReducedRows` of both), when the
+    caller has them."""
     f0, j0 = (None, None) if start is None else start
-    return least_squares(obj.fun, z0, obj.jac, max_nfev=max_nfev, xtol=SOLVER_TOL,
-                         ftol=SOLVER_TOL, gtol=1e-3 * SOLVER_TOL, loss=loss, f_scale=f_scale,
-                         f0=f0, j0=j0)
+    return least_squares(obj.fun, np.zeros(len(obj.chosen)), obj.jac, max_nfev=max_nfev,
+                         xtol=SOLVER_TOL, ftol=SOLVER_TOL, gtol=1e-3 * SOLVER_TOL, loss=loss,
+                         f_scale=f_scale, f0=f0, j0=j0)
 
 
 def spread_readings(count: int) -> np.ndarray:

@@ -166,7 +166,8 @@ class TallJacobian:
 class ReducedRows:
     """A Jacobian ``J`` ``(rows, n)`` and the residuals ``f`` ``(rows,)`` at one point, by the
     R factor ``r`` ``(n + 1, n + 1)`` of ``[J | f]``: all a step of the plain loss needs there
-    (``J^T J``, ``J^T f``), from a pass over the readings made for something else."""
+    (``J^T J``, ``J^T f``; of a robust loss, the same of its weighted rows), from a pass over
+    the readings made for something else, or for the step itself."""
 
     r: np.ndarray
     rows: int
