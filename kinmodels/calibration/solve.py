@@ -106,7 +106,8 @@ class Objective:
         (:class:`~.tall.TallJacobian`), unless ``whole``."""
         columns = self.columns if columns is None else columns
         if not whole and is_tall(self.rows, self.problem.size):
-            return _tall_of(self._blocks(x, columns), self._nonzero(x, columns))
+            blocks = self._blocks(x, columns)
+            return _tall_of(blocks, *_columns_r(blocks, self._nonzero(x, columns)))
         jac, method = self.problem.jacobian(x, columns)
         if method != "none":
             self.method = method
@@ -132,15 +133,12 @@ class Objective:
             return self.full_jacobian(x), None
         f = self.fun(np.zeros(len(self.chosen)))
         blocks = self._blocks(x, self.columns)
-        n = blocks.columns
-        cols = self._nonzero(x, self.columns) or list(range(n))
-        asked = RowBlocks(len(cols), blocks.sizes, lambda i: blocks.block(i)[:, cols])
-        r_f = stacked_r(asked, f)  # R of [J | f]: its first columns are R of J
-        r = np.zeros((n, n))
-        r[:len(cols), cols] = r_f[:len(cols), :len(cols)]
-        at = [cols.index(i) for i in self.chosen]
+        cols, r_f = _columns_r(blocks, self._nonzero(x, self.columns), f)
+        # R of [J | f]: its first columns are R of J; those of the chosen unknowns, scaled,
+        # with the last, are a square root of [J_chosen | f]'s inner products
+        at = np.searchsorted(cols, self.chosen)
         own = np.linalg.qr(np.column_stack([r_f[:, at] * self.scales, r_f[:, -1]]), mode="r")
-        return TallJacobian(r, blocks), (f, ReducedRows(own, self.rows))
+        return _tall_of(blocks, cols, r_f), (f, ReducedRows(own, self.rows))
 
     def jac(self, z):
         """The Jacobian of :meth:`fun` ``(rows, chosen)``: the chosen unknowns' columns,
@@ -158,20 +156,29 @@ class Objective:
                          self.extra, self.columns)
 
 
-def _tall_of(blocks: RowBlocks, columns) -> TallJacobian:
-    """The :class:`~.tall.TallJacobian` of ``blocks`` over ``columns`` (all if ``None``): the
-    R factor of those columns alone, in their places of an ``(n, n)`` one, the others zero
-    (``R^T R = J^T J`` on those columns; nothing needs R triangular), so a fit of the frames
-    alone factors their few columns, not the model's as well. The blocks may fill other
-    columns (a group of unknowns is computed whole): the fit reads only those asked for."""
+def _columns_r(blocks: RowBlocks, columns, f=None) -> tuple[np.ndarray, np.ndarray]:
+    """The columns ``cols`` ``(c,)`` asked for (``columns``; all if ``None``) and the R factor
+    of those columns of the stacked ``blocks`` alone, ``(c, c)``, or with the residuals ``f``
+    ``(rows,)`` as one more column, ``(c + 1, c + 1)``. The blocks may fill other columns (a
+    group of unknowns is computed whole): the fit reads only those asked for."""
     n = blocks.columns
-    if columns is None or len(columns) == n:
-        return TallJacobian.of(blocks)
-    cols = np.asarray(sorted(columns), dtype=int)
-    asked = RowBlocks(cols.size, blocks.sizes, lambda i: blocks.block(i)[:, cols])
-    r = np.zeros((n, n))
-    r[:cols.size, cols] = stacked_r(asked)
-    return TallJacobian(r, blocks)
+    cols = np.arange(n) if columns is None else np.asarray(sorted(columns), dtype=int)
+    asked = blocks if cols.size == n else RowBlocks(cols.size, blocks.sizes,
+                                                    lambda i: blocks.block(i)[:, cols])
+    return cols, stacked_r(asked, f)
+
+
+def _tall_of(blocks: RowBlocks, cols: np.ndarray, r: np.ndarray) -> TallJacobian:
+    """The :class:`~.tall.TallJacobian` of ``blocks`` from the R factor ``r`` of their columns
+    ``cols`` (:func:`_columns_r`), in their places of an ``(n, n)`` one, the others zero
+    (``R^T R = J^T J`` on those columns; nothing needs R triangular), so a fit of the frames
+    alone factors their few columns, not the model's as well."""
+    n, c = blocks.columns, cols.size
+    if c == n:
+        return TallJacobian(r[:n, :n], blocks)
+    placed = np.zeros((n, n))
+    placed[:c, cols] = r[:c, :c]
+    return TallJacobian(placed, blocks)
 
 
 def solve(obj: Objective, loss: str, f_scale: float, max_nfev: int, start=None):

@@ -226,7 +226,7 @@ def test_the_r_factor_of_a_few_columns_asked_for_is_theirs_alone():
     jac = np.zeros((200, 6))
     jac[:, [1, 4]] = rng.normal(size=(200, 2)) * [1.0, 1e-9]  # the others not asked for
     blocks = tall.RowBlocks(6, (64, 64, 72), lambda i: jac[64 * i:64 * i + (72 if i == 2 else 64)])
-    r = solve._tall_of(blocks, [1, 4]).r
+    r = solve._tall_of(blocks, *solve._columns_r(blocks, [1, 4])).r
     norms = np.linalg.norm(jac, axis=0)
     assert r.shape == (6, 6) and not r[:, [0, 2, 3, 5]].any()
     assert np.all(np.abs(r.T @ r - jac.T @ jac) <= 1e-14 * np.outer(norms, norms))
