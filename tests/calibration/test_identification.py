@@ -22,14 +22,15 @@ from kinmodels.kinematics.screw import pose_from_vector, rot_x, rot_z, trans_x, 
 from kinmodels.kinematics.structure import kinds_of
 
 EPS = np.finfo(float).eps
-#: The step ``identification_jacobian(method="central")`` uses, relative to max(1, |p_j|).
-CENTRAL_STEP = 1e-6
-#: Complex step vs central differences, relative to max(1, max |J|). The complex step is exact
-#: to round-off. Central differences err by truncation ``h^2 |f'''| / 6 ~ 2e-13`` (negligible)
-#: and by round-off ``~ eps |T| / h``: the pose entries and the Jacobian's entries have the
-#: same scale (lever arms), so the relative error is ~ eps / h = 2.2e-10 (measured: at most
-#: 1.0 eps / h, on a near-parallel DH chain whose d ~ 2e3 L). 50x that margin: 1.1e-8.
-FD_RTOL = 50 * EPS / CENTRAL_STEP
+#: Complex step vs central differences (the library's fourth-order stencil at step
+#: CENTRAL_STEP = 1e-3 relative to max(scale, |p_j|)), relative to max(1, max |J|). The complex
+#: step is exact to round-off; the stencil errs by round-off ``~ 1.5 eps |T| / h ~ 3e-13`` and by
+#: truncation ``h^4 |f^(5)| / 30``, which grows where the extraction bends sharply. Measured
+#: over every model below and every chain of CHAIN_SPECS: at most 3.3e-12 for the lower-pair
+#: conventions' usual chains, 7.6e-11 for CPC on intersecting axes, 2.3e-10 for the
+#: polynomial corrections on the SO-100. 1e-8 leaves a margin of 40 over the worst; a wrong
+#: derivative (a sign, a dropped term, a lost imaginary part) misses by O(1).
+FD_RTOL = 1e-8
 #: Analytic vs complex step: both exact; a product of ~30 4x4 factors of entries ~ |J| accrues
 #: ~30 eps |J| of round-off. 1e-12 (relative to max(1, |J|)) leaves a margin of ~100.
 ANALYTIC_RTOL = 1e-12
@@ -89,7 +90,7 @@ def check_complex_step_against_central_differences(reg, name, spec):
     structure, p = _params(model, chain, rng)
     length = chain.characteristic_length()
     q = random_configurations(model.joint_kinds(structure), 6, length, rng)
-    cs = identification_jacobian(model, p, q, structure, length=length)
+    cs = identification_jacobian(model, p, q, structure, length=length, method="complex-step")
     fd = identification_jacobian(model, p, q, structure, length=length, method="central")
     assert cs.shape == (6 * len(q), model.parameter_count(structure))
     assert np.all(np.isfinite(cs))
@@ -105,7 +106,7 @@ def test_complex_step_equals_central_differences_without_offsets(reg, structure)
     rng = np.random.default_rng(11)
     p = rng.uniform(-1, 1, model.parameter_count(structure))
     q = random_configurations(kinds_of(structure), 6, 1.0, rng)
-    cs = identification_jacobian(model, p, q, structure)
+    cs = identification_jacobian(model, p, q, structure, method="complex-step")
     fd = identification_jacobian(model, p, q, structure, method="central")
     assert np.max(np.abs(cs - fd)) <= FD_RTOL * max(1.0, float(np.max(np.abs(cs))))
 
