@@ -18,6 +18,12 @@ def _request(path, **settings):
                           argv=["kinmodels", "conform", "poe", "mdh"], **settings)
 
 
+# Hypothesis (6.155) gives each new thread its own Random and warns, from its own code, that
+# the thread-local it registers could be collected: the Dask workers' threads are new threads.
+# No draw of a cell depends on that Random (each cell's search is seeded, cells.cell_seed),
+# which the equal reports below show.
+@pytest.mark.filterwarnings(
+    "ignore:It looks like `register_random`:hypothesis.errors.HypothesisWarning")
 def test_a_dask_sweep_gives_the_same_report(tmp_path):
     quiet = Console(file=io.StringIO())
     assert conform(_request(tmp_path / "local.json"), quiet) == 0
