@@ -247,12 +247,8 @@ def measure_cell(model, prop: str, family: str, options: Options, registry=None)
                              parameter="prop")
     try:
         reasons = inapplicable_properties(model)
-    except KinmodelsError as exc:
+    except KinmodelsError as exc:  # the model's own failure, in its plugin boundary
         return CellResult.crashed(model.name, prop, family, f"broken model: {exc}")
-    except Exception as exc:  # noqa: BLE001 - the model's own method
-        return CellResult.crashed(model.name, prop, family,
-                                  f"broken model: {model.name}.inapplicable_properties raised "
-                                  f"{type(exc).__name__}: {exc}")
     if prop in reasons:
         return CellResult(model.name, prop, family, 0, 0, applicable=False,
                           note=str(reasons[prop]), status="not-applicable")

@@ -152,10 +152,8 @@ def resolve_models(request: ConformRequest):
     model."""
     if request.structure is not None:
         check_structure(request.structure)  # StructureError: exit 2, naming the character
-    try:
-        registry = load_registry(extra=request.plugins, strict=False)
-    except SystemExit as exc:  # a plugin exiting at import is a failed plugin
-        raise PluginError(f"a plugin raised SystemExit({exc.code}) while loading") from None
+    # a plugin that exits while it loads is a failed plugin: the registry records it
+    registry = load_registry(extra=request.plugins, strict=False)
     for target in request.plugins:
         _raise_if_failed(registry, target)
     names: list[str] = []

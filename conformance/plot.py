@@ -12,6 +12,7 @@ from kinmodels.errors import KinmodelsError
 from kinmodels.io.chain_io import write_atomic
 from kinmodels.kinematics.chain import Chain
 from kinmodels.kinematics.screw import rotation_about_axis
+from kinmodels.model.checked import checked
 
 #: Misalignment angles of the sweep (rad).
 MISALIGNMENTS = np.logspace(-10, -2, 33)
@@ -33,12 +34,11 @@ def near_parallel_chain(angle: float, *, offset: float = 0.3, length: float = 1.
 
 def largest_parameter(model, chain: Chain) -> float:
     """Largest |parameter|, lengths in units of L; ``nan`` if the model cannot express it."""
+    model = checked(model)  # a plugin's failure is a ModelContractError: no point on the curve
     try:
         structure = model.structure_for(chain)
         p = model.from_screw(chain)
     except KinmodelsError:
-        return float("nan")
-    except (Exception, SystemExit):  # noqa: BLE001 - a plugin's bug: no point on the curve
         return float("nan")
     length = chain.characteristic_length()
     units = model.parameter_units(structure)

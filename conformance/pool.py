@@ -64,7 +64,7 @@ def cell_cost(model, prop: str, family: str, options: cells.Options) -> float:
     try:
         if prop in cells.inapplicable_properties(model):
             return 0.0  # answered at once
-    except (Exception, SystemExit):  # noqa: BLE001 - plugin code: its worker will say
+    except KinmodelsError:  # the model's failure (its plugin boundary): its worker will say
         pass
     cost = {"completeness": 0.5, "equivalence": 1.0 + 0.03 * len(options.others),
             "proportionality": 1.0}[prop]

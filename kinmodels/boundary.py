@@ -12,7 +12,8 @@ and there the rules are one:
 - a :class:`~kinmodels.errors.KinmodelsError` passes as raised: the plugin said what was wrong;
 - ``KeyboardInterrupt`` passes: the user's Ctrl-C ends the command (exit 130), as in pluggy
   and pytest, whoever's code was running; so does the conformance harness's time-limit
-  alarm;
+  alarm. (A conformance worker ignores SIGINT, the parent's to handle, so there an interrupt
+  can only be the plugin's own: the worker charges it to the cell's model, like ``SystemExit``);
 - any other exception, ``SystemExit`` included (a plugin cannot end the process with a code
   of its choice, nor have its exit read as a verdict; ``os._exit`` raises :class:`PluginExit`
   while plugin code runs, so it is caught the same way), becomes a

@@ -37,6 +37,7 @@ from kinmodels.kinematics.screw import vector_from_pose
 from kinmodels.kinematics.serial import line_constants, small_poses
 from kinmodels.kinematics.twists import pose_with_twists
 from kinmodels.model import Parameter
+from kinmodels.model.checked import checked
 from kinmodels.model.serial_link import SerialLinkModel
 
 _AXES = ("x", "y", "z", "rx", "ry", "rz")
@@ -154,13 +155,14 @@ def pilot_start(model, structure, nominal: Chain, problem, start, stages, fit):
     result = fit(pp, xp, pstages, unknown_scales(pp.units(), length),
                  ExtraRows(pp.size, {}, [], length))
     fitted = pilot.to_screw(result.x[:kp], kinds)
-    # a start is optional: a model that cannot take this robot, whatever its code raises
-    # (a third-party plugin's ValueError included), keeps its own fit
+    # a start is optional: a model that cannot take this robot keeps its own fit, whether its
+    # extraction refuses it or its code fails (in the plugin boundary, ModelContractError)
+    model = checked(model)
     try:
         if model.check_model_structure(model.structure_for(fitted)) != structure:
             return None
         params = model.from_screw(fitted)
-    except Exception:  # noqa: BLE001
+    except KinmodelsError:
         return None
     held = np.ones(k, bool)
     held[[i for stage in stages for i in stage if i < k]] = False

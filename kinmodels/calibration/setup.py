@@ -220,12 +220,14 @@ class CalibrationProblem:
         rng = np.random.default_rng(2)
         near, _ = perturbed_chain(self.chain0, rng, length_error=1e-2 * self.length,
                                   angle_error=1e-2)
-        try:  # a start is optional: whatever a plugin's extraction raises, keep x
+        # a start is optional: where the model refuses that robot or its code fails (the
+        # model is behind the plugin boundary, __init__), keep x
+        try:
             if self.model.check_model_structure(self.model.structure_for(near)) != \
                     self.structure:
                 return x
             params = self.model.from_screw(near)
-        except Exception:  # noqa: BLE001
+        except KinmodelsError:
             return x
         # and every parameter a little off the values the extraction picks (the corrections
         # of a higher-pair model are zero there, and directions its fit reaches once they

@@ -151,3 +151,33 @@ def test_a_marker_the_user_fixes_stays_where_stated(registry):
                          sigma_position=SIGMA_P, markers=stated,
                          fix=["marker2_x", "marker2_y", "marker2_z"])
     np.testing.assert_array_equal(result.markers["2"], stated["2"])
+
+
+def test_a_model_whose_extraction_fails_on_the_pilot_s_robot_keeps_its_own_fit(registry):
+    # the stalled UR10 job above, with an MDH whose from_screw raises a plain ValueError once
+    # the problem is set up: its plugin boundary makes it a ModelContractError, the pilot's
+    # start (and the generic point of the choice of unknowns) is then optional, and the fit
+    # from the nominal is the result, stalled as it is, with no restart claimed
+    from kinmodels.plugins.mdh import MDH
+
+    class FailsLater(MDH):
+        name = "mdh_fails_later"
+        failing = False
+
+        def _from_screw(self, chain, structure):
+            if self.failing:
+                raise ValueError("this model's extraction fails here")
+            return super()._from_screw(chain, structure)
+
+    robot = registry.robot("ur10")
+    chain = robot.chain()
+    sim = simulate(chain, count=100, test_count=100, position_noise=SIGMA_P,
+                   orientation_noise=SIGMA_P, kind="pose", seed=4, limits=robot.joint_limits())
+    model = FailsLater()
+    problem = CalibrationProblem.from_measurements(
+        model, chain, sim.measurements,
+        FitOptions(sigma_position=SIGMA_P, sigma_orientation=SIGMA_P, max_nfev=SHORT_LIMIT))
+    model.failing = True
+    result = calibrate(problem)
+    assert not any("pilot" in d for d in result.diagnoses)
+    assert result.residual_scale > 1.2  # stalled: the restart the test above needs is not run

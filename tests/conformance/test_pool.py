@@ -182,10 +182,12 @@ def test_cells_start_longest_first(registry):
     assert len(tasks) == 2 * 3 * len(options.families)
 
 
-def test_sigterm_ends_a_run_with_143_and_leaves_no_shared_folder(tmp_path):
+@pytest.mark.parametrize("signame,code", [("SIGTERM", 143), ("SIGINT", 130)])
+def test_a_signal_ends_a_run_with_its_code_and_leaves_no_shared_folder(tmp_path, signame, code):
     """SIGTERM's default action ended the process at once: its kinmodels-partners-* folder
-    (3.6 MB for --all) stayed in the temporary directory. A real process: a signal cannot be
-    sent to a test run in process."""
+    (3.6 MB for --all) stayed in the temporary directory. SIGINT is a terminal's Ctrl-C, sent
+    to the whole process group, workers included (they ignore it: it is the parent's to
+    handle, 130). A real process: a signal cannot be sent to a test run in process."""
     import os
     import signal
     import subprocess
@@ -195,14 +197,15 @@ def test_sigterm_ends_a_run_with_143_and_leaves_no_shared_folder(tmp_path):
     env = dict(os.environ, TMPDIR=str(tmp_path))
     proc = subprocess.Popen([sys.executable, "-m", "kinmodels", "conform", "dh", "mdh", "poe",
                              "--samples", "20", "--workers", "1"], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     deadline = time.monotonic() + 60
     while not list(tmp_path.glob("kinmodels-partners-*")) and time.monotonic() < deadline:
         assert proc.poll() is None, proc.stderr.read()
         time.sleep(0.05)
     assert list(tmp_path.glob("kinmodels-partners-*")), "the run never started its pool"
-    proc.send_signal(signal.SIGTERM)
+    os.killpg(proc.pid, getattr(signal, signame))
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143, err
+    assert proc.returncode == code, err
     assert "interrupted; no report written" in err
     assert not list(tmp_path.glob("kinmodels-partners-*"))
