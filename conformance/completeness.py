@@ -157,8 +157,10 @@ def rank_report(model, params, structure, length: float, rng: np.random.Generato
     jac, choice = identification_jacobian(model, params, q, structure, length=length,
                                           return_method=True)
     if not np.all(np.isfinite(jac)):
-        raise ModelContractError(f"model {model.name!r}: its identification Jacobian ("
-                                 f"{choice.method}) has non-finite entries")
+        raise ModelContractError(f"its identification Jacobian ({choice.method}) has "
+                                 "non-finite entries", model=model.name,
+                                 method="pose_jacobian" if choice.method == "analytic"
+                                 else "forward")
     # the same Jacobian a few ulps away shows each column's round-off (kinmodels.calibration.rank),
     # where a column is small enough for it to matter
     moved = identification_jacobian(

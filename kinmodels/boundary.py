@@ -9,7 +9,8 @@ and there the rules are one:
 - what the plugin prints goes to standard error, so it cannot mix into a command's output
   (``kinmodels fk --json``); while a plugin loads (``fd_level``) that holds at the level of the
   file descriptor too, for ``os.write(1, ...)`` and a C library's ``printf``;
-- a :class:`~kinmodels.errors.KinmodelsError` passes as raised: the plugin said what was wrong;
+- a :class:`~kinmodels.errors.KinmodelsError` passes as raised: the plugin said what was wrong
+  (a ``ModelContractError`` that names no model and no method is given the plugin's);
 - ``KeyboardInterrupt`` passes: the user's Ctrl-C ends the command (exit 130), as in pluggy
   and pytest, whoever's code was running; so does the conformance harness's time-limit
   alarm. (A conformance worker ignores SIGINT, the parent's to handle, so there an interrupt
@@ -141,6 +142,13 @@ def call_plugin(owner: str, method: str, function, /, *args, robot: bool = False
     with descriptor, redirect, _no_process_exit():
         try:
             return function(*args, **kwargs)
+        except ModelContractError as exc:
+            if type(exc) is ModelContractError and exc.model is None and exc.method is None \
+                    and not (robot or kind):
+                # raised by a check that does not know whose output it read (the facade's
+                # conversions, the core's helpers): the model and method become its fields
+                raise ModelContractError(str(exc), model=owner, method=method) from exc
+            raise
         except KinmodelsError:
             raise
         # GeneratorExit too: it is thrown into a generator being closed, at its yield, and

@@ -40,6 +40,7 @@ from kinmodels.calibration.observability import (
     row_noise,
 )
 from kinmodels.errors import ParameterError, ShapeError
+from kinmodels.kinematics.structure import StructureLike
 
 #: Regularisation of the greedy start, relative to the mean diagonal of one candidate's
 #: information: small enough not to change the ranking once a set sees every parameter,
@@ -224,7 +225,7 @@ def choose_configurations(blocks, k: int, index: str, *, max_swaps: int = 1000):
     return np.array(greedy), np.array(chosen), swaps
 
 
-def plan_configurations(model, params, structure: str, candidates, k: int, *,
+def plan_configurations(model, params, structure: StructureLike, candidates, k: int, *,
                         index: str = "O1", measurement: str = "pose",
                         position_sigma: float = 5e-5, rotation_sigma: float = 1.7e-4,
                         length: float | None = None, max_swaps: int = 1000,

@@ -35,6 +35,7 @@ from kinmodels.io.measurements import Measurements
 from kinmodels.kinematics.geometry import rms_spread
 from kinmodels.kinematics.rotations import frame_left_jacobian, frame_rotation, left_jacobian
 from kinmodels.kinematics.screw import hat
+from kinmodels.kinematics.structure import StructureLike
 from kinmodels.model.kinds import ReadingKind, kind_for
 
 FRAME_NAMES = ("frame_x", "frame_y", "frame_z", "frame_rx", "frame_ry", "frame_rz")
@@ -76,7 +77,7 @@ class Problem:
     ``meas.kind``), bound to their features (:meth:`~.kinds.ReadingKind.prepare`)."""
 
     model: object
-    structure: str
+    structure: StructureLike
     meas: Measurements
     marker_ids: tuple[str, ...]
     sigma_position: float

@@ -8,6 +8,7 @@ import numpy as np
 
 from kinmodels.errors import CalibrationError
 from kinmodels.kinematics.chain import Chain
+from kinmodels.kinematics.structure import StructureLike
 from kinmodels.model.convert import structure_text
 
 
@@ -197,7 +198,7 @@ class CalibrationResult:
     """
 
     model_name: str
-    structure: str
+    structure: StructureLike
     parameter_names: tuple[str, ...]
     nominal_params: np.ndarray
     params: np.ndarray

@@ -53,8 +53,16 @@ class NaNJacobian(POE):
         return np.full((len(q), 6, len(params)), np.nan)
 
 
+class ComplexJacobian(POE):
+    name = "complex_jacobian"
+
+    def pose_jacobian(self, params, q, structure):
+        return np.zeros((len(q), 6, len(params)), complex)
+
+
 @pytest.mark.parametrize("model, match", [(ShortJacobian(), r"shape \(2, 6, 1\)"),
-                                          (NaNJacobian(), "non-finite")])
+                                          (NaNJacobian(), "non-finite"),
+                                          (ComplexJacobian(), "complex values")])
 def test_a_malformed_pose_jacobian_is_the_model_s_broken_contract(model, match):
     facade = checked(model)
     p = np.zeros(facade.parameter_count("RR"))
