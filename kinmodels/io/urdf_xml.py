@@ -130,18 +130,24 @@ def check_urdf_tree(links: list, joints: list[tuple], path) -> None:
 
 
 def check_urdf_file(path: Path) -> None:
-    """Raise :class:`~kinmodels.errors.URDFError` unless ``path`` is a regular file, saying
-    what it is instead (missing, a FIFO, a device, a folder)."""
+    """Raise :class:`~kinmodels.errors.URDFError` unless ``path`` is a regular file of at
+    most :data:`~kinmodels.io.input_files.SMALL_INPUT_BYTES`, saying what it is instead
+    (missing, a FIFO, a device, a folder, too large: a robot's URDF is kilobytes to a few
+    megabytes)."""
     import os
     import stat
 
-    from kinmodels.io.input_files import what_it_is
+    from kinmodels.io.input_files import SMALL_INPUT_BYTES, what_it_is
 
     try:
-        mode = os.stat(path).st_mode
+        info = os.stat(path)
     except FileNotFoundError:
         raise URDFError(f"{path}: no such URDF file") from None
     except OSError as exc:
         raise URDFError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    if not stat.S_ISREG(mode):
-        raise URDFError(f"{path}: the URDF file is {what_it_is(mode)}, not a regular file")
+    if not stat.S_ISREG(info.st_mode):
+        raise URDFError(f"{path}: the URDF file is {what_it_is(info.st_mode)}, not a regular "
+                        "file")
+    if info.st_size > SMALL_INPUT_BYTES:
+        raise URDFError(f"{path}: the URDF file has {info.st_size} bytes, more than the "
+                        f"{SMALL_INPUT_BYTES >> 20} MiB a URDF may have")

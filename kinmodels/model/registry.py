@@ -364,10 +364,31 @@ def is_file_target(target: str) -> bool:
     return target.endswith(".py") or any(sep in target for sep in seps)
 
 
+def _check_plugin_file(path: Path) -> None:
+    """A :class:`PluginError` unless ``path`` is a regular file within the size of a small
+    input (:data:`~kinmodels.io.input_files.SMALL_INPUT_BYTES`): Python's import would block
+    on a FIFO and read ``/dev/zero`` without end."""
+    import stat
+
+    from kinmodels.io.input_files import SMALL_INPUT_BYTES, what_it_is
+
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise PluginError(f"no such plugin file: {path}") from None
+    except OSError as exc:
+        raise PluginError(f"plugin file {path}: cannot read: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise PluginError(f"plugin file {path} is {what_it_is(info.st_mode)}, not a regular "
+                          "file")
+    if info.st_size > SMALL_INPUT_BYTES:
+        raise PluginError(f"plugin file {path} has {info.st_size} bytes, more than the "
+                          f"{SMALL_INPUT_BYTES >> 20} MiB a plugin file may have")
+
+
 def _import_file(path: Path):
     """Import a loose ``.py`` file under a private module name."""
-    if not path.is_file():
-        raise PluginError(f"no such plugin file: {path}")
+    _check_plugin_file(path)
     # one module per file, told apart by the whole path (foo-x.py and foo_x.py both read as
     # foo_x once made an identifier; the digest keeps them two)
     import hashlib

@@ -89,6 +89,32 @@ def test_a_fifo_or_a_device_as_an_input_exits_2_at_once(cli, job, tmp_path, spec
     assert not (tmp_path / "s.csv").exists()
 
 
+@pytest.mark.parametrize("special", ["fifo", "/dev/zero", "huge"])
+@pytest.mark.parametrize("option", ["--plugin", "--urdf"])
+def test_a_plugin_file_or_urdf_that_is_no_regular_file_or_too_large_exits_2(
+        cli, job, tmp_path, special, option):
+    """Python's import blocked on a FIFO as a plugin file ("no such plugin file" before), and
+    neither a plugin file nor a URDF had a size limit."""
+    from kinmodels.io.input_files import SMALL_INPUT_BYTES
+
+    bad = str(tmp_path / ("pipe.py" if option == "--plugin" else "pipe.urdf"))
+    if special == "fifo":
+        os.mkfifo(bad)
+    elif special == "huge":  # sparse: its size without its bytes
+        with open(bad, "wb") as f:
+            f.truncate(SMALL_INPUT_BYTES + 1)
+    else:
+        bad = special
+    args = (["--plugin", bad, "models"] if option == "--plugin" else
+            ["convert", "--urdf", bad, "--tip", "tool0", "--to", "dh"])
+    res = _in_thread(cli, args, fifo=bad if special == "fifo" else None)
+    assert res.exit_code == 2, res.output
+    words = {"fifo": "is a FIFO (named pipe), not a regular file",
+             "/dev/zero": "is a character device, not a regular file",
+             "huge": "more than the 64 MiB"}[special]
+    assert bad in res.output and words in res.output, res.output
+
+
 def _edited_chain(job, tmp_path, text_of):
     doc = json.loads((job / "chain.json").read_text())
     doc["joints"][1]["point"][0] = "NUMBER"
