@@ -17,7 +17,7 @@ import sys
 from kinmodels.errors import InputFileError
 
 __all__ = ["MIB", "SMALL_INPUT_BYTES", "LARGE_INPUT_BYTES", "read_input_bytes",
-           "read_input_text", "read_input_as", "STDIN"]
+           "read_input_text", "read_input_as", "check_input_file", "STDIN"]
 
 # Each InputFileError raised here also carries ``reason`` (its message without the file and
 # line) and ``column`` (1-based, or None), so that a reader of one kind of file can raise its
@@ -96,6 +96,23 @@ def read_input_bytes(path, what: str, limit: int = SMALL_INPUT_BYTES) -> bytes:
     finally:
         os.close(fd)
     return _within(b"".join(chunks), name, what, limit)
+
+
+def check_input_file(path, what: str, limit: int = SMALL_INPUT_BYTES) -> None:
+    """For an input that another reader opens (Python's import, Pinocchio's URDF parser):
+    raise :class:`~kinmodels.errors.InputFileError` unless ``path`` is a regular file of at
+    most ``limit`` bytes, in the words of :func:`read_input_bytes`."""
+    name = str(path)
+    try:
+        info = os.stat(name)
+    except FileNotFoundError:
+        raise _error(f"no such {what}", name) from None
+    except OSError as exc:
+        raise _error(f"cannot read the {what}: {exc.strerror or exc}", name) from None
+    if not stat.S_ISREG(info.st_mode):
+        raise _error(f"the {what} is {what_it_is(info.st_mode)}, not a regular file", name)
+    if info.st_size > limit:
+        raise _error(_too_large(what, info.st_size, limit), name)
 
 
 def _too_large(what: str, size: int, limit: int) -> str:

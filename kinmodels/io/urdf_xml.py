@@ -17,7 +17,7 @@ import xml.etree.ElementTree as ET
 from xml.parsers import expat
 from pathlib import Path
 
-from kinmodels.errors import URDFError
+from kinmodels.errors import InputFileError, URDFError
 
 __all__ = ["scan_urdf_xml", "check_urdf_tree", "check_urdf_file"]
 
@@ -134,20 +134,9 @@ def check_urdf_file(path: Path) -> None:
     most :data:`~kinmodels.io.input_files.SMALL_INPUT_BYTES`, saying what it is instead
     (missing, a FIFO, a device, a folder, too large: a robot's URDF is kilobytes to a few
     megabytes)."""
-    import os
-    import stat
-
-    from kinmodels.io.input_files import SMALL_INPUT_BYTES, what_it_is
+    from kinmodels.io.input_files import check_input_file
 
     try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        raise URDFError(f"{path}: no such URDF file") from None
-    except OSError as exc:
-        raise URDFError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    if not stat.S_ISREG(info.st_mode):
-        raise URDFError(f"{path}: the URDF file is {what_it_is(info.st_mode)}, not a regular "
-                        "file")
-    if info.st_size > SMALL_INPUT_BYTES:
-        raise URDFError(f"{path}: the URDF file has {info.st_size} bytes, more than the "
-                        f"{SMALL_INPUT_BYTES >> 20} MiB a URDF may have")
+        check_input_file(path, "URDF file")
+    except InputFileError as exc:
+        raise URDFError(f"{path}: {exc.reason}") from None

@@ -31,6 +31,7 @@ from kinmodels import hookspecs
 from kinmodels.boundary import PluginExit, call_plugin
 from kinmodels.errors import (
     MAX_SHOWN_NAME,
+    InputFileError,
     KinmodelsError,
     ModelContractError,
     PluginError,
@@ -365,25 +366,14 @@ def is_file_target(target: str) -> bool:
 
 
 def _check_plugin_file(path: Path) -> None:
-    """A :class:`PluginError` unless ``path`` is a regular file within the size of a small
-    input (:data:`~kinmodels.io.input_files.SMALL_INPUT_BYTES`): Python's import would block
-    on a FIFO and read ``/dev/zero`` without end."""
-    import stat
-
-    from kinmodels.io.input_files import SMALL_INPUT_BYTES, what_it_is
+    """A :class:`PluginError` unless ``path`` is a regular file of a small input's size: Python's
+    import would block on a FIFO and read ``/dev/zero`` without end."""
+    from kinmodels.io.input_files import check_input_file
 
     try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        raise PluginError(f"no such plugin file: {path}") from None
-    except OSError as exc:
-        raise PluginError(f"plugin file {path}: cannot read: {exc.strerror or exc}") from None
-    if not stat.S_ISREG(info.st_mode):
-        raise PluginError(f"plugin file {path} is {what_it_is(info.st_mode)}, not a regular "
-                          "file")
-    if info.st_size > SMALL_INPUT_BYTES:
-        raise PluginError(f"plugin file {path} has {info.st_size} bytes, more than the "
-                          f"{SMALL_INPUT_BYTES >> 20} MiB a plugin file may have")
+        check_input_file(path, "plugin file")
+    except InputFileError as exc:
+        raise PluginError(f"{exc.reason}: {path}") from None
 
 
 def _import_file(path: Path):
