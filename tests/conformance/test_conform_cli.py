@@ -115,6 +115,9 @@ def test_fail_under_and_requirements_exit_1_and_junit_agrees(cli, dh_special):
     (("conform", "dhh"), "unknown model 'dhh'"),
     (("conform",), "name a model"),
     (("conform", "dh", "--require", "speed=1"), "expected PROPERTY=SCORE"),
+    # the later option kept alone switched the earlier gate off (exit 0)
+    (("conform", "dh", "--require", "proportionality=0.99", "--require", "proportionality=0"),
+     "--require proportionality given twice (0.99 and 0)"),
     (("conform", "dh", "--robot", "ur6"), "unknown robot 'ur6'"),
     (("conform", "dh", "--fail-under", "2"), "Invalid value"),
     (("conform", "dh", "--fail-under", "nan"), "not a score between 0 and 1"),
