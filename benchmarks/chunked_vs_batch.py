@@ -5,13 +5,18 @@
     python benchmarks/chunked_vs_batch.py
 
 Prints the largest relative difference of the identified values, and in their standard
-deviations, the evaluations and residual scales of both (issue 16 asks for 1e-9 relative).
+deviations, the evaluations and residual scales of both, and exits 1 if a value differs by
+more than SAME_VALUES relative (issue 16 asks for 1e-9).
 """
+import sys
+
 import numpy as np
 from kinmodels.calibration import CalibrationProblem, FitOptions, calibrate, tall, trust_region
 from kinmodels.calibration.simulate import simulate
 from kinmodels.model.registry import load_registry
 from kinmodels.robots import resolve_nominal
+#: The bound on the identified values' relative difference, as asked.
+SAME_VALUES = 1e-9
 reg = load_registry()
 robot = reg.robot("puma560")
 sim = simulate(robot.chain(), count=10_000, test_count=0, kind="point", seed=1,
@@ -36,3 +41,6 @@ print("nfev", chunked.nfev, batch.nfev, "residual scale", chunked.residual_scale
       batch.residual_scale)
 print("std max rel", max(abs(x.std / y.std - 1) for x, y in zip(chunked.estimates, batch.estimates)
                          if y.status == "identified"))
+worst = rel[ok].max()
+print("PASS" if worst <= SAME_VALUES else "FAIL", f"(bound {SAME_VALUES:g} relative)")
+sys.exit(0 if worst <= SAME_VALUES else 1)
