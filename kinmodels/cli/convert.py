@@ -149,9 +149,11 @@ def convert_cmd(ctx, from_model, params_file, structure, chain_file, urdf, tip, 
     if target == "urdf" and into is not None:  # back into the source URDF, all else kept
         from kinmodels.io.urdf_into import calibrated_urdf
 
-        text = calibrated_urdf(Path(into).read_text(encoding="utf-8"), result.chain, into_tip,
-                               source=into).text
-        report += f"; the URDF is {into} with only the chain's joint origins rewritten"
+        made = calibrated_urdf(Path(into).read_text(encoding="utf-8"), result.chain, into_tip,
+                               source=into)
+        text = made.text
+        report += (f"; the URDF is {into} with {len(made.changed)} of its joints' origins "
+                   "rewritten (those the chain moves beyond round-off)")
     report += note
     if output:
         write_atomic(output, text)

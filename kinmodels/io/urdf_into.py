@@ -60,6 +60,11 @@ MOVING = {"revolute": "R", "continuous": "R", "prismatic": "P"}
 #: the rounding of a few products of transforms (~1e-15); 1e-12 leaves three orders of margin
 #: and is three orders inside the 1e-9 m the calibrated URDF must reproduce.
 WRITTEN_TOLERANCE = 1e-12
+#: A joint's new origin within this of its written one (rotation entries; translation in units
+#: of L) is left as written: recovering an unchanged origin through the chain's frames rounds
+#: it by ~1e-16 (``0.09464999999999996`` for ``0.09465``), which rewriting would put in the
+#: file; a calibration that moves an origin moves it by more than 1e-9.
+UNCHANGED_TOLERANCE = 1e-13
 
 
 @dataclass(frozen=True)
@@ -199,9 +204,13 @@ def calibrated_urdf(urdf_text: str, chain: Chain, tip: str, *, source: str = "<u
             origins[i] = np.linalg.solve(current, new)
             k += 1
         nominal, current = child, new
-    for i, rel in origins.items():
-        _set_origin(path[i], rel)
-    changed = tuple(path[i].get("name") for i in sorted(origins))
+    length = chain.characteristic_length()
+    changed = []
+    for i in sorted(origins):
+        if _moved(origin_of(path[i]), origins[i], length):
+            _set_origin(path[i], origins[i])
+            changed.append(path[i].get("name"))
+    changed = tuple(changed)
     tip_link = tip
     if path[-1].get("type") != "fixed":
         tip_link = tool_link or f"{tip}_calibrated"
@@ -216,6 +225,14 @@ def calibrated_urdf(urdf_text: str, chain: Chain, tip: str, *, source: str = "<u
                    link_names, joint_names, source, new_parent=True)
         added += [world_link, f"{world_link}_joint"]
     return CalibratedURDF(doc.text(), tip_link, changed, tuple(added))
+
+
+def _moved(before: np.ndarray, after: np.ndarray, length: float) -> bool:
+    """Whether origin ``after`` ``(4, 4)`` differs from ``before`` by more than
+    :data:`UNCHANGED_TOLERANCE` (rotation entries; translation in units of ``length``)."""
+    worst = max(float(np.max(np.abs(after[:3, :3] - before[:3, :3]))),
+                float(np.max(np.abs(after[:3, 3] - before[:3, 3]))) / length)
+    return not worst <= UNCHANGED_TOLERANCE
 
 
 def _set_origin(joint: ET.Element, rel: np.ndarray) -> None:

@@ -137,16 +137,18 @@ def test_names_limits_tags_and_comments_stay(registry):
     assert out.tip == "tool0" and out.added == ()
 
 
-def test_nominal_chain_changes_nothing_but_rounding(registry):
-    robot = registry.robot("panda")
-    text = robot.urdf_path().read_text(encoding="utf-8")
-    out = calibrated_urdf(text, robot.chain(), robot.tip)
-    before, after = ET.fromstring(text), ET.fromstring(out.text)
-    for a, b in zip(before.iter("origin"), after.iter("origin")):
-        for key in ("xyz", "rpy"):
-            va = np.array(a.get(key, "0 0 0").split(), float)
-            vb = np.array(b.get(key, "0 0 0").split(), float)
-            np.testing.assert_allclose(vb, va, rtol=0, atol=1e-12)
+def test_the_nominal_chain_changes_nothing(registry):
+    """Written into its own URDF, a robot's chain rewrites no origin: recovering one through
+    the chain's frames rounds it by ~1e-16 (``0.09464999999999996`` for ``0.09465``), and
+    such a change is no calibration (urdf_into.UNCHANGED_TOLERANCE)."""
+    for name in urdf_robots(registry):
+        robot = registry.robot(name)
+        text = robot.urdf_path().read_text(encoding="utf-8")
+        out = calibrated_urdf(text, robot.chain(), robot.tip)
+        assert out.changed == (), name
+        origins, other = xml_differences(text, out.text)
+        assert origins == set(), name
+        assert set(other) <= {f"added {tag} {n}" for n in out.added for tag in ("link", "joint")}
 
 
 @pytest.mark.parametrize("pitch", [math.pi / 2, math.pi / 2 - 1e-8, -math.pi / 2 + 3e-9, 0.3])
