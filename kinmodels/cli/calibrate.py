@@ -258,7 +258,7 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
     result = calibrate(problem)
     gates = {"failed": gates_failed(result, **limits), **limits}
     paths = {"-o": output, "--json": json_path, "--urdf-out": urdf_out}
-    outputs, unwritten = calibrate_outputs(result, problem, paths, gates,
+    outputs, unwritten, notes = calibrate_outputs(result, problem, paths, gates,
                                            {"measurements": meas_file, "validate": validate_file,
                                             "provenance": provenance and provenance.to_dict(),
                                             "command": provenance and provenance.command},
@@ -287,6 +287,8 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
         click.echo(text, nl=False)
     for path in written + [path for path, _ in outputs]:
         info(f"wrote {path}", stderr=bool(to_stdout))
+    for note in notes:
+        info(note, stderr=bool(to_stdout))
     if gates["failed"]:
         skipped = [p for p in (output, urdf_out) if p]
         raise CheckFailed("; ".join(gates["failed"]) + (f"; not written: {', '.join(skipped)}"

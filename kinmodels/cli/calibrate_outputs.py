@@ -64,12 +64,12 @@ def world_link_clash(world_link: str, target: dict, model_name: str) -> str | No
 
 
 def calibrate_outputs(result, problem, paths: dict, gates: dict, sources: dict, target: dict
-             ) -> tuple[list[tuple[str, str]], dict]:
+             ) -> tuple[list[tuple[str, str]], dict, list[str]]:
     """The ``(path, text)`` of the outputs ``paths`` asks for (``{option: path or None}``):
     the calibrated chain and URDF unless a gate failed (``gates["failed"]``), the JSON with the
-    input ``sources``, the gates and what could not be written; and ``{option: reason}`` of
-    the outputs that cannot be made. ``target`` is :func:`urdf_target`'s, with the
-    ``world_link`` asked for."""
+    input ``sources``, the gates and what could not be written; ``{option: reason}`` of
+    the outputs that cannot be made; and notes on what was made (limits filled in, an added
+    tool link). ``target`` is :func:`urdf_target`'s, with the ``world_link`` asked for."""
     failed = gates["failed"]
     output, urdf_out = paths["-o"], paths["--urdf-out"]
     unwritten: dict[str, str] = {}
@@ -83,6 +83,7 @@ def calibrate_outputs(result, problem, paths: dict, gates: dict, sources: dict, 
 
             texts = _chain_texts(result, problem, target, paths, unwritten,
                                  chain_to_json, with_names_and_limits)
+    notes = texts.get("notes", [])
     outputs = []
     if output and "-o" in texts:
         outputs.append((output, texts["-o"]))
@@ -95,11 +96,11 @@ def calibrate_outputs(result, problem, paths: dict, gates: dict, sources: dict, 
             f"not written: {option} {paths[option]}: {why}" for option, why in unwritten.items()]
         if "--urdf-out" in texts:
             data["urdf"] = {"path": urdf_out, "tip": texts["tip"],
-                            "world_link": target.get("world_link")}
+                            "world_link": target.get("world_link"), "notes": notes}
         outputs.append((paths["--json"], strict_dumps(data, indent=2) + "\n"))
     if urdf_out and "--urdf-out" in texts:
         outputs.append((urdf_out, texts["--urdf-out"]))
-    return outputs, unwritten
+    return outputs, unwritten, notes
 
 
 def _chain_texts(result, problem, target, paths, unwritten, chain_to_json,
@@ -107,6 +108,7 @@ def _chain_texts(result, problem, target, paths, unwritten, chain_to_json,
     """The calibrated chain file and URDF texts, named and limited as the nominal robot."""
     import xml.etree.ElementTree as ET
 
+    from kinmodels.cli.inputs import limits_for_a_urdf
     from kinmodels.errors import KinmodelsError
     from kinmodels.io.chain_io import joint_limits_of
     from kinmodels.io.urdf_frames import urdf_ratings
@@ -128,17 +130,26 @@ def _chain_texts(result, problem, target, paths, unwritten, chain_to_json,
     chain = with_names_and_limits(result.chain, names, limits, ratings)
     texts = {"-o": chain_to_json(chain) + "\n"} if paths["-o"] else {}
     if paths["--urdf-out"] and "--urdf-out" not in unwritten:
+        notes = []
+        urdf_limits = limits
+        if urdf_text is None:  # a URDF made of the nominal chain: as convert makes one
+            urdf_limits, note = limits_for_a_urdf(chain, limits)
+            notes += [f"--urdf-out: {note}"] if note else []
         try:
             made = calibration_urdf(
                 chain, name=f"{result.model_name}_calibrated",
                 urdf_text=urdf_text,
-                tip=target.get("tip"), nominal=_named(nominal, names, limits, chain),
-                limits=limits, source=str(urdf or "the chain's URDF"),
+                tip=target.get("tip"), nominal=_named(nominal, names, urdf_limits, chain),
+                limits=urdf_limits, source=str(urdf or "the chain's URDF"),
                 world_link=target.get("world_link"), frame=result.frame)
         except (KinmodelsError, OSError) as exc:
             unwritten["--urdf-out"] = str(exc)
         else:
-            texts |= {"--urdf-out": made.text, "tip": made.tip}
+            if urdf_text is not None and made.tip != target.get("tip"):
+                notes.append(f"--urdf-out: the calibrated tool is the new link {made.tip!r}, "
+                             f"on a fixed joint from {target.get('tip')!r} (the tip is a "
+                             "moving joint's own link): name it as the tool frame")
+            texts |= {"--urdf-out": made.text, "tip": made.tip, "notes": notes}
     return texts
 
 

@@ -165,20 +165,9 @@ def convert_cmd(ctx, from_model, params_file, structure, chain_file, urdf, tip, 
 
 def _urdf_limits(ctx, robot, chain, urdf):
     """Joint limits ``(n, 2)`` for a URDF of ``chain``: those its source states (a catalogue
-    robot's, the URDF's, the chain's joints' own); a revolute joint without any gets
-    [-pi, pi] and a prismatic one [-L/2, L/2]
-    (:func:`kinmodels.calibration.simulate.default_limits`), so that every joint is one
-    configuration entry (a continuous joint is two in Pinocchio); and a note naming those."""
-    import numpy as np
+    robot's, the URDF's, the chain's joints' own), filled where it states none
+    (:func:`kinmodels.cli.inputs.limits_for_a_urdf`); and the note naming those."""
+    from kinmodels.cli.inputs import limits_for_a_urdf, stated_joint_limits
 
-    from kinmodels.calibration.simulate import default_limits
-    from kinmodels.cli.inputs import stated_joint_limits
-
-    stated = stated_joint_limits(ctx, robot, chain, urdf)[0]
-    missing = np.isnan(stated).any(axis=1)
-    if not missing.any():
-        return stated, ""
-    limits = np.where(missing[:, None], default_limits(chain), stated)
-    names = ", ".join(np.array(chain.names)[missing])
-    return limits, (f"; no limits stated for {names}: written revolute in [-pi, pi] "
-                    "(prismatic in [-L/2, L/2])")
+    limits, note = limits_for_a_urdf(chain, stated_joint_limits(ctx, robot, chain, urdf)[0])
+    return limits, (f"; {note}" if note else "")

@@ -352,6 +352,25 @@ def stated_joint_limits(ctx, robot, chain, urdf_file=None) -> tuple[np.ndarray, 
     return stated_limits(chain, entry, urdf_file)
 
 
+def limits_for_a_urdf(chain, stated) -> tuple[np.ndarray, str]:
+    """Joint limits ``(n, 2)`` for a URDF made of ``chain``: ``stated`` ``(n, 2)`` (NaN rows:
+    none stated, or ``None``), and where a joint has none, [-pi, pi] for a revolute one and
+    [-L/2, L/2] for a prismatic one (:func:`kinmodels.calibration.simulate.default_limits`), so
+    that every joint is one configuration entry (a continuous joint is two in Pinocchio, and a
+    chain file cannot say that a joint turns without end); and a note naming those joints
+    ("" when there are none)."""
+    from kinmodels.calibration.simulate import default_limits
+
+    stated = np.full((chain.n, 2), np.nan) if stated is None else np.asarray(stated, float)
+    missing = np.isnan(stated).any(axis=1)
+    if not missing.any():
+        return stated, ""
+    names = ", ".join(np.array(chain.names)[missing])
+    return (np.where(missing[:, None], default_limits(chain), stated),
+            f"no limits stated for {names}: written revolute in [-pi, pi] (prismatic in "
+            "[-L/2, L/2])")
+
+
 def check_prior_units(problem, entries) -> None:
     """A prior stated in lengths on an angle (or the other way) is refused: its numbers were
     read in the wrong unit (``theta2=500mm,1mm`` would be 500 rad)."""

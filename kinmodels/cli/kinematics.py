@@ -185,12 +185,19 @@ def _refuse_to_replace_other_files(output: str) -> None:
 @click.pass_context
 @guard
 def export_cmd(ctx, robot: str, output: str) -> None:
-    """Write a catalogue robot's canonical chain to a JSON file ('-': standard output). An
-    existing chain file is replaced (atomically); any other existing file is left alone,
-    exit 2."""
-    from kinmodels.io.chain_io import chain_to_json, save_chain
+    """Write a catalogue robot's canonical chain to a JSON file ('-': standard output), with
+    the joint limits its source states (and a URDF's effort and velocity). An existing chain
+    file is replaced (atomically); any other existing file is left alone, exit 2."""
+    from kinmodels.io.chain_io import chain_to_json, save_chain, with_names_and_limits
 
-    chain = registry_of(ctx).robot(robot).chain()
+    entry = registry_of(ctx).robot(robot)
+    chain = entry.chain()
+    ratings = None
+    if entry.urdf is not None:
+        from kinmodels.io.urdf_frames import urdf_ratings
+
+        ratings = urdf_ratings(entry.urdf_path().read_text(encoding="utf-8"), chain.names)
+    chain = with_names_and_limits(chain, chain.names, entry.joint_limits(), ratings)
     if output == STDIO:  # `-o -`: the chain on standard output
         click.echo(chain_to_json(chain), nl=False)
         return

@@ -160,32 +160,71 @@ def test_outputs_are_all_or_nothing(ur5_job, tmp_path, monkeypatch):
     assert stale.read_text() == "stale"
 
 
-def test_a_chain_files_names_and_limits_reach_the_outputs(ur5_job, tmp_path):
+def test_an_exported_chain_s_names_and_limits_reach_the_outputs(ur5_job, tmp_path):
+    """`export` wrote no limits, so a calibration from its chain file wrote continuous joints
+    (Pinocchio nq 12 for 6 joints); the URDF's effort and velocity travel too."""
     import xml.etree.ElementTree as ET
 
-    from kinmodels.io.chain_io import save_chain, with_names_and_limits
+    import pinocchio as pin
+
     from kinmodels.robots import BY_NAME
 
     robot = BY_NAME["ur5"]
-    names = [f"axis_{i}" for i in range(1, 7)]
-    ratings = [{"effort": 150.0, "velocity": 3.15}] * 6
-    nominal = tmp_path / "nominal.json"
-    save_chain(with_names_and_limits(robot.chain(), names, robot.joint_limits(), ratings),
-               nominal)
-    out, urdf = tmp_path / "c.json", tmp_path / "c.urdf"
-    res = CliRunner().invoke(main, ["calibrate", "cpc", "--chain", str(nominal),
-                                    "--measurements", str(ur5_job / "j.csv"), "-o", str(out),
-                                    "--urdf-out", str(urdf)])
+    nominal, out, urdf = tmp_path / "nominal.json", tmp_path / "c.json", tmp_path / "c.urdf"
+    assert invoke("export", "ur5", "-o", nominal).exit_code == 0
+    res = invoke("calibrate", "cpc", "--chain", nominal, "--measurements", ur5_job / "j.csv",
+                 "-o", out, "--urdf-out", urdf)
     assert res.exit_code == 0, res.output
+    assert "no limits stated" not in res.output
     chain = load_chain(out)
-    assert list(chain.names) == names
-    assert [(j.lower, j.upper, j.effort, j.velocity) for j in chain.joints] == [
-        (lo, hi, 150.0, 3.15) for lo, hi in robot.joint_limits()]
+    assert list(chain.names) == list(robot.chain().names)
+    # the UR5's own URDF, read here without kinmodels: its <limit> of each joint
+    stated = {el.get("name"): el.find("limit").attrib
+              for el in ET.parse(robot.urdf_path()).getroot().iter("joint")
+              if el.find("limit") is not None}
+    expected = [tuple(float(stated[n][k]) for k in ("lower", "upper", "effort", "velocity"))
+                for n in robot.chain().names]
+    assert [(j.lower, j.upper, j.effort, j.velocity) for j in chain.joints] == expected
     joints = [el for el in ET.parse(urdf).getroot().iter("joint") if el.get("type") != "fixed"]
-    assert [el.get("name") for el in joints] == names
+    assert [el.get("name") for el in joints] == list(robot.chain().names)
     assert {el.get("type") for el in joints} == {"revolute"}
-    assert {(el.find("limit").get("effort"), el.find("limit").get("velocity"))
-            for el in joints} == {("150.0", "3.15")}
+    assert [tuple(float(el.find("limit").get(k)) for k in ("lower", "upper", "effort",
+                                                           "velocity"))
+            for el in joints] == expected
+    assert pin.buildModelFromUrdf(str(urdf)).nq == 6
+
+
+def test_a_chain_without_limits_gives_revolute_joints_as_convert_does(ur5_job, tmp_path):
+    import xml.etree.ElementTree as ET
+
+    from kinmodels.io.chain_io import save_chain
+    from kinmodels.robots import BY_NAME
+
+    nominal, urdf, converted = tmp_path / "bare.json", tmp_path / "c.urdf", tmp_path / "v.urdf"
+    save_chain(BY_NAME["ur5"].chain(), nominal)  # no limits
+    res = invoke("calibrate", "cpc", "--chain", nominal, "--measurements", ur5_job / "j.csv",
+                 "--urdf-out", urdf)
+    assert res.exit_code == 0, res.output
+    assert "--urdf-out: no limits stated for shoulder_pan_joint" in res.output
+    conv = invoke("convert", "--chain", nominal, "--to", "urdf", "-o", converted)
+    assert conv.exit_code == 0 and "no limits stated for shoulder_pan_joint" in conv.output
+    for path in (urdf, converted):
+        joints = [el for el in ET.parse(path).getroot().iter("joint")
+                  if el.get("type") != "fixed"]
+        assert {el.get("type") for el in joints} == {"revolute"}, path
+        assert {(el.find("limit").get("lower"), el.find("limit").get("upper"))
+                for el in joints} == {(repr(-np.pi), repr(np.pi))}, path
+
+
+def test_a_tool_on_a_new_link_is_announced(tmp_path):
+    meas, urdf, record = tmp_path / "z1.csv", tmp_path / "z1.urdf", tmp_path / "c.json"
+    assert invoke("simulate", "--robot", "z1", "--count", "30", "--kind", "pose",
+                  "--orientation-noise", "5e-5", "-o", meas).exit_code == 0
+    res = invoke("calibrate", "cpc", "--robot", "z1", "--measurements", meas,
+                 "--urdf-out", urdf, "--json", record)
+    assert res.exit_code == 0, res.output
+    tip = json.loads(record.read_text())["urdf"]["tip"]
+    assert tip != "link06" and f"the calibrated tool is the new link {tip!r}" in res.output
 
 
 def test_the_report_says_why_an_output_is_missing(poe_run):
