@@ -43,7 +43,7 @@ from kinmodels.cli.common import (
     make_console,
     registry_of,
 )
-from kinmodels.cli.files import checked_outputs
+from kinmodels.cli.files import checked_outputs, refuse_to_replace_a_non_chain
 from kinmodels.cli.inputs import (
     POSE_HELP,
     angle_of,
@@ -196,6 +196,8 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
                      "--params": opts["params_file"]},
                     {"-o": output, "--json": json_path, "--urdf-out": urdf_out,
                      "--report": report_path})
+    if output:  # the calibrated chain, as export writes one
+        refuse_to_replace_a_non_chain(output, "-o")
     if world_link is not None:
         check_link_name(world_link, "--world-link")
     if world_link is not None and not urdf_out:

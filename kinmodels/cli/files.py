@@ -15,7 +15,8 @@ from kinmodels.cli.common import STDIO, KinmodelsCLIError
 from kinmodels.io.measurement_table import PHYSICAL_LIMIT
 from kinmodels.numbers import ascii_float
 
-__all__ = ["read_configurations", "checked_outputs", "write_all"]
+__all__ = ["read_configurations", "checked_outputs", "refuse_to_replace_a_non_chain",
+           "write_all"]
 
 
 def read_configurations(path, n: int) -> np.ndarray:
@@ -115,6 +116,38 @@ def checked_outputs(inputs: dict, outputs: dict) -> None:
             if _same_file(path, opath):
                 raise KinmodelsCLIError(f"{name} and {other} are the same file {path!r}; "
                                         "give each output its own path")
+
+
+#: An existing ``-o`` larger than this is no chain file (a 100-joint chain is ~30 kB).
+_CHAIN_FILE_BYTES = 16 << 20
+
+
+def refuse_to_replace_a_non_chain(output: str, option: str) -> None:
+    """Raise unless ``output`` (a chain output's path, for ``option``) is absent or a chain
+    file, one whose top-level ``"schema"`` is ``kinmodels.chain``: a mistyped ``-o`` (a plugin,
+    a script, a measurement file, a conformance report whose counterexamples embed chains)
+    must not be replaced by a chain."""
+    import json
+    from pathlib import Path
+
+    from kinmodels.io.chain_io import SCHEMA
+
+    path = Path(output)
+    if output == STDIO or not path.exists():
+        return
+    if not path.is_file():  # a device or a FIFO: a rename would replace it by a chain file
+        raise KinmodelsCLIError(f"{option} {output}: exists and is not a regular file; not "
+                                "replacing it")
+    refuse = KinmodelsCLIError(f"{option} {output}: exists and is not a kinmodels chain file; "
+                               "not replacing it (remove it first, or name another file)")
+    if path.stat().st_size > _CHAIN_FILE_BYTES:
+        raise refuse
+    try:
+        data = json.loads(path.read_bytes().decode("utf-8-sig"))
+    except (UnicodeDecodeError, ValueError, RecursionError):
+        raise refuse from None
+    if not (isinstance(data, dict) and data.get("schema") == SCHEMA):
+        raise refuse
 
 
 def write_all(outputs: list[tuple[str, str]]) -> None:

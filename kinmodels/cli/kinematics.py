@@ -20,7 +20,7 @@ from kinmodels.cli.common import (
     make_console,
     registry_of,
 )
-from kinmodels.cli.files import checked_outputs, write_all
+from kinmodels.cli.files import checked_outputs, refuse_to_replace_a_non_chain, write_all
 from kinmodels.cli.options import STDIO, json_option
 from kinmodels.errors import quoted
 from kinmodels.kinematics.chain import SAME_ROBOT_TOLERANCE
@@ -148,36 +148,6 @@ def fk_cmd(ctx, model_name, robot, chain_file, q_text, json_path) -> None:
                           f"({position_tol:.3e} m, {FK_TOLERANCE:.0e} rad)")
 
 
-#: An existing ``-o`` larger than this is no chain file (a 100-joint chain is ~30 kB).
-_CHAIN_FILE_BYTES = 16 << 20
-
-
-def _refuse_to_replace_other_files(output: str) -> None:
-    """Raise unless ``output`` is absent or a chain file, one whose top-level ``"schema"`` is
-    ``kinmodels.chain``: a mistyped ``-o`` (a plugin, a script, a measurement file, a
-    conformance report whose counterexamples embed chains) must not be replaced by a chain."""
-    import json
-    from pathlib import Path
-
-    from kinmodels.io.chain_io import SCHEMA
-
-    path = Path(output)
-    if not path.exists():
-        return
-    if not path.is_file():  # a device or a FIFO: a rename would replace it by a chain file
-        raise KinmodelsCLIError(f"{output}: exists and is not a regular file; not replacing it")
-    refuse = KinmodelsCLIError(f"{output}: exists and is not a kinmodels chain file; not "
-                               f"replacing it (remove it first, or name another file)")
-    if path.stat().st_size > _CHAIN_FILE_BYTES:
-        raise refuse
-    try:
-        data = json.loads(path.read_bytes().decode("utf-8-sig"))
-    except (UnicodeDecodeError, ValueError, RecursionError):
-        raise refuse from None
-    if not (isinstance(data, dict) and data.get("schema") == SCHEMA):
-        raise refuse
-
-
 @click.command("export")
 @click.argument("robot")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
@@ -202,7 +172,7 @@ def export_cmd(ctx, robot: str, output: str) -> None:
         click.echo(chain_to_json(chain), nl=False)
         return
     try:
-        _refuse_to_replace_other_files(output)
+        refuse_to_replace_a_non_chain(output, "-o")
         save_chain(chain, output)
     except OSError as exc:
         raise KinmodelsCLIError(f"{output}: cannot write: {exc.strerror or exc}") from None

@@ -33,6 +33,20 @@ def test_outputs_and_validation_are_checked_before_the_fit(tmp_path):
     assert res.exit_code == 2 and "--validate is the --measurements file" in res.output
 
 
+def test_calibrate_o_leaves_a_file_that_is_not_a_chain_alone(tmp_path):
+    """`-o` replaced a measurement CSV by the calibrated chain; as export, it now refuses
+    any existing file that is not a chain file, before the fit."""
+    meas, other = tmp_path / "job.csv", tmp_path / "other.csv"
+    assert invoke("simulate", "--robot", "puma560", "--count", "12", "--kind", "point",
+                  "-o", meas).exit_code == 0
+    other.write_bytes(meas.read_bytes())
+    res = invoke("calibrate", "cpc", "--robot", "puma560", "--measurements", meas,
+                 "-o", other, "--json", tmp_path / "c.json")
+    assert res.exit_code == 2 and "-o " in res.output and "not a kinmodels chain file" in \
+        res.output, res.output
+    assert other.read_bytes() == meas.read_bytes() and not (tmp_path / "c.json").exists()
+
+
 def test_a_fit_without_degrees_of_freedom_is_refused(tmp_path):
     meas = tmp_path / "few.csv"
     # 5 pose readings: 30 equations for the 30 unknowns a 6R arm has
