@@ -244,6 +244,9 @@ def calibrate_cmd(ctx, model_name, meas_file, validate_file, output, json_path, 
         inputs = {"--measurements": meas_file, "--validate": validate_file,
                   "--chain": opts["chain_file"], "--urdf": opts["urdf"],
                   "--params": opts["params_file"]}
+        if opts["robot"] is not None:  # a catalogue robot read from a URDF: that file
+            urdf_of = registry.robot(opts["robot"]).urdf_path()
+            inputs["--robot"] = None if urdf_of is None else str(urdf_of)
         provenance = provenance_record(invocation_argv(ctx), inputs, robot=opts["robot"],
                                        model=model_name)
     check_prior_units(problem, opts.get("priors") or ())

@@ -17,7 +17,7 @@ import sys
 from kinmodels.errors import InputFileError
 
 __all__ = ["MIB", "SMALL_INPUT_BYTES", "LARGE_INPUT_BYTES", "read_input_bytes",
-           "read_input_text", "read_input_as", "check_input_file", "STDIN"]
+           "read_input_text", "read_input_as", "check_input_file", "stdin_digest", "STDIN"]
 
 # Each InputFileError raised here also carries ``reason`` (its message without the file and
 # line) and ``column`` (1-based, or None), so that a reader of one kind of file can raise its
@@ -33,6 +33,11 @@ SMALL_INPUT_BYTES = 64 * MIB
 LARGE_INPUT_BYTES = 1024 * MIB
 #: The name that reads standard input.
 STDIN = "-"
+
+#: What this process read from standard input (it can be read once): its SHA-256 and size,
+#: for the provenance of a report (:func:`stdin_digest`), and the stream read (a weak
+#: reference: a stream put in place of standard input, as a test runner does, is another).
+_STDIN_READ: dict = {}
 
 _KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
           (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"),
@@ -67,7 +72,13 @@ def read_input_bytes(path, what: str, limit: int = SMALL_INPUT_BYTES) -> bytes:
                     else sys.stdin.read(limit + 1).encode("utf-8", "surrogatepass"))
         except OSError as exc:
             raise _error(f"cannot read the {what}: {exc.strerror or exc}", name) from None
-        return _within(data, name, what, limit)
+        data = _within(data, name, what, limit)
+        import hashlib  # standard input only: a file is hashed from its path
+        import weakref
+
+        _STDIN_READ.update(stream=weakref.ref(sys.stdin), size=len(data),
+                           sha256=hashlib.sha256(data).hexdigest())
+        return data
     try:
         fd = os.open(name, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
@@ -96,6 +107,14 @@ def read_input_bytes(path, what: str, limit: int = SMALL_INPUT_BYTES) -> bytes:
     finally:
         os.close(fd)
     return _within(b"".join(chunks), name, what, limit)
+
+
+def stdin_digest() -> tuple[str, int] | None:
+    """The SHA-256 (hex) and size of what :func:`read_input_bytes` read from standard input
+    (the stream that is standard input now); ``None`` if it read none."""
+    if not _STDIN_READ or _STDIN_READ["stream"]() is not sys.stdin:
+        return None
+    return _STDIN_READ["sha256"], _STDIN_READ["size"]
 
 
 def check_input_file(path, what: str, limit: int = SMALL_INPUT_BYTES) -> None:

@@ -146,14 +146,18 @@ def provenance_record(argv: Iterable[str], inputs: Mapping[str, object] | None =
     ``argv``: the command line, program first (``["kinmodels", "calibrate", "dh", ...]``).
     ``inputs``: ``{option: path, or a list of paths, or None}``; every path given is hashed
     (``None`` entries are options not given, left out; ``"-"``, standard input, is recorded
-    without a hash). ``robot``, ``model``: a name or names. ``date``: ISO 8601, default now
-    (UTC)."""
+    with the hash of what this process read of it,
+    :func:`~kinmodels.io.input_files.stdin_digest`). ``robot``, ``model``: a name or names.
+    ``date``: ISO 8601, default now (UTC)."""
     files = []
     for option, paths in (inputs or {}).items():
         for path in ([] if paths is None else [paths] if isinstance(paths, (str, Path))
                      else list(paths)):
-            if str(path) == "-":
-                files.append(InputFile(option, "-", "", 0))
+            if str(path) == "-":  # what was read of it, if anything was
+                from kinmodels.io.input_files import stdin_digest
+
+                digest, size = stdin_digest() or ("", 0)
+                files.append(InputFile(option, "-", digest, size))
                 continue
             files.append(sha256_of(path, option))
     return Provenance(tuple(str(a) for a in argv), tuple(files), _names(robot), _names(model),

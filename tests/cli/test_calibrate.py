@@ -191,6 +191,28 @@ def test_the_json_and_the_report_say_where_they_came_from(job, hayati_run):
     assert "## Provenance" in report and entry["sha256"] in report
 
 
+def test_standard_input_and_a_catalogue_urdf_are_in_the_provenance(tmp_path):
+    """`--measurements -` was recorded with an empty hash, and a `--robot` read from a URDF
+    without that file."""
+    import hashlib
+
+    from kinmodels.robots import BY_NAME
+
+    meas, record = tmp_path / "u.csv", tmp_path / "c.json"
+    assert CliRunner().invoke(main, ["simulate", "--robot", "ur5", "--count", "20", "--kind",
+                                     "pose", "-o", str(meas)]).exit_code == 0
+    res = CliRunner().invoke(main, ["calibrate", "cpc", "--robot", "ur5", "--measurements", "-",
+                                    "--json", str(record)], input=meas.read_bytes())
+    assert res.exit_code == 0, res.output
+    entries = {e["option"]: e for e in json.loads(record.read_text())["provenance"]["inputs"]}
+    data = meas.read_bytes()
+    assert entries["--measurements"] == {"option": "--measurements", "path": "-", "sha256":
+                                         hashlib.sha256(data).hexdigest(), "size": len(data)}
+    urdf = BY_NAME["ur5"].urdf_path()
+    assert entries["--robot"]["path"] == str(urdf)
+    assert entries["--robot"]["sha256"] == hashlib.sha256(urdf.read_bytes()).hexdigest()
+
+
 def test_bad_report_suffix_writes_nothing(job, tmp_path):
     res = CliRunner().invoke(main, ["calibrate", "dh", "--robot", "puma560", "--measurements",
                                     str(job / "job.csv"), "-o", str(tmp_path / "c.json"),
