@@ -79,10 +79,7 @@ def calibrate_outputs(result, problem, paths: dict, gates: dict, sources: dict, 
             why = _no_chain_reason(result)
             unwritten |= {option: why for option in ("-o", "--urdf-out") if paths[option]}
         else:
-            from kinmodels.io.chain_io import chain_to_json, with_names_and_limits
-
-            texts = _chain_texts(result, problem, target, paths, unwritten,
-                                 chain_to_json, with_names_and_limits)
+            texts = _chain_texts(result, problem, target, paths, unwritten)
     notes = texts.get("notes", [])
     outputs = []
     if output and "-o" in texts:
@@ -103,14 +100,14 @@ def calibrate_outputs(result, problem, paths: dict, gates: dict, sources: dict, 
     return outputs, unwritten, notes
 
 
-def _chain_texts(result, problem, target, paths, unwritten, chain_to_json,
-                 with_names_and_limits) -> dict:
-    """The calibrated chain file and URDF texts, named and limited as the nominal robot."""
+def _chain_texts(result, problem, target, paths, unwritten) -> dict:
+    """The calibrated chain file and URDF texts, named and limited as the nominal robot; what
+    cannot be made goes into ``unwritten`` (``{option: reason}``)."""
     import xml.etree.ElementTree as ET
 
     from kinmodels.cli.inputs import limits_for_a_urdf
     from kinmodels.errors import KinmodelsError
-    from kinmodels.io.chain_io import joint_limits_of
+    from kinmodels.io.chain_io import chain_to_json, joint_limits_of, with_names_and_limits
     from kinmodels.io.urdf_frames import urdf_ratings
     from kinmodels.io.urdf_into import calibration_urdf
 
