@@ -138,8 +138,10 @@ def test_a_higher_pair_model_is_refused_a_chain_before_the_fit(ur5_job, tmp_path
     def no_fit(problem):  # the refusal comes before any fit
         raise AssertionError("fitted")
 
-    monkeypatch.setattr(fit, "calibrate", no_fit)
+    # the package's lazy export first: read while fit's is patched, it would cache no_fit,
+    # and monkeypatch would then put no_fit back at the end, for every later test
     monkeypatch.setattr(kinmodels.calibration, "calibrate", no_fit, raising=False)
+    monkeypatch.setattr(fit, "calibrate", no_fit)
     option, name = outputs
     res = CliRunner().invoke(main, ["calibrate", "mdh+poly2", "--robot", "ur5",
                                     "--measurements", str(ur5_job / "j.csv"), option,
