@@ -171,6 +171,15 @@ def urdf_from_chain(chain: Chain, *, name: str, joint_names=None, limits=None,
     length = chain.characteristic_length()
 
     robot = ET.Element("robot", name=name)
+    limited = [table[i] is not None or j.kind == "P" for i, j in enumerate(chain.joints)]
+    unrated = [n for n, j, lim in zip(names, chain.joints, limited) if lim and (
+        getattr(j, "effort", None) is None or getattr(j, "velocity", None) is None)]
+    if unrated:  # URDF requires the attributes; a planner or controller reads them as limits
+        # a count, not the names: a name may hold "--", which ends an XML comment
+        robot.append(ET.Comment(
+            f" effort and velocity of {len(unrated)} of the {chain.n} joints: not stated by "
+            f"the source, written {_num(DEFAULT_EFFORT)}; set the robot's ratings before a "
+            "planner or controller uses this file "))
     ET.SubElement(robot, "link", name=base_link)
     frames = link_frames(chain)
     prev = np.eye(4)

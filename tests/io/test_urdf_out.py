@@ -98,6 +98,18 @@ def test_joint_limits_are_written_and_make_one_dof_joints(registry, reference, t
     # a mapping by name, for some joints only: the others stay continuous
     text = urdf_from_chain(chain, name="p", limits={chain.names[0]: (-1.0, 1.0)})
     assert text.count('type="continuous"') == chain.n - 1 and 'lower="-1.0"' in text
+    # the effort and velocity no source stated are written 0, and the file says so
+    assert "<!-- effort and velocity of 1 of the 7 joints: not stated by the source" in text
+
+
+def test_stated_ratings_leave_no_note(registry):
+    from kinmodels.io.chain_io import with_names_and_limits
+
+    chain = registry.robot("puma560").chain()
+    rated = with_names_and_limits(chain, None, np.tile([-1.0, 1.0], (chain.n, 1)),
+                                  [{"effort": 10.0, "velocity": 2.0}] * chain.n)
+    text = urdf_from_chain(rated, name="p")
+    assert "<!--" not in text and text.count('effort="10.0" velocity="2.0"') == chain.n
 
 
 @pytest.mark.parametrize("seed", range(6))
