@@ -221,7 +221,7 @@ class CalibrationProblem:
         near, _ = perturbed_chain(self.chain0, rng, length_error=1e-2 * self.length,
                                   angle_error=1e-2)
         # a start is optional: where the model refuses that robot or its code fails (the
-        # model is behind the plugin boundary, __init__), keep x
+        # model is behind the plugin boundary, from_measurements), keep x
         try:
             if self.model.check_model_structure(self.model.structure_for(near)) != \
                     self.structure:

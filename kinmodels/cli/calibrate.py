@@ -158,7 +158,8 @@ def fit_options(opts: dict, *, cross_validation: bool | None = None) -> FitOptio
 @click.option("--max-error", metavar="LENGTH",
               help="Exit 1 if the held-out position RMS exceeds LENGTH (0.5mm).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
-              help="Write the calibrated chain file.")
+              help="Write the calibrated chain file (an existing file that is not a chain "
+                   "file is left alone, exit 2).")
 @json_option("Write the full result as JSON.")
 @click.option("--urdf-out", type=click.Path(dir_okay=False),
               help="Write the calibrated URDF: the nominal URDF (--urdf, or a catalogue "

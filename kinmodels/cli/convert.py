@@ -154,7 +154,11 @@ def convert_cmd(ctx, from_model, params_file, structure, chain_file, urdf, tip, 
         text = made.text
         report += (f"; the URDF is {into} with {len(made.changed)} of its joints' origins "
                    "rewritten (those the chain moves beyond round-off)")
-    report += note
+        if made.tip != into_tip:
+            report += (f"; the tool is the new link {made.tip!r}, on a fixed joint from "
+                       f"{into_tip!r} (the tip is a moving joint's own link)")
+    else:  # limits filled in only where the URDF is made of the chain
+        report += note
     if output:
         write_atomic(output, text)
         info(report + f"; wrote {output}")

@@ -153,8 +153,8 @@ def calibrated_urdf(urdf_text: str, chain: Chain, tip: str, *, source: str = "<u
     the URDF's: a fit's chain is named ``j1...``); kinds must agree. ``world_link``: add a
     link of that name and a fixed joint ``<world_link>_joint`` from it to the root link, of
     origin ``frame`` ``(4, 4)`` (the robot's base in that frame, default the identity).
-    ``tool_link``: the link added when the tip is a moving joint's own child (default
-    ``<tip>_calibrated``). Raises :class:`~kinmodels.errors.URDFError` naming ``source``.
+    ``tool_link``: the link added when the tip is a moving joint's own child and the tool is
+    not at its frame (default ``<tip>_calibrated``). Raises :class:`~kinmodels.errors.URDFError` naming ``source``.
     """
     if not isinstance(chain, Chain):
         raise ArgumentTypeError(f"calibrated_urdf expects a Chain, got {type(chain).__name__}")
@@ -212,10 +212,11 @@ def calibrated_urdf(urdf_text: str, chain: Chain, tip: str, *, source: str = "<u
             changed.append(path[i].get("name"))
     changed = tuple(changed)
     tip_link = tip
-    if path[-1].get("type") != "fixed":
+    placement = np.linalg.solve(current, np.array(chain.tool))
+    if path[-1].get("type") != "fixed" and _moved(np.eye(4), placement, length):
+        # the tip is a moving joint's own link, and the tool is not at its frame
         tip_link = tool_link or f"{tip}_calibrated"
-        _add_fixed(root, tip, tip_link, np.linalg.solve(current, np.array(chain.tool)),
-                   link_names, joint_names, source)
+        _add_fixed(root, tip, tip_link, placement, link_names, joint_names, source)
         added += [tip_link, f"{tip_link}_joint"]
     _check_written(doc.text(), chain, tip_link, source)
     if world_link is not None:

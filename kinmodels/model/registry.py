@@ -391,6 +391,8 @@ def _import_file(path: Path):
     if mod_name in sys.modules:
         return sys.modules[mod_name]
     spec = importlib.util.spec_from_file_location(mod_name, path)
+    if spec is None:  # no loader for the name: Python imports .py files only from a path
+        raise PluginError(f"plugin file {path}: not a Python source file (name it *.py)")
     module = importlib.util.module_from_spec(spec)
     sys.modules[mod_name] = module
     try:

@@ -145,10 +145,8 @@ def test_the_nominal_chain_changes_nothing(registry):
         robot = registry.robot(name)
         text = robot.urdf_path().read_text(encoding="utf-8")
         out = calibrated_urdf(text, robot.chain(), robot.tip)
-        assert out.changed == (), name
-        origins, other = xml_differences(text, out.text)
-        assert origins == set(), name
-        assert set(other) <= {f"added {tag} {n}" for n in out.added for tag in ("link", "joint")}
+        assert out.changed == () and out.added == () and out.tip == robot.tip, name
+        assert xml_differences(text, out.text) == (set(), []), name
 
 
 @pytest.mark.parametrize("pitch", [math.pi / 2, math.pi / 2 - 1e-8, -math.pi / 2 + 3e-9, 0.3])

@@ -36,6 +36,16 @@ def test_the_same_file_twice_is_one_plugin(tmp_path):
     assert "once_model" in reg.models and not reg.failures
 
 
+def test_a_plugin_path_without_py_is_named_not_a_kinmodels_bug(tmp_path):
+    """Python finds no loader for such a name: it read as the plugin raising AttributeError."""
+    path = tmp_path / "plainfile"
+    path.write_text(PLUGIN.format(name="plain_model"))
+    reg = load_registry(entry_points=False, extra=[str(path)])
+    (failure,) = reg.failures
+    assert "not a Python source file (name it *.py)" in str(failure)
+    assert "AttributeError" not in str(failure)
+
+
 def test_os_exit_at_import_fails_the_gate_with_exit_2(cli, tmp_path):
     path = tmp_path / "exits.py"
     path.write_text("import os\nos._exit(0)\n")
