@@ -87,10 +87,11 @@ def diagnose(result, train, kinds: str, length: float) -> list[str]:
     if result.residual_scale <= RESIDUAL_SCALE_LIMIT:
         far = [f"{e.name} {change(e):+.3g} {e.unit}" for e in result.estimates
                if e.status == "identified" and e.kind == "model" and _far(e, length)]
-        if far:  # a fit at the noise whose parameters left the stated errors far behind
-            # "within", not "at": below RESIDUAL_SCALE_LOW the note on a stated noise too
-            # large follows, and the two must not read as contradicting each other
-            out.append("the residuals are within the stated noise, but parameters moved far "
+        if far:  # a fit to the readings whose parameters left the stated errors far behind
+            # the scale itself, not "at the noise": from RESIDUAL_SCALE_LOW down the note on
+            # a stated noise too large follows, and up to the limit it is above 1
+            out.append(f"the fit matches the readings (residuals {result.residual_scale:.3g} "
+                       "times the stated noise), but parameters moved far "
                        "beyond any plausible error (" + ", ".join(far[:6]) + "): either the "
                        "nominal robot is not this robot, a tool or marker frame is turned or "
                        "offset more than stated (--marker ID=x,y,z,rx,ry,rz), "

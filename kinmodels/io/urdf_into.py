@@ -154,7 +154,8 @@ def calibrated_urdf(urdf_text: str, chain: Chain, tip: str, *, source: str = "<u
     link of that name and a fixed joint ``<world_link>_joint`` from it to the root link, of
     origin ``frame`` ``(4, 4)`` (the robot's base in that frame, default the identity).
     ``tool_link``: the link added when the tip is a moving joint's own child and the tool is
-    not at its frame (default ``<tip>_calibrated``). Raises :class:`~kinmodels.errors.URDFError` naming ``source``.
+    not at its frame (default ``<tip>_calibrated``). Raises
+    :class:`~kinmodels.errors.URDFError` naming ``source``.
     """
     if not isinstance(chain, Chain):
         raise ArgumentTypeError(f"calibrated_urdf expects a Chain, got {type(chain).__name__}")

@@ -53,7 +53,7 @@ def test_a_noise_stated_in_the_wrong_unit_is_called_so_and_the_deviations_stand(
     assert "standard deviations are too large" not in text
     # residuals 1000x below the stated noise are not "at" it (that note read as the opposite
     # of the one on the noise beside it)
-    assert "at the stated noise" not in text
+    assert "at the stated noise" not in text and "within the stated noise" not in text
     said = [d for d in slipped.diagnoses if "times what the readings show" in d]
     assert len(said) == 1 and "check its unit" in said[0]
     factor = float(said[0].split("the stated noise is ")[1].split(" times")[0])

@@ -91,7 +91,9 @@ def test_a_robot_that_is_not_this_one_is_refused_as_a_misfit(camera_job, fit, re
     assert e.value.check == "misfit"
     # accepted: a complete convention reaches the UR10 from the UR5, and says how far it went
     result = fit("cpc", registry.robot("ur5"), sim.measurements, accept=("misfit",))
-    assert any("moved far beyond any plausible error" in d for d in result.diagnoses)
+    (said,) = [d for d in result.diagnoses if "moved far beyond any plausible error" in d]
+    # the residual scale as it is (the note said "at the stated noise" up to 1.5 times it)
+    assert f"(residuals {result.residual_scale:.3g} times the stated noise)" in said
 
 
 def test_duplicate_rows_and_constant_columns_are_named(camera_job, fit):
