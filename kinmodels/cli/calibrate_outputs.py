@@ -107,7 +107,8 @@ def _chain_texts(result, problem, target, paths, unwritten) -> dict:
 
     from kinmodels.cli.inputs import limits_for_a_urdf
     from kinmodels.errors import KinmodelsError
-    from kinmodels.io.chain_io import chain_to_json, joint_limits_of, with_names_and_limits
+    from kinmodels.io.chain_io import chain_to_json
+    from kinmodels.io.joint_limits import joint_limits_of, with_names_and_limits
     from kinmodels.io.urdf_frames import urdf_ratings
     from kinmodels.io.urdf_into import calibration_urdf
 
@@ -153,7 +154,7 @@ def _chain_texts(result, problem, target, paths, unwritten) -> dict:
 def _named(nominal, names, limits, chain):
     """The nominal chain with the names, limits, effort and velocity the calibrated one
     carries (the URDF made of it is the one the calibration is written into)."""
-    from kinmodels.io.chain_io import joint_limits_of, with_names_and_limits
+    from kinmodels.io.joint_limits import joint_limits_of, with_names_and_limits
 
     if nominal is None or names is None:
         return chain

@@ -354,15 +354,17 @@ def stated_joint_limits(ctx, robot, chain, urdf_file=None) -> tuple[np.ndarray, 
 
 def limits_for_a_urdf(chain, stated) -> tuple[np.ndarray, str]:
     """Joint limits ``(n, 2)`` for a URDF made of ``chain``: ``stated`` ``(n, 2)`` (NaN rows:
-    none stated, or ``None``), and where a joint has none, [-pi, pi] for a revolute one and
-    [-L/2, L/2] for a prismatic one (:func:`kinmodels.calibration.simulate.default_limits`), so
-    that every joint is one configuration entry (a continuous joint is two in Pinocchio, and a
-    chain file cannot say that a joint turns without end); and a note naming those joints
-    ("" when there are none)."""
+    none stated, or ``None``), and where a joint has none and is not stated continuous (its
+    ``continuous`` attribute, a URDF's joint type carried by a chain file), [-pi, pi] for a
+    revolute one and [-L/2, L/2] for a prismatic one
+    (:func:`kinmodels.calibration.simulate.default_limits`): a joint is one configuration
+    entry unless its source says it turns without end (two in Pinocchio); and a note naming
+    those joints ("" when there are none)."""
     from kinmodels.calibration.simulate import default_limits
 
     stated = np.full((chain.n, 2), np.nan) if stated is None else np.asarray(stated, float)
-    missing = np.isnan(stated).any(axis=1)
+    endless = np.array([bool(getattr(j, "continuous", False)) for j in chain.joints])
+    missing = np.isnan(stated).any(axis=1) & ~endless
     if not missing.any():
         return stated, ""
     names = ", ".join(np.array(chain.names)[missing])

@@ -158,7 +158,8 @@ def export_cmd(ctx, robot: str, output: str) -> None:
     """Write a catalogue robot's canonical chain to a JSON file ('-': standard output), with
     the joint limits its source states (and a URDF's effort and velocity). An existing chain
     file is replaced (atomically); any other existing file is left alone, exit 2."""
-    from kinmodels.io.chain_io import chain_to_json, save_chain, with_names_and_limits
+    from kinmodels.io.chain_io import chain_to_json, save_chain
+    from kinmodels.io.joint_limits import with_names_and_limits
 
     entry = registry_of(ctx).robot(robot)
     chain = entry.chain()

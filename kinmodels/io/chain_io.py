@@ -8,9 +8,11 @@ Format (schema ``kinmodels.chain``, version 1)::
 
 ``point`` may be omitted for a prismatic joint. A joint may also state its limits, as a URDF
 ``<limit>`` does: ``lower`` and ``upper`` (rad or m, both or neither), ``effort`` (N m or N) and
-``velocity`` (rad/s or m/s); a file that states any is written as version 2, which reads as
-version 1 does otherwise (so a file without limits is the same version-1 file as before). The
-joints of a chain read from such a file are :class:`LimitedJoint`. Errors name the file, and
+``velocity`` (rad/s or m/s), or ``"continuous": true`` for a revolute joint that turns without
+end (a URDF's ``continuous`` joint); a file that states any is written as version 2, which reads
+as version 1 does otherwise (so a file without limits is the same version-1 file as before).
+The joints of a chain read from such a file are
+:class:`~kinmodels.io.joint_limits.LimitedJoint`. Errors name the file, and
 the line and column for syntax errors or the field (``joints[2].axis``) for content errors.
 """
 
@@ -21,13 +23,18 @@ import json
 import os
 import re
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from kinmodels.errors import ChainError, ChainFileError, OutputFileError
 from kinmodels.io.input_files import SMALL_INPUT_BYTES, read_input_as
+from kinmodels.io.joint_limits import (
+    LIMIT_FIELDS,
+    STATED_FIELDS,
+    LimitedJoint,
+    joint_limits_of,
+)
 from kinmodels.kinematics.chain import Chain, Joint
 from kinmodels.strict_json import DuplicateKey, object_without_duplicates
 
@@ -35,68 +42,6 @@ SCHEMA = "kinmodels.chain"
 #: The version written when a joint states limits; version 1 files are read as before.
 SCHEMA_VERSION = 2
 READ_VERSIONS = (1, 2)
-#: The optional limit fields of a joint, in the URDF's words (``<limit lower= upper= effort=
-#: velocity=>``).
-LIMIT_FIELDS = ("lower", "upper", "effort", "velocity")
-
-
-@dataclass(frozen=True, eq=False)
-class LimitedJoint(Joint):
-    """A :class:`Joint` with the limits its source states (``None`` where it states none):
-    ``lower``/``upper`` (rad or m), ``effort`` (N m or N), ``velocity`` (rad/s or m/s)."""
-
-    lower: float | None = None
-    upper: float | None = None
-    effort: float | None = None
-    velocity: float | None = None
-
-    def __post_init__(self):
-        super().__post_init__()
-        if (self.lower is None) != (self.upper is None):
-            raise ChainError(f"joint {self.name!r}: give both lower and upper limits or "
-                             "neither")
-        if self.lower is not None and not self.lower <= self.upper:
-            raise ChainError(f"joint {self.name!r}: lower limit {self.lower} is above the "
-                             f"upper {self.upper}")
-        for key in ("effort", "velocity"):
-            value = getattr(self, key)
-            if value is not None and not value >= 0:
-                raise ChainError(f"joint {self.name!r}: {key} {value} is negative")
-
-
-def joint_limits_of(joint: Joint) -> dict:
-    """The limit fields a joint states, ``{field: float}`` (empty for a plain :class:`Joint`)."""
-    out = {}
-    for key in LIMIT_FIELDS:
-        value = getattr(joint, key, None)
-        if value is not None and np.isfinite(value):
-            out[key] = float(value)
-    return out
-
-
-def with_names_and_limits(chain: Chain, names=None, limits=None, ratings=None) -> Chain:
-    """``chain`` with its joints renamed ``names`` ``(n,)``, given ``limits`` ``(n, 2)``
-    (rows of NaN: none) and ``ratings``, per joint a mapping that may hold ``effort`` and
-    ``velocity`` (:func:`joint_limits_of` of the nominal joints, a URDF's ``<limit>``).
-    Raises :class:`~kinmodels.errors.ChainError` for a count that is not the chain's."""
-    n = chain.n
-    names = list(chain.names if names is None else names)
-    rows = np.full((n, 2), np.nan) if limits is None else np.asarray(limits, dtype=float)
-    ratings = list(ratings) if ratings is not None else [{}] * n
-    if len(names) != n or rows.shape != (n, 2) or len(ratings) != n:
-        raise ChainError(f"names, limits and ratings for a chain of {n} joints: got "
-                         f"{len(names)}, {rows.shape} and {len(ratings)}")
-    joints = []
-    for j, name, row, rating in zip(chain.joints, names, rows, ratings):
-        extra = {k: float(v) for k, v in (rating or {}).items()
-                 if k in ("effort", "velocity") and v is not None}
-        if not np.any(np.isnan(row)):
-            extra |= {"lower": float(row[0]), "upper": float(row[1])}
-        joints.append(LimitedJoint(j.kind, j.axis, j.point, name, **extra) if extra
-                      else Joint(j.kind, j.axis, j.point, name))
-    return Chain(tuple(joints), chain.tool)
-
-
 def chain_to_dict(chain: Chain) -> dict:
     """A JSON-ready dict of the chain."""
     joints = []
@@ -105,7 +50,7 @@ def chain_to_dict(chain: Chain) -> dict:
         if j.kind == "R":
             d["point"] = j.point.tolist()
         joints.append(d | joint_limits_of(j))
-    limited = any(set(d) & set(LIMIT_FIELDS) for d in joints)
+    limited = any(set(d) & set(STATED_FIELDS) for d in joints)
     return {
         "schema": SCHEMA,
         "schema_version": SCHEMA_VERSION if limited else 1,
@@ -224,7 +169,7 @@ def chain_from_dict(data, source: str = "<chain>") -> Chain:
         where = f"joints[{i}]"
         if not isinstance(jd, dict):
             fail(where, "expected an object with name, kind, axis (and point)")
-        allowed = {"name", "kind", "axis", "point"} | (set(LIMIT_FIELDS) if version == 2
+        allowed = {"name", "kind", "axis", "point"} | (set(STATED_FIELDS) if version == 2
                                                         else set())
         unknown = set(jd) - allowed
         if unknown:
@@ -248,6 +193,11 @@ def chain_from_dict(data, source: str = "<chain>") -> Chain:
                  else _numbers(jd["point"], f"{where}.point", (3,), fail))
         limits = {key: _number(jd[key], f"{where}.{key}", fail)
                   for key in LIMIT_FIELDS if key in jd}
+        if "continuous" in jd:
+            if not isinstance(jd["continuous"], bool):
+                fail(f"{where}.continuous", f"expected true or false, got "
+                     f"{_describe(jd['continuous'])}")
+            limits["continuous"] = jd["continuous"]
         try:
             joints.append(LimitedJoint(kind, axis, point, name, **limits) if limits
                           else Joint(kind, axis, point, name))

@@ -153,13 +153,18 @@ def link_and_joint_names(path) -> set[str]:
 
 def urdf_ratings(text: str, names) -> list[dict]:
     """Per joint of ``names`` the ``effort`` and ``velocity`` its ``<limit>`` states in the
-    URDF ``text`` (an empty mapping for a joint without, or not in the file)."""
-    found = {el.get("name"): el.find("limit") for el in kinematic_joints(ET.fromstring(text))}
+    URDF ``text``, and ``continuous: True`` for a continuous joint (an empty mapping for a
+    joint without any, or not in the file)."""
+    found = {el.get("name"): el for el in kinematic_joints(ET.fromstring(text))}
     out = []
     for name in names:
-        lim = found.get(name)
+        el = found.get(name)
+        lim = None if el is None else el.find("limit")
         attrs = {} if lim is None else lim.attrib
-        out.append({k: float(attrs[k]) for k in ("effort", "velocity") if k in attrs})
+        rating = {k: float(attrs[k]) for k in ("effort", "velocity") if k in attrs}
+        if el is not None and el.get("type") == "continuous":
+            rating["continuous"] = True
+        out.append(rating)
     return out
 
 

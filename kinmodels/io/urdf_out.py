@@ -38,7 +38,7 @@ from kinmodels.kinematics.chain import Chain
 GIMBAL_COSINE = 1e-3
 
 #: Effort (N or N m) and velocity (rad/s or m/s) written in each ``<limit>`` when the joint
-#: states none (a :class:`~kinmodels.io.chain_io.LimitedJoint` may): URDF requires the
+#: states none (a :class:`~kinmodels.io.joint_limits.LimitedJoint` may): URDF requires the
 #: attributes; kinematics ignores them.
 DEFAULT_EFFORT = 0.0
 DEFAULT_VELOCITY = 0.0

@@ -232,6 +232,24 @@ def test_a_chain_without_limits_gives_revolute_joints_as_convert_does(ur5_job, t
                 for el in joints} == {(repr(-np.pi), repr(np.pi))}, path
 
 
+def test_continuous_joints_stay_continuous_through_an_exported_chain(tmp_path):
+    import pinocchio as pin
+
+    from kinmodels.robots import BY_NAME
+
+    nominal, meas, urdf = tmp_path / "k.json", tmp_path / "k.csv", tmp_path / "k.urdf"
+    assert invoke("export", "kinova", "-o", nominal).exit_code == 0
+    assert invoke("simulate", "--robot", "kinova", "--count", "30", "--kind", "pose",
+                  "-o", meas).exit_code == 0
+    res = invoke("calibrate", "cpc", "--chain", nominal, "--measurements", meas,
+                 "--urdf-out", urdf)
+    assert res.exit_code == 0, res.output
+    assert "no limits stated" not in res.output
+    own = pin.buildModelFromUrdf(str(BY_NAME["kinova"].urdf_path()))
+    made = pin.buildModelFromUrdf(str(urdf))
+    assert (made.nq, made.nv) == (own.nq, own.nv) == (9, 6)  # three (cos, sin) joints
+
+
 def test_a_tool_on_a_new_link_is_announced(tmp_path):
     meas, urdf, record = tmp_path / "z1.csv", tmp_path / "z1.urdf", tmp_path / "c.json"
     assert invoke("simulate", "--robot", "z1", "--count", "30", "--kind", "pose",

@@ -199,7 +199,7 @@ def test_negative_zero_and_denormals_are_numbers(value):
 
 
 def test_joint_names_and_limits_travel_through_a_chain_file(tmp_path):
-    from kinmodels.io.chain_io import LimitedJoint, with_names_and_limits
+    from kinmodels.io.joint_limits import LimitedJoint, with_names_and_limits
     from kinmodels.robots import BY_NAME
 
     robot = BY_NAME["ur5"]
@@ -226,4 +226,33 @@ def test_bad_limits_in_a_chain_file_are_named(tmp_path):
         chain_from_dict(data, "c.json")
     data["schema_version"] = 1  # version 1 knows no limits
     with pytest.raises(ChainFileError, match="unknown field"):
+        chain_from_dict(data, "c.json")
+
+
+def test_a_continuous_joint_travels_through_a_chain_file(tmp_path):
+    """The Kinova's joints 1, 4 and 6 turn without end; a chain file said nothing of it, so a
+    URDF made of it clamped them to [-pi, pi]."""
+    from kinmodels.io.joint_limits import with_names_and_limits
+    from kinmodels.robots import BY_NAME
+
+    chain = BY_NAME["kinova"].chain()
+    endless = [{"continuous": True} if i in (0, 3) else {} for i in range(chain.n)]
+    limits = np.tile([-1.0, 1.0], (chain.n, 1))  # a continuous joint takes none of them
+    path = tmp_path / "c.json"
+    save_chain(with_names_and_limits(chain, None, limits, endless), path)
+    back = load_chain(path)
+    assert [getattr(j, "continuous", False) for j in back.joints] == [
+        bool(e) for e in endless]
+    assert [j.lower for j in back.joints] == [None if e else -1.0 for e in endless]
+
+
+@pytest.mark.parametrize("fields, match", [
+    ({"continuous": 1}, r"joints\[0\]\.continuous: expected true or false"),
+    ({"continuous": True, "lower": -1.0, "upper": 1.0}, "no lower and upper limits"),
+    ({"continuous": True, "kind": "P"}, "a continuous joint is revolute")])
+def test_a_wrong_continuous_field_is_named(fields, match):
+    joint = {"name": "a", "kind": "R", "axis": [0, 0, 1], "point": [0, 0, 0]} | fields
+    data = {"schema": "kinmodels.chain", "schema_version": 2, "tool": np.eye(4).tolist(),
+            "joints": [joint]}
+    with pytest.raises(ChainFileError, match=match):
         chain_from_dict(data, "c.json")

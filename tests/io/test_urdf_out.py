@@ -103,7 +103,7 @@ def test_joint_limits_are_written_and_make_one_dof_joints(registry, reference, t
 
 
 def test_stated_ratings_leave_no_note(registry):
-    from kinmodels.io.chain_io import with_names_and_limits
+    from kinmodels.io.joint_limits import with_names_and_limits
 
     chain = registry.robot("puma560").chain()
     rated = with_names_and_limits(chain, None, np.tile([-1.0, 1.0], (chain.n, 1)),
