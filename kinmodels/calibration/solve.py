@@ -212,16 +212,24 @@ def spread_readings(count: int) -> np.ndarray:
 class Fit:
     """One fit: the unknowns ``x`` at the solution and the ``start`` it began from, the
     solver's ``sol`` (:class:`~.trust_region.Solution`), its objective, the ``chosen``
-    unknowns, the candidates' ``rank`` and the Jacobian of all unknowns at the solution
-    (:class:`~.tall.TallJacobian` for a tall one)."""
+    unknowns, the candidates' ``rank`` and :attr:`jac_end`."""
 
     x: np.ndarray
     sol: object
     obj: Objective
     chosen: list
     rank: int
-    jac_end: np.ndarray | TallJacobian
+    _jac_end: np.ndarray | TallJacobian | None = None
     start: np.ndarray | None = None
+
+    @property
+    def jac_end(self) -> np.ndarray | TallJacobian:
+        """The Jacobian of all unknowns at the solution (:class:`~.tall.TallJacobian` for a
+        tall one), computed when first asked: the uncertainty of the fit asks, the baselines
+        and the pilot's fits do not (a pass over every reading, 2-3 s at 10^6)."""
+        if self._jac_end is None:
+            self._jac_end = self.obj.full_jacobian(self.x)
+        return self._jac_end
 
 
 def residual_variance(sol, unknowns: int) -> float:
@@ -298,9 +306,11 @@ def fit_from(problem, start, stages, scales, extra, loss, f_scale, max_nfev) -> 
         sol = solve(obj, loss, f_scale, max(max_nfev - spent, 1), start=at_x)
         at_x = None
         x = obj.full(sol.x)
-        jac_end = obj.full_jacobian(x)
-        grown = None if attempt or spent else _grown(obj, x, jac_end, stages, chosen, rank,
-                                                     scales)
+        # asked again at the solution only where no solve of the few did (their solution's
+        # choice on all readings asked it already)
+        jac_end = None if attempt or spent else obj.full_jacobian(x)
+        grown = None if jac_end is None else _grown(obj, x, jac_end, stages, chosen, rank,
+                                                    scales)
         if not grown:
             break
         chosen, rank = grown
