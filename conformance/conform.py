@@ -29,7 +29,8 @@ from kinmodels.errors import PluginError, UsageError
 from kinmodels.io.chain_io import load_chain, write_atomic
 from kinmodels.io.provenance import Provenance, provenance_record
 from kinmodels.kinematics.structure import check_structure
-from kinmodels.model.registry import is_file_target, load_registry
+from kinmodels.model.plugin_files import is_file_target
+from kinmodels.model.registry import load_registry
 
 from . import outputs, report
 from .cells import (

@@ -20,7 +20,6 @@ import functools
 import importlib
 import os
 import re
-import sys
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,7 +30,6 @@ from kinmodels import hookspecs
 from kinmodels.boundary import PluginExit, call_plugin
 from kinmodels.errors import (
     MAX_SHOWN_NAME,
-    InputFileError,
     KinmodelsError,
     ModelContractError,
     PluginError,
@@ -41,6 +39,7 @@ from kinmodels.errors import (
 )
 from kinmodels.model.checked import CheckedModel, checked_model
 from kinmodels.model.contract import Model
+from kinmodels.model.plugin_files import import_plugin_file, is_file_target
 from kinmodels.io.entry_points import entry_points as installed_entry_points
 
 ENTRY_POINT_GROUP = "kinmodels"
@@ -206,7 +205,7 @@ class Registry:
         if is_file_target(target):
             path = Path(target)
             info = PluginInfo(path.stem, None, None, "file", str(path))
-            load = functools.partial(_import_file, path)
+            load = functools.partial(import_plugin_file, path)
         else:
             info = PluginInfo(target, None, None, "module", target)
             load = functools.partial(importlib.import_module, target)
@@ -356,51 +355,6 @@ class Registry:
 
 def _strict_from_env() -> bool:
     return os.environ.get(STRICT_ENV, "").strip().lower() in ("1", "true", "yes", "on")
-
-
-def is_file_target(target: str) -> bool:
-    """Whether a plugin target names a ``.py`` file (it ends in ``.py`` or contains a path
-    separator) rather than a module."""
-    seps = {os.sep, "/"} | ({os.altsep} if os.altsep else set())
-    return target.endswith(".py") or any(sep in target for sep in seps)
-
-
-def _check_plugin_file(path: Path) -> None:
-    """A :class:`PluginError` unless ``path`` is a regular file of a small input's size: Python's
-    import would block on a FIFO and read ``/dev/zero`` without end."""
-    from kinmodels.io.input_files import check_input_file
-
-    try:
-        check_input_file(path, "plugin file")
-    except InputFileError as exc:
-        raise PluginError(f"{exc.reason}: {path}") from None
-
-
-def _import_file(path: Path):
-    """Import a loose ``.py`` file under a private module name."""
-    _check_plugin_file(path)
-    # one module per file, told apart by the whole path (foo-x.py and foo_x.py both read as
-    # foo_x once made an identifier; the digest keeps them two)
-    import hashlib
-    import importlib.util
-
-    resolved = str(path.resolve())
-    digest = hashlib.sha256(resolved.encode("utf-8", "surrogatepass")).hexdigest()[:16]
-    stem = re.sub(r"\W", "_", path.stem)
-    mod_name = f"kinmodels_user_{stem}_{digest}"
-    if mod_name in sys.modules:
-        return sys.modules[mod_name]
-    spec = importlib.util.spec_from_file_location(mod_name, path)
-    if spec is None:  # no loader for the name: Python imports .py files only from a path
-        raise PluginError(f"plugin file {path}: not a Python source file (name it *.py)")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[mod_name] = module
-    try:
-        spec.loader.exec_module(module)
-    except BaseException:
-        del sys.modules[mod_name]
-        raise
-    return module
 
 
 def load_registry(*, entry_points: bool = True, extra: tuple[str, ...] | list[str] = (),
