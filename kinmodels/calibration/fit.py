@@ -186,7 +186,8 @@ def result(problem: CalibrationProblem, frames: Fit, unknowns: stages.Unknowns, 
         baseline_time=times[1], reading_sigmas=sp.sigmas,
         unit_scales=unit_scales(level_problem, x))
     out.extra["level"] = problem.level
-    first = [restart_note] if restart_note else []
+    first = ([restart_note] if restart_note else []) + stages.moved_frame_notes(
+        problem, unknowns, x)
     if problem.extra.spread is not None and problem.level == "geometric":
         first.append(f"{train.kind} readings do not fix the robot's scale (a robot shrunk "
                      "with its planes touches them all the closer): its size, the spread of "

@@ -27,7 +27,6 @@ import numpy as np
 
 from kinmodels.calibration.capacity import capacity_check
 from kinmodels.calibration.constraints import ExtraRows, project_lower_pair
-from kinmodels.calibration.diagnosis import FAR_ANGLE, FAR_LENGTH
 from kinmodels.calibration.frames import frames_start
 from kinmodels.calibration.identifiability import held_notes
 from kinmodels.calibration.levels import JointOffsets, level_label
@@ -61,6 +60,14 @@ STRAY_SCALE = 10.0
 #: How a held frame or marker unknown whose stated value the frames-only fit moved far is
 #: described.
 FRAMES_HELD = "the frames-only fit's value (the stated one is far from it)"
+#: A stated frame or marker the frames-only fit moves by more than these (fraction of L; rad)
+#: starts the model's fit where that fit put it. The frames-only fit moves them by the
+#: nominal robot's own base and tool errors too (millimetres and milliradians), which a
+#: complete model, whose base and tool cannot be told from the frame and the markers, then
+#: keeps in the robot; a difference ten times that (1 cm on a metre-long arm) is the stated
+#: value's own error, which the robot's base or tool would otherwise take (a camera frame
+#: guessed 100 mm off moved the UR10's first joint by 100 mm in the calibrated URDF).
+STATED_FRAME_LENGTH, STATED_FRAME_ANGLE = 0.01, 0.01
 #: How a held unknown of the reading kind (a plane), which starts where the frames-only fit
 #: put it, is described.
 FRAMES_FITTED = "the frames-only fit's value"
@@ -178,24 +185,57 @@ def frames_fit(problem: CalibrationProblem) -> Fit:
     return fit
 
 
+def frame_groups(p: Problem) -> list[tuple[str, list[int]]]:
+    """The unknowns of ``p``'s instrument frame and of each marker, as ``(what, indices)``:
+    ``("--frame", [k .. k+5])``, then ``("--marker ID", ...)`` per marker."""
+    return [("--frame", list(range(p.k, p.k + 6)))] + [
+        (f"--marker {mid}", list(range(c, c + p.marker_width)))
+        for mid, c in zip(p.marker_ids, range(p.k + 6, p.shared, p.marker_width))]
+
+
+def moved_frame_notes(problem: CalibrationProblem, unknowns: Unknowns,
+                      x: np.ndarray) -> list[str]:
+    """A sentence per stated frame or marker that the model's fit started where the
+    frames-only fit put it (``unknowns.moved``), with how far that is from the stated value
+    and where the fit (``x`` ``(size,)``, the level's unknowns) ends."""
+    p, o = unknowns.problem, problem.options
+    stated, units, moved = problem.nominal_for(p), p.units(), set(unknowns.moved)
+    given = {"--frame": o.frame is not None} | {
+        f"--marker {mid}": mid in (o.markers or {}) for mid in p.marker_ids}
+    out = []
+    for what, group in frame_groups(p):
+        if not moved & set(group) or not given.get(what):
+            continue  # a frame or marker never stated is found by the frames-only fit
+        d = x[group] - stated[group]
+        lengths = [i for i, g in enumerate(group) if units[g] == "m"]
+        angles = [i for i, g in enumerate(group) if units[g] == "rad"]
+        far = f"{np.linalg.norm(d[lengths]) * 1e3:.3g} mm" + (
+            f" and {np.linalg.norm(d[angles]):.3g} rad" if angles else "")
+        out.append(f"{what}: the readings put it {far} from the stated value, farther than "
+                   "a robot's own base and tool errors; the fit starts it there (a complete "
+                   "model's base and tool cannot be told from the frame and the markers, and "
+                   "would take the difference into the calibrated robot): its value is in "
+                   "--json and the report")
+    return out
+
+
 def _start_after_frames(problem: CalibrationProblem, x_frames: np.ndarray):
     """The start ``(size,)`` of the model's fit: the nominal parameters; the stated frame and
-    markers, except a frame or marker the frames-only fit (``x_frames``) moved beyond any
-    plausible error (an instrument frame never stated, a camera turned on the flange: the
-    model's own base and tool would absorb them otherwise, far from their nominal); the kind's
-    unknowns (planes) as fitted. Also the indices so moved."""
+    markers, except a frame or marker the frames-only fit (``x_frames``) moved beyond a robot's
+    own base and tool errors (:data:`STATED_FRAME_LENGTH`: an instrument frame never stated
+    or guessed, a camera turned on the flange: the model's own base and tool would take the
+    difference otherwise); the kind's unknowns (planes) as fitted. Also the indices so
+    moved."""
     p, x0 = problem.train_problem, problem.x0
     start = x0.copy()
     own = [i for i, r in enumerate(p.roles()) if r == "kind"]
     start[own] = x_frames[own]
-    groups = [list(range(p.k, p.k + 6))] + [
-        list(range(c, c + p.marker_width)) for c in range(p.k + 6, p.shared, p.marker_width)]
     units = p.units()
     moved = []
-    for group in groups:
+    for _, group in frame_groups(p):
         d = x_frames[group] - x0[group]
-        far = [abs(di) > (FAR_LENGTH * problem.length if units[i] == "m" else FAR_ANGLE)
-               for di, i in zip(d, group)]
+        far = [abs(di) > (STATED_FRAME_LENGTH * problem.length if units[i] == "m"
+                          else STATED_FRAME_ANGLE) for di, i in zip(d, group)]
         if any(far):
             start[group] = x_frames[group]
             moved += group

@@ -12,7 +12,7 @@ from click.testing import CliRunner
 
 from kinmodels.cli.main import main
 from kinmodels.io.measurements import measurements_to_csv
-from kinmodels.kinematics.screw import pose_error, vector_from_pose
+from kinmodels.kinematics.screw import pose_error, pose_from_vector, vector_from_pose
 
 #: The frames-only fit finds the instrument frame and the camera's turn to the robot's own
 #: errors (1 mm and 0.1 deg on every axis, at the UR10's 1.2 m: a few mm, a few mrad).
@@ -38,6 +38,41 @@ def test_a_camera_turned_on_the_flange_calibrates_without_moved_far_notes(camera
     assert np.linalg.norm(turn - [0, 0, np.pi / 2]) < FRAME_TOLERANCE_RAD
     held = [e for e in result.estimates if e.kind == "frame" and e.status == "held"]
     assert held and all("frames-only fit's value" in e.note for e in held)
+
+
+#: A stated frame guessed 100 mm and 0.3 rad off, and a marker 20 mm off: ten times more than
+#: a robot's own base and tool errors (stages.STATED_FRAME_LENGTH), within the 0.1 L and
+#: 0.3 rad that "moved far" means.
+GUESSES = {"frame": [1.6, -0.8, 0.4, 0.0, 0.0, 2.1],
+           "marker": {"cam": [0.0, 0.08, 0.05, 0.0, 0.0, np.pi / 2]}}
+#: The calibrated robot's first joint and its tool stay within the robot's own errors of the
+#: nominal's (1 mm and 0.1 deg on every axis, at the UR10's 1.2 m: a few mm).
+OWN_ERROR_M = 0.01
+
+
+@pytest.mark.parametrize("guessed", ["frame", "marker"])
+def test_a_guessed_frame_or_marker_stays_out_of_the_calibrated_robot(camera_job, fit, guessed):
+    """CPC's base and tool cannot be told from the frame and the markers: started at a stated
+    guess, they took its error into the robot (the first joint moved 100 mm), silently."""
+    from kinmodels.kinematics.chain import forward_kinematics
+
+    robot, sim = camera_job()
+    stated = {"frame": pose_from_vector(GUESSES["frame"])} if guessed == "frame" else {
+        "markers": GUESSES["marker"]}
+    result = fit("cpc", robot, sim.measurements, **stated)
+    nominal = robot.chain()
+    first = np.cross(result.chain.points[0] - nominal.points[0], nominal.axes[0])
+    assert np.linalg.norm(first) < OWN_ERROR_M
+    q = sim.measurements.q[:5]
+    tips = forward_kinematics(result.chain, q)[:, :3, 3] - forward_kinematics(nominal, q)[:, :3, 3]
+    assert np.max(np.linalg.norm(tips, axis=1)) < OWN_ERROR_M
+    what = "--frame" if guessed == "frame" else "--marker cam"
+    (said,) = [d for d in result.diagnoses if d.startswith(f"{what}: the readings put it")]
+    assert "from the stated value" in said
+    # stated right, nothing is said
+    right = fit("cpc", robot, sim.measurements, frame=sim.frame,
+                markers={"cam": [0.0, 0.06, 0.05, 0.0, 0.0, np.pi / 2]})
+    assert not [d for d in right.diagnoses if "the readings put it" in d]
 
 
 def test_stated_frames_and_markers_are_read_with_units_and_held_on_request(camera_job, tmp_path):
