@@ -87,8 +87,11 @@ def calibrate_outputs(result, problem, paths: dict, gates: dict, sources: dict, 
     if paths["--json"]:
         from kinmodels.strict_json import strict_dumps
 
-        data = result.to_dict() | {**sources, "gates": gates,
-                                   "not_written": {paths[k]: v for k, v in unwritten.items()}}
+        # what a failed gate keeps back, as the report and the terminal say it
+        held_back = {paths[k]: "a gate failed: " + "; ".join(failed)
+                     for k in ("-o", "--urdf-out") if failed and paths[k]}
+        data = result.to_dict() | {**sources, "gates": gates, "not_written": held_back | {
+            paths[k]: v for k, v in unwritten.items()}}
         data["diagnoses"] = list(data.get("diagnoses", [])) + [
             f"not written: {option} {paths[option]}: {why}" for option, why in unwritten.items()]
         if "--urdf-out" in texts:

@@ -134,6 +134,9 @@ def test_gates_exit_1_and_keep_the_evidence_not_the_robot(passed, camera_file, t
     assert f"not written: {out}" in text
     data = _strict(rep.read_text())
     assert data["gates"]["failed"] and data["gates"]["fail_above"] == 0.5
+    # the JSON says what the gate kept back, as the report does (its not_written was empty)
+    assert list(data["not_written"]) == [str(out)]
+    assert data["not_written"][str(out)].startswith("a gate failed: --fail-above 0.5")
     small = runner.invoke(main, base + ["--max-error", "0.5mm"])
     assert small.exit_code == 1 and "--max-error 0.5mm" in small.output
     assert not out.exists()
