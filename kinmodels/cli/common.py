@@ -10,6 +10,8 @@ what was wrong, never a traceback); 130 interrupted (``KeyboardInterrupt``).
 from __future__ import annotations
 
 import functools
+import os
+import sys
 
 import click
 from rich.console import Console
@@ -46,12 +48,24 @@ def verbosity() -> int:
     return obj.get("verbosity", 0) if isinstance(obj, dict) else 0
 
 
+#: The width of the tables written to a file or a pipe (a CI log) when ``COLUMNS`` does not
+#: say: rich's 80 cut the levels table's chi-square to ``5.8636e…``, its exponent lost.
+LOG_WIDTH = 160
+
+
 def make_console(*, stderr: bool = False, result: bool = False) -> Console:
     """The console of the terminal tables: silent under ``--quiet`` unless the table is the
     command's ``result`` (a listing); on standard error when standard output carries a
-    result (``--json -``, ``-o -``)."""
+    result (``--json -``, ``-o -``); :data:`LOG_WIDTH` wide where that is no terminal."""
+    stream = sys.stderr if stderr else sys.stdout
+    try:
+        terminal = stream.isatty()
+    except (AttributeError, ValueError):  # a stream put in its place, or closed
+        terminal = False
+    width = None if terminal or os.environ.get("COLUMNS") else LOG_WIDTH
     return Console(highlight=False, soft_wrap=True, quiet=verbosity() < 0 and not result,
-                   stderr=stderr, emoji=False)  # a name between colons stays as written
+                   stderr=stderr, emoji=False,  # a name between colons stays as written
+                   width=width)
 
 
 def info(message: str, *, stderr: bool = False) -> None:
