@@ -206,3 +206,17 @@ def test_loose_plugin_file_on_the_command_line(cli, fixtures_dir):
               "--robot", "demo_planar_2r", "--q", "0.3,0.4")
     assert out.exit_code == 0, out.output
     assert "difference from Pinocchio" in out.stdout
+
+
+def test_tables_to_a_pipe_are_log_wide_unless_columns_say(monkeypatch):
+    """rich's 80 columns for a stream that is no terminal cut the levels table's chi-square
+    (``5.8636e…``) in CI logs."""
+    import io
+
+    from kinmodels.cli.common import LOG_WIDTH, make_console
+
+    monkeypatch.setattr("sys.stdout", io.StringIO())  # no terminal
+    monkeypatch.delenv("COLUMNS", raising=False)
+    assert make_console().width == LOG_WIDTH
+    monkeypatch.setenv("COLUMNS", "100")
+    assert make_console().width == 100
