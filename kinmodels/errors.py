@@ -73,7 +73,8 @@ class UnknownNameError(KinmodelsError, LookupError):
 
         # a name far longer than any known one is no typo of one: no close-match search
         close = ([] if len(name) > MAX_SHOWN_NAME
-                 else difflib.get_close_matches(name, list(known), n=3))
+                 else [k for k in known if k.lower() == name.lower()]
+                 or difflib.get_close_matches(name, list(known), n=3))  # UR10 for ur10 too
         hint = f"; did you mean {', '.join(map(repr, close))}?" if close else ""
         listing = ", ".join(sorted(known)) or "none"
         super().__init__(f"unknown {kind} {quoted(name)}{hint} (known: {listing})")

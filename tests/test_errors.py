@@ -167,3 +167,10 @@ def test_the_walk_sees_the_whole_library():
     # the files left unparsed are those that cannot name a built-in error
     assert _may_raise_builtin(code) and _may_raise_builtin("raise builtins.\uff36alueError\n")
     assert not _may_raise_builtin("raise ValueErrorish('x')  # KinmodelsError\n")
+
+
+def test_a_name_in_another_case_is_suggested():
+    """`--robot UR10` had no "did you mean", although `ur100` and `pumma` did."""
+    from kinmodels.errors import UnknownRobotError
+
+    assert "did you mean 'ur10'?" in str(UnknownRobotError("UR10", ["ur10", "ur5", "z1"]))

@@ -255,8 +255,13 @@ def _build(given: Given, options: FitOptions) -> CalibrationProblem:
     kinds = model.joint_kinds(structure)
     n_joints = len(kinds)
     if measurements.joint_count != n_joints:
-        raise MeasurementFileError(f"readings have {measurements.joint_count} joints, the "
-                                   f"robot {n_joints}", file=measurements.source)
+        have = measurements.joint_count
+        which = (f"no column {', '.join(f'q{i + 1}' for i in range(have, n_joints))}"
+                 if have < n_joints else
+                 f"column {', '.join(f'q{i + 1}' for i in range(n_joints, have))} beyond them")
+        raise MeasurementFileError(f"readings have {have} joints, the robot {n_joints} "
+                                   f"({which}; a URDF's chain is the joints up to --tip)",
+                                   file=measurements.source, line=1)
     nominal = given.nominal
     torques = None if nominal is None else nominal.torques
     why = None if nominal is None else nominal.torques_missing

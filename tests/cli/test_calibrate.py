@@ -84,6 +84,9 @@ def test_calibrate_from_a_parameter_table(job, tmp_path):
 
 BAD_FILES = {
     "missing.csv": ("q1,q2,q4,q5,q6,x,y,z\n" + "0,0,0,0,0,1,2,3\n", "line 1", "missing column"),
+    # the last joint's column left out: counted, not named, before
+    "five.csv": ("q1,q2,q3,q4,q5,x,y,z\n" + "0,0,0,0,0,1,2,3\n", "line 1",
+                 "readings have 5 joints, the robot 6 (no column q6"),
     "nan.csv": ("q1,q2,q3,q4,q5,q6,x,y,z\n0,0,0,0,0,0,1,nan,3\n", "line 2, column 8",
                 "not finite"),
     "unit.csv": ("q1,q2,q3,q4,q5,q6,x[yd],y,z\n0,0,0,0,0,0,1,2,3\n", "line 1, column 7",
