@@ -199,7 +199,9 @@ def verdicts(result, residual_variance: float, equations: int) -> list[str]:
                   f"noise explain at new configurations for {mine.unknowns} unknowns"
                   if ratio is not None else
                   f"{gap:.3g} times the fit's own residuals ({_mm(mine.train)}, "
-                  f"{mine.train.scale:.3g} times the noise)")
+                  f"{mine.train.scale:.3g} times the noise as an RMS over the readings; the "
+                  f"residual scale, {result.residual_scale:.3g}, is over the degrees of "
+                  "freedom the unknowns leave)")
         out.append(f"the held-out errors ({_mm(held)}, {held.scale:.3g} times the stated "
                    f"noise) are {excess}: {what}")
     elif best is not None:
