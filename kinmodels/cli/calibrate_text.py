@@ -37,6 +37,26 @@ def levels_table(levels, title: str) -> Table:
     return table
 
 
+def _frames_not_fitted(result) -> list[str]:
+    """A line per instrument frame or marker none of whose unknowns the fit identified (held
+    or fixed: a model with its own base and tool cannot tell them apart), with the pose it
+    stays at, in mm and deg: a camera's pose is read here, not only in --json."""
+    groups: dict[str, list] = {}
+    for e in result.estimates:
+        if e.kind in ("frame", "marker"):
+            groups.setdefault(e.name.rsplit("_", 1)[0], []).append(e)
+    out = []
+    for group, members in groups.items():
+        if any(e.status == "identified" for e in members):
+            continue  # in the table above
+        values = [f"{e.value * 1e3:.4g} mm" if e.unit == "m" else f"{np.degrees(e.value):.4g} deg"
+                  for e in members]
+        status = "fixed" if all(e.status == "fixed" for e in members) else "held"
+        names = ", ".join(e.name for e in members)
+        out.append(f"{status}: {group} at {', '.join(values)} ({names})")
+    return out
+
+
 def print_result(result, console) -> None:
     """The result of one calibration, for people."""
     table = Table(title=f"{result.model_name}: identified unknowns ({len(result.identified)} "
@@ -59,6 +79,8 @@ def print_result(result, console) -> None:
         for e in result.estimates:
             if e.status != "identified" and e.kind == "model":
                 console.print(f"  {e.status}: {escape(e.note or e.name)}")
+    for words in _frames_not_fitted(result):
+        console.print(f"  {escape(words)}")
     if len(result.levels) > 1:
         source = result.levels[-1].source
         console.print(levels_table(result.levels, "levels on the same readings (held out: "

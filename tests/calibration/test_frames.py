@@ -87,6 +87,10 @@ def test_stated_frames_and_markers_are_read_with_units_and_held_on_request(camer
                                     "--marker", "cam=0,60mm,50mm,0,0,90deg",
                                     "--fix", "marker_cam", "--json", str(rep)])
     assert res.exit_code == 0, res.output
+    # the terminal shows where a frame or marker the fit does not identify stays (only
+    # --json and the report did)
+    assert "fixed: marker_cam at 0 mm, 60 mm, 50 mm, 0 deg, 0 deg, 90 deg" in res.output
+    assert "held: frame at 1500 mm, -800 mm, 400 mm" in res.output
     data = json.loads(rep.read_text())
     est = {e["name"]: e for e in data["estimates"]}
     assert est["marker_cam_y"]["status"] == "fixed" and est["marker_cam_y"]["value"] == 0.06
