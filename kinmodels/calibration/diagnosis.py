@@ -85,7 +85,9 @@ def diagnose(result, train, kinds: str, length: float) -> list[str]:
                    + ("" if result.loss != "linear" else "; consider a robust loss (--loss "
                       "soft_l1) or leaving them out (--exclude-outliers SIGMAS)"))
     if result.residual_scale <= RESIDUAL_SCALE_LIMIT:
-        far = [f"{e.name} {change(e):+.3g} {e.unit}" for e in result.estimates
+        # a dimensionless parameter (a direction component, unit "1") shows no unit
+        far = [f"{e.name} {change(e):+.3g}" + (f" {e.unit}" if e.unit != "1" else "")
+               for e in result.estimates
                if e.status == "identified" and e.kind == "model" and _far(e, length)]
         if far:  # a fit to the readings whose parameters left the stated errors far behind
             # the scale itself, not "at the noise": from RESIDUAL_SCALE_LOW down the note on
