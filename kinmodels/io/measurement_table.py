@@ -115,9 +115,13 @@ def parse_header(names: list, source: str, line: int, kind_columns: dict | None 
     for col, raw in enumerate(names, start=1):
         m = _HEADER.match(str(raw)) if isinstance(raw, str) else None
         if m is None:
+            # a spreadsheet's export in another locale: one column holding the whole header
+            sep = next((s for s in (";", "\t", "|") if isinstance(raw, str) and s in raw), None)
+            hint = (f"; the columns are separated by {sep!r}: a measurement CSV separates "
+                    "them by commas" if sep and len(names) == 1 else "")
             raise MeasurementFileError(f"cannot read column name {raw!r} (expected a name "
-                                       "such as q1, x or x[mm])", file=source, line=line,
-                                       column=col)
+                                       f"such as q1, x or x[mm]){hint}", file=source,
+                                       line=line, column=col)
         key, unit = m.group(1).lower(), m.group(2)
         if key in seen:
             raise MeasurementFileError(f"duplicate column {key!r} (also column {seen[key]})",

@@ -95,6 +95,9 @@ BAD_FILES = {
                    "row has 8 values"),
     "duplicate.csv": ("q1,q2,q3,q4,q5,q6,x,y,z,z\n0,0,0,0,0,0,1,2,3,4\n", "line 1, column 10",
                       "duplicate column"),
+    # a spreadsheet's export in another locale: the separator named
+    "semicolon.csv": ("q1;q2;q3;q4;q5;q6;x;y;z\n0;0;0;0;0;0;1;2;3\n", "line 1, column 1",
+                      "the columns are separated by ';'"),
     # three readings of the PUMA itself (made in the test: plausible, only too few)
     "few.csv": (None, "few.csv", "need at least"),
 }
