@@ -158,8 +158,9 @@ def parse_header(names: list, source: str, line: int, kind_columns: dict | None 
     if not features and not measured:
         missing += list(POSITION_COLUMNS)
     if missing:
+        # the header line, no column: a column that is not there has no place in it
         raise MeasurementFileError(f"missing column(s) {missing} (have {keys})", file=source,
-                                   line=line, column=len(keys) + 1)
+                                   line=line)
     return keys, factors, units
 
 

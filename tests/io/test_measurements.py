@@ -68,15 +68,16 @@ def test_quaternions_round_trip_through_rotations():
 
 BAD_CSV = [
     # (text, line, column, words in the message)
-    ("q1,x,y,qw,qx,qy\n0,1,2,1,0,0\n", 1, 7, "missing column(s) ['qz']"),
-    ("q1\n0\n", 1, 2, "missing column(s) ['x', 'y', 'z']"),
+    # a missing column: the header line, no column (one past the end read as a column there)
+    ("q1,x,y,qw,qx,qy\n0,1,2,1,0,0\n", 1, None, "missing column(s) ['qz']"),
+    ("q1\n0\n", 1, None, "missing column(s) ['x', 'y', 'z']"),
     ("q1,x,y,z\n\u0663,1,2,3\n", 2, 1, "ASCII digits"),  # an Arabic-Indic three
     ("q1,x,y,z\n\uff11,1,2,3\n", 2, 1, "ASCII digits"),  # a full-width one
     ("q1,x,y,z\n1_0,1,2,3\n", 2, 1, "ASCII digits"),  # Python's float reads ten
     ("q1,x,y,z\n0,1e160,2,3\n", 2, 2, "beyond any physical size"),
     ("q1,x,y,z\n0,1.1e6,2,3\n", 2, 2, "millimetres? write x[mm]"),
     ("q1,x,y,z,weight\n0,1,2,3,1e30\n", 2, 5, "weight must be positive, between 1e-06"),
-    ("q1,q3,x,y,z\n0,0,1,2,3\n", 1, 6, "missing column(s) ['q2']"),
+    ("q1,q3,x,y,z\n0,0,1,2,3\n", 1, None, "missing column(s) ['q2']"),
     ("q1,x,y,z\n0,1,nan,3\n", 2, 3, "not finite"),
     ("q1,x,y,z\n0,1,inf,3\n", 2, 3, "not finite"),
     ("q1,x,y,z\n0,1,abc,3\n", 2, 3, "expected a number"),
@@ -187,7 +188,8 @@ def test_bad_csv_names_file_line_and_column(text, line, column, words):
         measurements_from_csv(text, "bad.csv")
     err = info.value
     assert (err.file, err.line, err.column) == ("bad.csv", line, column)
-    assert words in str(err) and f"bad.csv, line {line}, column {column}" in str(err)
+    where = f"bad.csv, line {line}" + (f", column {column}" if column else ":")
+    assert words in str(err) and where in str(err)
 
 
 def test_an_input_both_as_column_and_metadata_is_refused():
