@@ -157,10 +157,6 @@ class TallJacobian:
     r: np.ndarray
     blocks: RowBlocks
 
-    @classmethod
-    def of(cls, blocks: RowBlocks) -> "TallJacobian":
-        return cls(stacked_r(blocks), blocks)
-
 
 @dataclass(frozen=True, eq=False)
 class ReducedRows:
