@@ -79,19 +79,10 @@ def read_input_bytes(path, what: str, limit: int = SMALL_INPUT_BYTES) -> bytes:
         _STDIN_READ.update(stream=weakref.ref(sys.stdin), size=len(data),
                            sha256=hashlib.sha256(data).hexdigest())
         return data
+    fd = _opened(lambda: os.open(name, os.O_RDONLY | os.O_NONBLOCK |
+                                 getattr(os, "O_CLOEXEC", 0)), name, what)
     try:
-        fd = os.open(name, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
-    except FileNotFoundError:
-        raise _error(f"no such {what}", name) from None
-    except OSError as exc:
-        raise _error(f"cannot read the {what}: {exc.strerror or exc}", name) from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            raise _error(f"the {what} is {what_it_is(info.st_mode)}, not a regular file",
-                         name)
-        if info.st_size > limit:
-            raise _error(_too_large(what, info.st_size, limit), name)
+        _check_regular(os.fstat(fd), name, what, limit)
         os.set_blocking(fd, True)
         chunks, left = [], limit + 1
         while left > 0:
@@ -122,12 +113,21 @@ def check_input_file(path, what: str, limit: int = SMALL_INPUT_BYTES) -> None:
     raise :class:`~kinmodels.errors.InputFileError` unless ``path`` is a regular file of at
     most ``limit`` bytes, in the words of :func:`read_input_bytes`."""
     name = str(path)
+    _check_regular(_opened(lambda: os.stat(name), name, what), name, what, limit)
+
+
+def _opened(call, name: str, what: str):
+    """``call()`` (an open or a stat of ``name``), its ``OSError`` the input's error."""
     try:
-        info = os.stat(name)
+        return call()
     except FileNotFoundError:
         raise _error(f"no such {what}", name) from None
     except OSError as exc:
         raise _error(f"cannot read the {what}: {exc.strerror or exc}", name) from None
+
+
+def _check_regular(info: os.stat_result, name: str, what: str, limit: int) -> None:
+    """The input's error unless ``info`` is a regular file's of at most ``limit`` bytes."""
     if not stat.S_ISREG(info.st_mode):
         raise _error(f"the {what} is {what_it_is(info.st_mode)}, not a regular file", name)
     if info.st_size > limit:
