@@ -171,18 +171,10 @@ def urdf_from_chain(chain: Chain, *, name: str, joint_names=None, limits=None,
     length = chain.characteristic_length()
 
     robot = ET.Element("robot", name=name)
-    limited = [table[i] is not None or j.kind == "P" for i, j in enumerate(chain.joints)]
-    unrated = [n for n, j, lim in zip(names, chain.joints, limited) if lim and (
-        getattr(j, "effort", None) is None or getattr(j, "velocity", None) is None)]
-    if unrated:  # URDF requires the attributes; a planner or controller reads them as limits
-        # a count, not the names: a name may hold "--", which ends an XML comment
-        robot.append(ET.Comment(
-            f" effort and velocity of {len(unrated)} of the {chain.n} joints: not stated by "
-            f"the source, written {_num(DEFAULT_EFFORT)}; set the robot's ratings before a "
-            "planner or controller uses this file "))
     ET.SubElement(robot, "link", name=base_link)
     frames = link_frames(chain)
     prev = np.eye(4)
+    unrated = 0  # limited joints whose effort or velocity no source states
     for i, joint in enumerate(chain.joints):
         lim = table[i]
         if joint.kind == "R":
@@ -199,10 +191,17 @@ def urdf_from_chain(chain: Chain, *, name: str, joint_names=None, limits=None,
         ET.SubElement(el, "axis", xyz="0 0 1")
         if lim is not None:
             effort, velocity = getattr(joint, "effort", None), getattr(joint, "velocity", None)
+            unrated += effort is None or velocity is None
             ET.SubElement(el, "limit", lower=_num(lim[0]), upper=_num(lim[1]),
                           effort=_num(DEFAULT_EFFORT if effort is None else effort),
                           velocity=_num(DEFAULT_VELOCITY if velocity is None else velocity))
         prev = frames[i]
+    if unrated:  # URDF requires the attributes; a planner or controller reads them as limits
+        # a count, not the names: a name may hold "--", which ends an XML comment
+        robot.insert(0, ET.Comment(
+            f" effort and velocity of {unrated} of the {chain.n} joints: not stated by the "
+            f"source, written {_num(DEFAULT_EFFORT)}; set the robot's ratings before a "
+            "planner or controller uses this file "))
 
     tool = _relative(prev, np.asarray(chain.tool))
     parent = links[-1]
