@@ -14,11 +14,12 @@ import pytest
 
 from kinmodels import hookspecs
 from kinmodels import robots as robots_module
-from kinmodels.errors import ModelContractError, RobotContractError, RobotDataError
+from kinmodels.errors import ModelContractError, RobotContractError
+from kinmodels.io.robot_data import robots_directory
 from kinmodels.kinematics.chain import Chain, forward_kinematics
 from kinmodels.kinematics.dh_table import screw_from_dh
 from kinmodels.kinematics.screw import pose_error
-from kinmodels.robots import BUILTIN_ROBOTS, PUMA560_DH, Robot, robots_directory
+from kinmodels.robots import BUILTIN_ROBOTS, PUMA560_DH, Robot
 
 #: Canonical FK vs Pinocchio FK of the URDF: both double precision over <= 7 joints of arms
 #: under 1.3 m; rounding is ~1e-15 L, so 1e-10 L (and 1e-10 rad) has five orders of margin.
@@ -148,22 +149,6 @@ def test_register_robots_hook():
 def test_entry_point_names_this_module():
     eps = {e.name: e.value for e in importlib.metadata.entry_points(group=hookspecs.PROJECT)}
     assert eps.get("robots") == "kinmodels.robots"
-
-
-def test_missing_robot_data_is_a_clear_error(monkeypatch):
-    monkeypatch.setattr(robots_module, "_robots_dir_from_metadata", lambda: None)
-    monkeypatch.setattr(robots_module, "_robots_dir_from_sys_path", lambda: None)
-    robots_directory.cache_clear()
-    try:
-        with pytest.raises(RobotDataError, match="example-robot-data"):
-            robots_directory()
-    finally:
-        robots_directory.cache_clear()
-
-
-def test_robots_directory_found_along_sys_path():
-    """The fallback search alone finds the same folder as the metadata search."""
-    assert robots_module._robots_dir_from_sys_path() == robots_module._robots_dir_from_metadata()
 
 
 def test_catalogue_through_the_plugin_registry(registry):

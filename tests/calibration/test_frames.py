@@ -111,7 +111,7 @@ def test_stated_frames_and_markers_are_read_with_units_and_held_on_request(camer
 def test_a_chain_from_a_head_camera_to_the_hand_calibrates(tmp_path):
     """TIAGo's head camera sees its gripper: the chain climbs the neck against its joints'
     direction, then descends the arm (example-robot-data's tiago.urdf)."""
-    from kinmodels.robots import robots_directory
+    from kinmodels.io.robot_data import robots_directory
 
     urdf = robots_directory() / "tiago_description" / "robots" / "tiago.urdf"
     common = ["--urdf", str(urdf), "--tip", "arm_tool_link", "--base",

@@ -127,7 +127,7 @@ def test_plan_command_takes_a_urdf_and_its_limits(tmp_path):
     from click.testing import CliRunner
 
     from kinmodels.cli.main import main
-    from kinmodels.robots import robots_directory
+    from kinmodels.io.robot_data import robots_directory
 
     urdf = robots_directory() / "z1_description/urdf/z1.urdf"
     out = tmp_path / "z1.csv"

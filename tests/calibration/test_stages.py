@@ -20,7 +20,8 @@ from kinmodels.cli.main import main
 from kinmodels.errors import CalibrationError
 from kinmodels.io.chain_io import chain_to_json
 from kinmodels.io.measurements import measurements_to_csv
-from kinmodels.robots import resolve_nominal, robots_directory
+from kinmodels.io.robot_data import robots_directory
+from kinmodels.robots import resolve_nominal
 
 SIGMA = 5e-5
 UR10_URDF = "ur_description/urdf/ur10_robot.urdf"

@@ -335,7 +335,7 @@ def test_urdf_base_frame(tmp_path, reference):
 def test_a_base_off_the_tips_path_walks_the_joints_between_them_backwards(reference):
     """TIAGo's head camera seeing its hand: up the neck against its joints' direction, then
     down the arm; checked against Pinocchio's own frames on the whole tree."""
-    from kinmodels.robots import robots_directory
+    from kinmodels.io.robot_data import robots_directory
 
     path = robots_directory() / "tiago_description" / "robots" / "tiago.urdf"
     chain = chain_from_urdf(path, "arm_tool_link", base_frame="xtion_rgb_optical_frame")

@@ -28,7 +28,7 @@ from kinmodels.io.urdf_out import (
 from kinmodels.kinematics.chain import Chain, forward_kinematics, same_robot
 from kinmodels.kinematics.sampling import displace_chain, random_chain
 from kinmodels.kinematics.screw import pose_error, rot_x, rot_y, rot_z
-from kinmodels.robots import robots_directory
+from kinmodels.io.robot_data import robots_directory
 
 #: Requirement: the URDF reproduces the chain's forward kinematics within 1e-9 m.
 #: The catalogue robots are about 1 m long (L ~ 1), so this is 1e-9 L; a write that lost

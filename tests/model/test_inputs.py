@@ -82,7 +82,7 @@ def test_torques_are_the_gradient_of_the_potential_energy(ur10):
 
     from kinmodels.io.pinocchio_bridge import _build_urdf_model
     from kinmodels.io.urdf_xml import scan_urdf_xml
-    from kinmodels.robots import robots_directory
+    from kinmodels.io.robot_data import robots_directory
 
     robot, chain, torques = ur10
     path = robots_directory() / "ur_description/urdf/ur10_robot.urdf"
